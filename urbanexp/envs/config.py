@@ -1,0 +1,106 @@
+"""Typed, strictly loaded configuration of an urban scenario (all of it lands in MLflow params)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from urbanexp.envs.town_builder import TownSpec
+from urbanexp.platform.config import require
+
+
+@dataclass(frozen=True)
+class VehicleModelConfig:
+    """Longitudinal model behind the energy metric: P = (m a + m g c_rr + ½ ρ c_d A v²) v."""
+
+    mass: float = 1500.0  # [kg]
+    rolling_resistance: float = 0.012  # c_rr [-]
+    drag_coefficient: float = 0.29  # c_d [-]
+    frontal_area: float = 2.2  # A [m²]
+    air_density: float = 1.2  # ρ [kg/m³]
+    drivetrain_efficiency: float = 0.9  # share of battery energy reaching the wheels [-]
+    regenerative_share: float = 0.6  # share of braking power recovered [-]
+
+    def validate(self, where: str) -> None:
+        require(self.mass > 0, where, f"mass must be positive, got {self.mass}")
+        require(0 < self.drivetrain_efficiency <= 1, where, "drivetrain_efficiency must be in (0, 1]")
+        require(0 <= self.regenerative_share <= 1, where, "regenerative_share must be in [0, 1]")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights of the paper's Eq. 7: r = w1 r_efficiency + w2 r_safety + w3 r_comfort + w4 r_legality."""
+
+    efficiency: float = 1.0  # w1; r_efficiency = route progress / (speed limit · dt), plus the arrival bonus
+    safety: float = 1.0  # w2; r_safety = -collision_penalty on collision or leaving road/route, -near-miss step
+    comfort: float = 0.2  # w3; r_comfort = -(|Δ steering| / steering range + |jerk| / 20 m/s³)
+    legality: float = 0.5  # w4; r_legality = -(relative speeding + wrong-way flag)
+    arrival_bonus: float = 10.0
+    collision_penalty: float = 10.0
+
+
+@dataclass(frozen=True)
+class LidarConfig:
+    rays: int = 64
+    range: float = 50.0  # [m]
+
+    def validate(self, where: str) -> None:
+        require(4 <= self.rays <= 1024, where, f"rays must be 4-1024, got {self.rays}")
+        require(self.range > 0, where, f"range must be positive, got {self.range}")
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    size: int = 64  # [px] square raster
+    metres_per_pixel: float = 0.75  # [m/px]
+    behind: float = 6.0  # [m] of road shown behind the ego
+
+    def validate(self, where: str) -> None:
+        require(16 <= self.size <= 256, where, f"size must be 16-256 px, got {self.size}")
+        require(self.metres_per_pixel > 0, where, "metres_per_pixel must be positive")
+
+
+@dataclass(frozen=True)
+class GraphConfig:
+    vehicles: int = 8  # K nearest vehicles
+    obstacles: int = 4
+    waypoints: int = 5
+    radius: float = 40.0  # [m] vehicles farther than this are left out
+    edge_radius: float = 25.0  # [m] nodes closer than this are joined by an edge
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    lidar: LidarConfig = field(default_factory=LidarConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    graph: GraphConfig = field(default_factory=GraphConfig)
+    waypoint_spacing: float = 8.0  # [m] between the route waypoints in telemetry and graph
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """Everything that defines an urban scenario apart from its seed."""
+
+    town: TownSpec = field(default_factory=TownSpec)
+    traffic_density: float = 2.0  # background vehicles per km of lane
+    duration: float = 80.0  # [s] time limit of an episode
+    policy_frequency: int = 5  # [Hz]
+    simulation_frequency: int = 15  # [Hz]
+    min_route_segments: int = 3  # road segments a route crosses, at least
+    min_route_turns: int = 1
+    goal_tolerance: float = 4.0  # [m] along the route
+    off_route_distance: float = 10.0  # [m] from the route centre line ends the episode
+    near_miss_ttc: float = 1.5  # [s] time-to-collision below which a near miss is counted
+    initial_speed: float = 6.0  # [m/s]
+    max_acceleration: float = 4.0  # [m/s²] the action maps [-1, 1] to ±this
+    max_steering: float = 0.5  # [rad] the action maps [-1, 1] to ±this
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    vehicle: VehicleModelConfig = field(default_factory=VehicleModelConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+
+    def validate(self, where: str) -> None:
+        require(self.traffic_density >= 0, where, f"traffic_density must be >= 0, got {self.traffic_density}")
+        require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
+        require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
+                "simulation_frequency must be a positive multiple of policy_frequency")
+        require(self.min_route_segments >= 1 and self.min_route_turns >= 0, where,
+                "min_route_segments must be >= 1 and min_route_turns >= 0")

@@ -1,0 +1,93 @@
+"""Routes: sampled over the road graph, followed as a polyline that measures progress."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from urbanexp.envs.town_builder import Town
+
+TURN_KINDS = ("turn_short", "turn_long")
+
+
+@dataclass
+class Route:
+    """A route along lane ``lane_id`` of consecutive graph edges, sampled every metre."""
+
+    nodes: list[str]
+    lane_id: int
+    points: np.ndarray  # (P, 2) world positions [m]
+    s: np.ndarray  # (P,) arc length at each point [m]
+    start_s: float  # where the ego starts along the route [m]
+    goal_s: float  # where the destination lies [m]
+
+    @property
+    def edges(self) -> list[tuple[str, str]]:
+        return list(zip(self.nodes[:-1], self.nodes[1:]))
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.position_at(self.goal_s)
+
+    def position_at(self, s: np.ndarray | float) -> np.ndarray:
+        s = np.clip(s, 0.0, self.s[-1])
+        return np.stack([np.interp(s, self.s, self.points[:, 0]), np.interp(s, self.s, self.points[:, 1])], axis=-1)
+
+    def project(self, position: np.ndarray, hint_s: float, window: float = 30.0) -> tuple[float, float]:
+        """Arc length of the route point nearest to ``position`` within ±window of ``hint_s``, and the distance [m]."""
+        lo, hi = np.searchsorted(self.s, [hint_s - window, hint_s + window])
+        seg = self.points[lo:hi + 1]
+        d2 = np.sum((seg - position) ** 2, axis=1)
+        i = int(np.argmin(d2))
+        return float(self.s[lo + i]), float(np.sqrt(d2[i]))
+
+
+def sample_route(town: Town, rng: np.random.Generator, min_segments: int, min_turns: int,
+                 lanes: int, tries: int = 200) -> Route:
+    """A random start road edge to a random destination road edge, by shortest path over the road graph."""
+    edges = list(town.road_edges)
+    best = None
+    for _ in range(tries):
+        a = edges[rng.integers(len(edges))]
+        b = edges[rng.integers(len(edges))]
+        if a == b:
+            if min_segments > 1:
+                continue
+            nodes = list(a)
+        else:
+            try:
+                tail = nx.shortest_path(town.graph, a[1], b[0], weight="length")
+            except nx.NetworkXNoPath:
+                continue
+            nodes = [a[0], *tail, b[1]]
+        kinds = [town.graph.edges[e]["kind"] for e in zip(nodes[:-1], nodes[1:])]
+        segments = sum(k == "road" for k in kinds)
+        turns = sum(k in TURN_KINDS for k in kinds)
+        if segments >= min_segments and turns >= min_turns and len(set(nodes)) == len(nodes):
+            best = nodes
+            break
+    if best is None:
+        raise ValueError(f"no route with {min_segments} segments and {min_turns} turns in this town")
+    lane_id = int(rng.integers(lanes))
+    points, s = _polyline(town, best, lane_id)
+    first = town.graph.edges[best[0], best[1]]["length"]
+    last = town.graph.edges[best[-2], best[-1]]["length"]
+    start_s = float(rng.uniform(0.05, 0.25) * first)
+    goal_s = float(s[-1] - rng.uniform(0.1, 0.3) * last)
+    return Route(best, lane_id, points, s, start_s, goal_s)
+
+
+def _polyline(town: Town, nodes: list[str], lane_id: int) -> tuple[np.ndarray, np.ndarray]:
+    chunks = []
+    for a, b in zip(nodes[:-1], nodes[1:]):
+        lane = town.network.get_lane((a, b, lane_id))
+        n = max(int(np.ceil(lane.length)), 1)
+        longs = np.linspace(0.0, lane.length, n + 1)[:-1]
+        chunks.append(np.array([lane.position(x, 0.0) for x in longs]))
+    last = town.network.get_lane((nodes[-2], nodes[-1], lane_id))
+    chunks.append(last.position(last.length, 0.0)[None, :])
+    points = np.concatenate(chunks)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    return points, s

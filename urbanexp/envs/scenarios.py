@@ -1,0 +1,81 @@
+"""Named scenarios, the ScenarioSpec that travels to workers, and ``make_env`` that builds the wrapped env."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+
+from urbanexp.envs.config import ScenarioConfig
+from urbanexp.envs.sensors import CameraObservation, GraphObservation, LidarObservation, TelemetryObservation
+from urbanexp.envs.town_env import TownEnv
+from urbanexp.platform.config import from_dict, to_dict
+from urbanexp.platform.errors import ConfigError
+from urbanexp.platform.registry import Registry
+
+# name -> overrides of ScenarioConfig defaults (plain data); plugins register the same shape.
+SCENARIOS: Registry[Mapping[str, Any]] = Registry("scenario", "urbanexp.scenarios")
+SCENARIOS.register("town-grid", {})
+SCENARIOS.register("straight-road", {
+    "town": {"layout": "straight", "straight_length": 80.0},
+    "traffic_density": 0.0, "min_route_segments": 1, "min_route_turns": 0, "duration": 15.0,
+})
+
+GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0"}
+
+
+def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(dict(base))
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """A registered scenario name plus parameter overrides; plain data, so it pickles and hashes."""
+
+    name: str = "town-grid"
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def resolve(self, where: str = "scenario") -> ScenarioConfig:
+        defaults = SCENARIOS.get(self.name)
+        if not isinstance(self.params, Mapping):
+            raise ConfigError(f"{where}.params: expected a mapping of scenario parameters, got {self.params!r}")
+        merged = deep_merge(deep_merge(to_dict(ScenarioConfig()), defaults), self.params)
+        return from_dict(ScenarioConfig, merged, f"{where}.params")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "params": to_dict(self.params)}
+
+
+def make_env(spec: ScenarioSpec | str = "town-grid", render_mode: str | None = None) -> gym.Env:
+    """The scenario's TownEnv with every sensor wrapper: observation keys lidar, camera, telemetry, graph."""
+    spec = ScenarioSpec(spec) if isinstance(spec, str) else spec
+    config = spec.resolve()
+    return wrap_sensors(TownEnv(config, render_mode=render_mode), config)
+
+
+def wrap_sensors(env: TownEnv, config: ScenarioConfig) -> gym.Env:
+    s = config.sensors
+    env = LidarObservation(env, s.lidar)
+    env = CameraObservation(env, s.camera)
+    env = TelemetryObservation(env, s.graph.waypoints, s.waypoint_spacing)
+    return GraphObservation(env, s.graph, s.waypoint_spacing)
+
+
+def _make_from_gym(scenario: str = "town-grid", params: dict | None = None, render_mode: str | None = None) -> gym.Env:
+    return make_env(ScenarioSpec(scenario, dict(params or {})), render_mode=render_mode)
+
+
+def register_gym_ids() -> None:
+    for name, gym_id in GYM_IDS.items():
+        if gym_id not in gym.registry:
+            gym.register(gym_id, entry_point="urbanexp.envs.scenarios:_make_from_gym", kwargs={"scenario": name},
+                         disable_env_checker=True)

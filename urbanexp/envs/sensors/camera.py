@@ -1,0 +1,164 @@
+"""A bird's-eye RGB camera: an ego-centred, heading-aligned raster of the road ahead, rasterized in numpy.
+
+Static layers (road surface, lane markings) are rasterized once per town into a world grid; each
+step samples that grid under the camera's pixels and paints the route and vehicles on top.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from urbanexp.envs.config import CameraConfig
+from urbanexp.envs.route import Route
+from urbanexp.envs.scene import Scene
+from urbanexp.envs.sensors.base import AddObservationKey
+from urbanexp.envs.town_builder import Town, TownSpec, build_town
+
+WORLD_RESOLUTION = 0.5  # [m] per cell of the static world raster
+OFF_ROAD, ROAD, MARKING = 0, 1, 2
+PALETTE = np.array([[34, 60, 34], [90, 90, 90], [235, 235, 235]], dtype=np.uint8)
+ROUTE_COLOUR = np.array([70, 110, 220], dtype=np.uint8)
+VEHICLE_COLOUR = np.array([220, 50, 50], dtype=np.uint8)
+EGO_COLOUR = np.array([50, 220, 50], dtype=np.uint8)
+
+
+class WorldRaster:
+    """A label grid over the town with its origin (x0, y0) [m] and resolution."""
+
+    def __init__(self, labels: np.ndarray, origin: tuple[float, float]) -> None:
+        self.labels = labels
+        self.origin = np.asarray(origin)
+
+    def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        idx = np.floor((points - self.origin) / WORLD_RESOLUTION).astype(np.int64)
+        inside = (idx[..., 0] >= 0) & (idx[..., 0] < self.labels.shape[0]) & (idx[..., 1] >= 0) & (idx[..., 1] < self.labels.shape[1])
+        return np.clip(idx[..., 0], 0, self.labels.shape[0] - 1), np.clip(idx[..., 1], 0, self.labels.shape[1] - 1), inside
+
+    def paint(self, points: np.ndarray, value: int) -> None:
+        ix, iy, inside = self.cells(points)
+        self.labels[ix[inside], iy[inside]] = value
+
+
+def _lane_samples(lane, step: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    longs = np.arange(0.0, lane.length + step, step)
+    centre = np.array([lane.position(s, 0.0) for s in longs])
+    heading = np.array([lane.heading_at(s) for s in longs])
+    normal = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+    return longs, centre, normal
+
+
+@lru_cache(maxsize=16)
+def world_raster(spec: TownSpec) -> WorldRaster:
+    """The static road/marking raster of a town, built once per town spec."""
+    town = build_town(spec)
+    x0, y0, x1, y1 = town.bounds
+    margin = 40.0
+    shape = (int((x1 - x0 + 2 * margin) / WORLD_RESOLUTION) + 1, int((y1 - y0 + 2 * margin) / WORLD_RESOLUTION) + 1)
+    raster = WorldRaster(np.zeros(shape, dtype=np.uint8), (x0 - margin, y0 - margin))
+    w = spec.lane_width
+    lateral = np.arange(-w / 2, w / 2 + 0.01, 0.25)
+    for a, b, lanes in town.graph.edges(data="lanes"):
+        for k in range(lanes):
+            lane = town.network.get_lane((a, b, k))
+            _, centre, normal = _lane_samples(lane)
+            raster.paint((centre[:, None, :] + lateral[None, :, None] * normal[:, None, :]).reshape(-1, 2), ROAD)
+    for centre in town.junctions:  # fill the junction box corners the connector lanes leave out
+        d = spec.junction_half_size
+        g = np.arange(-d, d + 0.01, 0.25)
+        xx, yy = np.meshgrid(g, g)
+        raster.paint(np.stack([xx.ravel(), yy.ravel()], axis=1) + centre, ROAD)
+    for a, b in town.road_edges:  # centre line (solid) and lane dividers (dashed)
+        for k in range(spec.lanes_per_direction):
+            longs, centre, normal = _lane_samples(town.network.get_lane((a, b, k)), step=0.25)
+            if k == 0:
+                raster.paint(centre - 0.5 * w * normal, MARKING)
+            if k < spec.lanes_per_direction - 1:
+                dashed = (longs % 6.0) < 3.0
+                raster.paint((centre + 0.5 * w * normal)[dashed], MARKING)
+    return raster
+
+
+def route_mask(raster: WorldRaster, route: Route, width: float = 1.2) -> np.ndarray:
+    """Boolean grid of the cells within ``width``/2 of the route centre line."""
+    mask = np.zeros(raster.labels.shape, dtype=bool)
+    dense = route.position_at(np.arange(0.0, route.s[-1], 0.25))
+    tangent = np.gradient(dense, axis=0)
+    tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-9)
+    normal = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1)
+    offsets = np.linspace(-width / 2, width / 2, 5)
+    samples = (dense[:, None, :] + offsets[None, :, None] * normal[:, None, :]).reshape(-1, 2)
+    ix, iy, inside = raster.cells(samples)
+    mask[ix[inside], iy[inside]] = True
+    return mask
+
+
+def camera_frame(scene: Scene, config: CameraConfig, raster: WorldRaster, route: np.ndarray,
+                 grid: np.ndarray) -> np.ndarray:
+    """(size, size, 3) uint8 image; row 0 is farthest ahead, columns grow along the ego's lateral axis."""
+    world = scene.ego_position + grid @ scene.rotation  # ego → world
+    ix, iy, inside = raster.cells(world)
+    labels = np.where(inside, raster.labels[ix, iy], OFF_ROAD)
+    image = PALETTE[labels]
+    on_route = inside & route[ix, iy] & (labels == ROAD)
+    image[on_route] = ROUTE_COLOUR
+    for boxes, colour in ((_boxes_ego(scene), VEHICLE_COLOUR),
+                          (np.array([[0.0, 0.0, 0.0, scene.ego_length, scene.ego_width]]), EGO_COLOUR)):
+        if len(boxes):
+            image[_inside_any(grid, boxes)] = colour
+    return image
+
+
+def _boxes_ego(scene: Scene) -> np.ndarray:
+    """Other vehicles as (x, y, heading, length, width) in the ego frame, those near enough to show."""
+    v = scene.vehicles
+    if len(v) == 0:
+        return np.zeros((0, 5))
+    rel = scene.to_ego(v[:, :2])
+    near = np.linalg.norm(rel, axis=1) < 80.0
+    return np.column_stack([rel[near], v[near, 2] - scene.ego_heading, v[near, 6], scene.vehicle_widths[near]])
+
+
+def _inside_any(grid: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    d = grid[None, ...] - boxes[:, None, None, :2]  # (B, H, W, 2)
+    c, s = np.cos(boxes[:, 2])[:, None, None], np.sin(boxes[:, 2])[:, None, None]
+    along = d[..., 0] * c + d[..., 1] * s
+    across = -d[..., 0] * s + d[..., 1] * c
+    inside = (np.abs(along) <= boxes[:, 3, None, None] / 2) & (np.abs(across) <= boxes[:, 4, None, None] / 2)
+    return inside.any(axis=0)
+
+
+def pixel_grid(config: CameraConfig) -> np.ndarray:
+    """Ego-frame centres (size, size, 2) of the camera pixels [m]."""
+    n, m = config.size, config.metres_per_pixel
+    ahead = n * m - config.behind - (np.arange(n) + 0.5) * m
+    lateral = (np.arange(n) + 0.5) * m - n * m / 2
+    xx, yy = np.meshgrid(ahead, lateral, indexing="ij")
+    return np.stack([xx, yy], axis=-1)
+
+
+class CameraObservation(AddObservationKey):
+    """Adds ``camera``: (size, size, 3) uint8 bird's-eye RGB raster around and ahead of the ego."""
+
+    key = "camera"
+
+    def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig()) -> None:
+        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config)
+        self.config = config
+        self._grid = pixel_grid(config)
+        self._route: Route | None = None
+        self._route_mask: np.ndarray | None = None
+
+    def measure(self, scene: Scene) -> np.ndarray:
+        raster = world_raster(scene.town.spec)
+        if self._route is not scene.route:
+            self._route, self._route_mask = scene.route, route_mask(raster, scene.route)
+        return camera_frame(scene, self.config, raster, self._route_mask, self._grid)
+
+
+def town_picture(town: Town) -> np.ndarray:
+    """The static raster as an RGB image (x along rows), for docs and debugging."""
+    return PALETTE[world_raster(town.spec).labels]

@@ -1,0 +1,197 @@
+"""The urban driving env: a highway-env ``AbstractEnv`` over a town, a sampled route and IDM traffic.
+
+The base env's observation is an empty Dict; the sensor wrappers add ``lidar``, ``camera``,
+``telemetry`` and ``graph`` from ``scene()``. Actions are [acceleration, steering] in [-1, 1].
+An episode ends at the destination (success), on a collision, off the road, off the route, or at
+the time limit (truncation); the last step's ``info["episode_metrics"]`` holds the metrics.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from highway_env.envs.common.abstract import AbstractEnv
+from highway_env.envs.common.action import action_factory
+from highway_env.envs.common.observation import ObservationType
+
+from urbanexp.envs.config import ScenarioConfig
+from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
+from urbanexp.envs.route import Route, sample_route
+from urbanexp.envs.scene import Scene
+from urbanexp.envs.town_builder import Town, build_town
+from urbanexp.envs.traffic import EgoVehicle, TownRoad, TrafficManager
+
+WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
+
+
+class _NoObservation(ObservationType):
+    def space(self) -> spaces.Space:
+        return spaces.Dict({})
+
+    def observe(self) -> dict:
+        return {}
+
+
+class TownEnv(AbstractEnv):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
+
+    def __init__(self, scenario: ScenarioConfig | None = None, render_mode: str | None = None) -> None:
+        self.scenario = scenario or ScenarioConfig()
+        self.town: Town = build_town(self.scenario.town)
+        self._scene: Scene | None = None
+        super().__init__(config={
+            "simulation_frequency": self.scenario.simulation_frequency,
+            "policy_frequency": self.scenario.policy_frequency,
+            "screen_width": 600, "screen_height": 600, "scaling": 2.5, "centering_position": [0.5, 0.5],
+        }, render_mode=render_mode)
+
+    def define_spaces(self) -> None:
+        sc = self.scenario
+        self.action_type = action_factory(self, {
+            "type": "ContinuousAction", "longitudinal": True, "lateral": True, "clip": True,
+            "acceleration_range": (-sc.max_acceleration, sc.max_acceleration),
+            "steering_range": (-sc.max_steering, sc.max_steering),
+        })
+        self.observation_type = _NoObservation(self)
+        self.observation_space = self.observation_type.space()
+        self.action_space = self.action_type.space()
+
+    @property
+    def dt(self) -> float:
+        """Policy step [s]."""
+        return 1.0 / self.scenario.policy_frequency
+
+    def _reset(self) -> None:
+        sc = self.scenario
+        self.road = TownRoad(network=self.town.network, np_random=self.np_random)
+        self.route: Route = sample_route(self.town, self.np_random, sc.min_route_segments, sc.min_route_turns,
+                                         self.scenario.town.lanes_per_direction)
+        start = self.route.position_at(self.route.start_s)
+        ahead = self.route.position_at(self.route.start_s + 1.0)
+        heading = float(np.arctan2(*(ahead - start)[::-1]))
+        ego = EgoVehicle(self.road, start, heading=heading, speed=sc.initial_speed)
+        self.road.vehicles.append(ego)
+        self.controlled_vehicles = [ego]
+        self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random)
+        self.traffic.populate(self.road, ego)
+        self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
+        self.progress = self.route.start_s
+        self._last_steering = 0.0
+        self._last_acc = 0.0
+        self._acc = self._yaw_rate = 0.0
+        self._scene = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        return obs, self._reset_info(info)
+
+    def _reset_info(self, info: dict) -> dict:
+        info = {k: v for k, v in info.items() if k != "action"}
+        # The documented planning API: the road graph (nodes with "pos", edges with "length", "kind", "lanes").
+        info["road_graph"] = self.town.graph
+        info["goal"] = self.route.goal.copy()
+        return info
+
+    def step(self, action: np.ndarray):
+        ego = self.vehicle
+        pos0, v0, h0 = ego.position.copy(), float(ego.speed), float(ego.heading)
+        self.time += self.dt
+        self._simulate(np.asarray(action, dtype=np.float64))
+        self.traffic.step(self.road, ego)
+        self._scene = None
+
+        previous_progress = self.progress
+        self.progress, route_distance = self.route.project(ego.position, self.progress)
+        dt = self.dt
+        self._acc = (ego.speed - v0) / dt
+        self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
+        lane_index = self.road.network.get_closest_lane_index(ego.position)
+        lane = self.road.network.get_lane(lane_index)
+        long, lat = lane.local_coordinates(ego.position)
+        in_junction = self._in_junction(ego.position)
+        off_road = not (lane.on_lane(ego.position, long, lat) or in_junction)
+        heading_error = abs(np.angle(np.exp(1j * (ego.heading - lane.heading_at(long)))))
+        wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
+        limit = lane.speed_limit or self.scenario.town.speed_limit
+        speeding = ego.speed > 1.05 * limit
+        scene = self.scene()
+        ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
+        crashed = bool(ego.crashed)
+        near_miss = self.metrics.update(dt=dt, distance=float(np.linalg.norm(ego.position - pos0)), v0=v0,
+                                        v1=float(ego.speed), acceleration=self._acc, yaw_rate=self._yaw_rate,
+                                        min_ttc=ttc, crashed=crashed, speeding=speeding, off_road=off_road,
+                                        wrong_way=wrong_way)
+        arrived = self.progress >= self.route.goal_s - self.scenario.goal_tolerance
+        off_route = route_distance > self.scenario.off_route_distance
+        terminated = bool(arrived or crashed or off_road or off_route)
+        truncated = bool(not terminated and self.time >= self.scenario.duration - 1e-9)
+
+        steering = float(ego.action["steering"])
+        rewards = self._reward_terms(arrived=arrived, failed=crashed or off_road or off_route, near_miss=near_miss,
+                                     d_steering=steering - self._last_steering, speed_ratio=ego.speed / limit,
+                                     wrong_way=wrong_way, progress_delta=self.progress - previous_progress)
+        self._last_steering = steering
+        w = self.scenario.reward
+        reward = (w.efficiency * rewards["efficiency"] + w.safety * rewards["safety"]
+                  + w.comfort * rewards["comfort"] + w.legality * rewards["legality"])
+        info: dict[str, Any] = {"speed": float(ego.speed), "crashed": crashed, "rewards": rewards}
+        if terminated or truncated:
+            reason = ("success" if arrived else "collision" if crashed else "off_road" if off_road
+                      else "off_route" if off_route else "time_limit")
+            info["episode_metrics"] = self.metrics.summary(bool(arrived), self.progress - self.route.start_s,
+                                                           self.route.goal_s - self.route.start_s)
+            info["termination"] = reason
+        return {}, float(reward), terminated, truncated, info
+
+    def _reward_terms(self, *, arrived: bool, failed: bool, near_miss: bool, d_steering: float, speed_ratio: float,
+                      wrong_way: bool, progress_delta: float) -> dict[str, float]:
+        sc = self.scenario
+        jerk = abs(self._acc - self._last_acc) / self.dt
+        self._last_acc = self._acc
+        return {
+            "efficiency": progress_delta / (sc.town.speed_limit * self.dt) + sc.reward.arrival_bonus * arrived,
+            "safety": -sc.reward.collision_penalty * failed - 1.0 * near_miss,
+            "comfort": -(abs(d_steering) / sc.max_steering + jerk / 20.0),
+            "legality": -(max(speed_ratio - 1.0, 0.0) + float(wrong_way)),
+        }
+
+    def _in_junction(self, position: np.ndarray) -> bool:
+        if len(self.town.junctions) == 0:
+            return False
+        d = np.abs(self.town.junctions - position).max(axis=1)
+        return bool(d.min() <= self.scenario.town.junction_half_size)
+
+    def scene(self) -> Scene:
+        """The sensors' view of this step (computed once per step, shared by every wrapper)."""
+        if self._scene is None:
+            ego = self.vehicle
+            others = [v for v in self.road.vehicles if v is not ego]
+            if others:
+                vehicles = np.array([[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH]
+                                     for v in others])
+                widths = np.array([v.WIDTH for v in others])
+            else:
+                vehicles, widths = np.zeros((0, 7)), np.zeros(0)
+            obstacles = np.array([[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH]
+                                  for o in self.road.objects]).reshape(-1, 5)
+            lane = ego.lane
+            self._scene = Scene(
+                town=self.town, route=self.route, ego_position=ego.position.copy(), ego_heading=float(ego.heading),
+                ego_speed=float(ego.speed), ego_length=ego.LENGTH, ego_width=ego.WIDTH, acceleration=self._acc,
+                yaw_rate=self._yaw_rate, steering=float(ego.action["steering"]),
+                speed_limit=float(lane.speed_limit or self.scenario.town.speed_limit), progress=self.progress,
+                vehicles=vehicles, vehicle_widths=widths, obstacles=obstacles,
+            )
+        return self._scene
+
+    # AbstractEnv's abstract hooks: this env computes reward and ends episodes in step() directly.
+    def _reward(self, action) -> float:
+        return 0.0
+
+    def _is_terminated(self) -> bool:
+        return False
+
+    def _is_truncated(self) -> bool:
+        return False

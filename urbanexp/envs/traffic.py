@@ -1,0 +1,88 @@
+"""Background traffic: IDM/MOBIL vehicles on routes to the town's exits, kept at a set density."""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env.road.regulation import RegulatedRoad
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from urbanexp.envs.town_builder import Town
+
+
+class TrafficVehicle(IDMVehicle):
+    """IDM longitudinal and MOBIL lateral behaviour with urban gaps (class constants, so stock classes stay untouched)."""
+
+    DISTANCE_WANTED = 6.0  # [m] jam distance
+    COMFORT_ACC_MAX = 3.0  # [m/s²]
+    COMFORT_ACC_MIN = -5.0  # [m/s²]
+
+
+class EgoVehicle(Vehicle):
+    """The controlled vehicle: a kinematic bicycle that cannot reverse (no spinning in place to farm reward)."""
+
+    MIN_SPEED = 0.0  # [m/s]
+    MAX_SPEED = 20.0  # [m/s]
+
+
+class TownRoad(RegulatedRoad):
+    """highway-env's regulated road with junction priorities from lane ``priority``.
+
+    A distance pre-filter skips pairs that cannot meet within the 3 s prediction horizon, which
+    leaves the stock result unchanged.
+    """
+
+    HORIZON = 3.0  # [s] the stock is_conflict_possible horizon
+
+    def is_conflict_possible(self, v1, v2, horizon: int = 3, step: float = 0.25) -> bool:  # noqa: D102
+        reach = (abs(v1.speed) + abs(v2.speed)) * self.HORIZON + 2 * max(v1.LENGTH, v2.LENGTH)
+        if np.sum((v1.position - v2.position) ** 2) > reach * reach:
+            return False
+        return RegulatedRoad.is_conflict_possible(v1, v2, horizon, step)
+
+
+class TrafficManager:
+    """Spawns vehicles at a density of vehicles per km of lane and replaces those that leave the town."""
+
+    def __init__(self, town: Town, density: float, rng: np.random.Generator) -> None:
+        self.town = town
+        self.rng = rng
+        lane_km = sum(town.graph.edges[e]["length"] * town.graph.edges[e]["lanes"] for e in town.road_edges) / 1000.0
+        self.target = int(round(density * lane_km))
+        self.sinks = [n for n in town.graph.nodes if town.graph.out_degree(n) == 0]
+
+    def populate(self, road: TownRoad, ego: Vehicle) -> None:
+        edges = list(self.town.road_edges)
+        lengths = np.array([self.town.graph.edges[e]["length"] for e in edges])
+        for _ in range(self.target * 10):
+            if len(road.vehicles) - 1 >= self.target:
+                break
+            a, b = edges[self.rng.choice(len(edges), p=lengths / lengths.sum())]
+            self._try_spawn(road, ego, (a, b), float(self.rng.uniform(5.0, self.town.graph.edges[a, b]["length"] - 5.0)))
+
+    def step(self, road: TownRoad, ego: Vehicle) -> None:
+        """Remove crashed vehicles and those at a town exit, then refill at the entries."""
+        road.vehicles = [v for v in road.vehicles if v is ego or not (v.crashed or self._leaving(v))]
+        missing = self.target - (len(road.vehicles) - 1)
+        for _ in range(max(missing, 0)):
+            source = self.town.sources[self.rng.integers(len(self.town.sources))]
+            self._try_spawn(road, ego, source, 2.0)
+
+    def _leaving(self, v: Vehicle) -> bool:
+        return v.lane_index[1] in self.sinks and v.lane.local_coordinates(v.position)[0] > v.lane.length - 6.0
+
+    def _try_spawn(self, road: TownRoad, ego: Vehicle, edge: tuple[str, str], longitudinal: float) -> None:
+        lanes = self.town.graph.edges[edge]["lanes"]
+        lane_index = (edge[0], edge[1], int(self.rng.integers(lanes)))
+        lane = self.town.network.get_lane(lane_index)
+        position = lane.position(longitudinal, 0.0)
+        if np.linalg.norm(position - ego.position) < 30.0:
+            return
+        if any(np.linalg.norm(position - v.position) < 12.0 for v in road.vehicles):
+            return
+        speed = float(self.rng.uniform(0.6, 0.9) * lane.speed_limit)
+        vehicle = TrafficVehicle.make_on_lane(road, lane_index, longitudinal=longitudinal, speed=speed)
+        vehicle.target_speed = float(self.rng.uniform(0.8, 1.0) * lane.speed_limit)
+        vehicle.plan_route_to(self.sinks[self.rng.integers(len(self.sinks))])
+        vehicle.randomize_behavior()
+        road.vehicles.append(vehicle)

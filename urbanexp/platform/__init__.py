@@ -1,0 +1,1 @@
+"""The ground layer: errors, strict configs, registries, seeding, Ray execution and tracking."""
