@@ -26,6 +26,7 @@ METRIC_UNITS = {
     "route_completion": "fraction",
     "route_length": "m",
     "steps": "count",
+    "reroutes": "count",
 }
 
 

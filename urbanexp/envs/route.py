@@ -35,6 +35,10 @@ class Route:
         s = np.clip(s, 0.0, self.s[-1])
         return np.stack([np.interp(s, self.s, self.points[:, 0]), np.interp(s, self.s, self.points[:, 1])], axis=-1)
 
+    def remaining(self, s: float) -> float:
+        """Distance [m] along the route from arc length ``s`` to the goal."""
+        return max(self.goal_s - s, 0.0)
+
     def project(self, position: np.ndarray, hint_s: float, window: float = 30.0) -> tuple[float, float]:
         """Arc length of the route point nearest to ``position`` within ±window of ``hint_s``, and the distance [m]."""
         lo, hi = np.searchsorted(self.s, [hint_s - window, hint_s + window])
@@ -77,6 +81,29 @@ def sample_route(town: Town, rng: np.random.Generator, min_segments: int, min_tu
     start_s = float(rng.uniform(0.05, 0.25) * first)
     goal_s = float(s[-1] - rng.uniform(0.1, 0.3) * last)
     return Route(best, lane_id, points, s, start_s, goal_s)
+
+
+def reroute(town: Town, route: Route, edge: tuple[str, str], position: np.ndarray) -> Route | None:
+    """A new shortest route from ``edge`` (where the ego now is) to the same goal, or None if none exists.
+
+    This is the navigation system recalculating after the ego left its route: equally short
+    alternatives (a grid has many) and detours are allowed; only a dead end fails.
+    """
+    destination = (route.nodes[-2], route.nodes[-1])
+    if edge not in town.graph.edges:
+        return None
+    if edge == destination:
+        nodes = list(edge)
+    else:
+        try:
+            nodes = [edge[0], *nx.shortest_path(town.graph, edge[1], destination[0], weight="length"), destination[1]]
+        except nx.NetworkXNoPath:
+            return None
+    points, s = _polyline(town, nodes, route.lane_id)
+    goal_from_end = route.s[-1] - route.goal_s
+    new = Route(nodes, route.lane_id, points, s, 0.0, float(s[-1] - goal_from_end))
+    new.start_s, _ = new.project(position, 0.0, window=town.graph.edges[edge]["length"] + 1.0)
+    return new
 
 
 def _polyline(town: Town, nodes: list[str], lane_id: int) -> tuple[np.ndarray, np.ndarray]:

@@ -2,7 +2,8 @@
 
 A town is built from a ``TownSpec`` into a ``Town``: the highway-env ``RoadNetwork`` (lanes with
 priorities and speed limits), a ``networkx`` road graph over the same nodes (the documented planning
-API: edge attributes ``length`` [m], ``kind`` and ``lanes``), curb segments for the LiDAR and the
+API: node attribute ``pos``; edge attributes ``length`` [m], ``kind`` (road, straight, turn_short,
+turn_long), ``lanes`` and ``geometry``, the (K, 2) centre line of lane 0 [m]), curb segments for the LiDAR and the
 junction centres. Coordinates are highway-env's world frame [m]; a lane's lateral axis is its
 heading rotated by +90°, and traffic keeps to that side of the road centre line.
 """
@@ -115,7 +116,9 @@ class _Builder:
 
     def _edge(self, a: str, b: str, kind: str) -> None:
         lanes = self.net.graph[a][b]
-        self.graph.add_edge(a, b, length=float(lanes[0].length), kind=kind, lanes=len(lanes))
+        longs = np.linspace(0.0, lanes[0].length, max(int(lanes[0].length / 2.0), 1) + 1)
+        geometry = np.array([lanes[0].position(x, 0.0) for x in longs])  # lane 0's centre line
+        self.graph.add_edge(a, b, length=float(lanes[0].length), kind=kind, lanes=len(lanes), geometry=geometry)
         for node, point in ((a, lanes[0].position(0, 0)), (b, lanes[0].position(lanes[0].length, 0))):
             self.graph.nodes[node].setdefault("pos", (float(point[0]), float(point[1])))
 

@@ -18,7 +18,7 @@ from highway_env.envs.common.observation import ObservationType
 
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
-from urbanexp.envs.route import Route, sample_route
+from urbanexp.envs.route import Route, reroute, sample_route
 from urbanexp.envs.scene import Scene
 from urbanexp.envs.town_builder import Town, build_town
 from urbanexp.envs.traffic import EgoVehicle, TownRoad, TrafficManager
@@ -78,6 +78,8 @@ class TownEnv(AbstractEnv):
         self.traffic.populate(self.road, ego)
         self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
         self.progress = self.route.start_s
+        self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
+        self.reroutes = 0
         self._last_steering = 0.0
         self._last_acc = 0.0
         self._acc = self._yaw_rate = 0.0
@@ -92,6 +94,7 @@ class TownEnv(AbstractEnv):
         # The documented planning API: the road graph (nodes with "pos", edges with "length", "kind", "lanes").
         info["road_graph"] = self.town.graph
         info["goal"] = self.route.goal.copy()
+        info["action_scale"] = {"acceleration": self.scenario.max_acceleration, "steering": self.scenario.max_steering}
         return info
 
     def step(self, action: np.ndarray):
@@ -102,8 +105,14 @@ class TownEnv(AbstractEnv):
         self.traffic.step(self.road, ego)
         self._scene = None
 
-        previous_progress = self.progress
+        remaining_before = self.route.remaining(self.progress)
         self.progress, route_distance = self.route.project(ego.position, self.progress)
+        if route_distance > self.scenario.off_route_distance:
+            new_route = reroute(self.town, self.route, ego.lane_index[:2], ego.position)
+            if new_route is not None:
+                self.route, self.progress, route_distance = new_route, new_route.start_s, 0.0
+                self.reroutes += 1
+        progress_delta = remaining_before - self.route.remaining(self.progress)
         dt = self.dt
         self._acc = (ego.speed - v0) / dt
         self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
@@ -131,7 +140,7 @@ class TownEnv(AbstractEnv):
         steering = float(ego.action["steering"])
         rewards = self._reward_terms(arrived=arrived, failed=crashed or off_road or off_route, near_miss=near_miss,
                                      d_steering=steering - self._last_steering, speed_ratio=ego.speed / limit,
-                                     wrong_way=wrong_way, progress_delta=self.progress - previous_progress)
+                                     wrong_way=wrong_way, progress_delta=progress_delta)
         self._last_steering = steering
         w = self.scenario.reward
         reward = (w.efficiency * rewards["efficiency"] + w.safety * rewards["safety"]
@@ -140,8 +149,9 @@ class TownEnv(AbstractEnv):
         if terminated or truncated:
             reason = ("success" if arrived else "collision" if crashed else "off_road" if off_road
                       else "off_route" if off_route else "time_limit")
-            info["episode_metrics"] = self.metrics.summary(bool(arrived), self.progress - self.route.start_s,
-                                                           self.route.goal_s - self.route.start_s)
+            done = self.route_length - self.route.remaining(self.progress)
+            info["episode_metrics"] = {**self.metrics.summary(bool(arrived), done, self.route_length),
+                                       "reroutes": float(self.reroutes)}
             info["termination"] = reason
         return {}, float(reward), terminated, truncated, info
 

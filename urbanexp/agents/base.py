@@ -1,0 +1,118 @@
+"""The agent contract every agent keeps, and the spec that builds one on any worker.
+
+An agent acts on a *batch* of observations (a dict of stacked arrays, one row per env slot) and
+returns actions in the env's [-1, 1] box. Learners also ``learn`` from rollouts and expose weights;
+``save``/``load`` keep the constructor arguments beside the state, so a checkpoint rebuilds its agent.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from urbanexp.platform.config import from_dict, to_dict
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """A registered agent name plus its config overrides; plain data that travels to Ray workers."""
+
+    name: str
+    params: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "params": to_dict(self.params)}
+
+
+@dataclass
+class ActResult:
+    actions: np.ndarray  # (B, action_dim) in [-1, 1]
+    extras: dict[str, np.ndarray] = field(default_factory=dict)  # per-row values a learner needs later
+
+
+@dataclass
+class Rollout:
+    """Time-major transitions from N env slots over T steps; observations are dicts of (T, N, ...) arrays."""
+
+    observations: dict[str, Any]
+    actions: np.ndarray  # (T, N, A)
+    rewards: np.ndarray  # (T, N)
+    terminated: np.ndarray  # (T, N) bool
+    truncated: np.ndarray  # (T, N) bool
+    extras: dict[str, np.ndarray]  # (T, N, ...) from ActResult.extras
+    final_observations: dict[tuple[int, int], dict[str, Any]]  # (t, n) -> obs before a truncation reset
+    last_observations: dict[str, Any]  # (N, ...) observations after the last step
+
+    @property
+    def steps(self) -> int:
+        return int(self.rewards.size)
+
+
+class Agent(abc.ABC):
+    """Base of every agent; subclasses set ``config_class`` (a frozen dataclass) and implement ``act``."""
+
+    config_class: ClassVar[type]
+    trainable: ClassVar[bool] = False
+
+    def __init__(self, observation_space: gym.spaces.Dict, action_space: gym.spaces.Box, config: Any,
+                 seed: int = 0) -> None:
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.config = config
+        self.seed = seed
+
+    @classmethod
+    def from_spec(cls, spec: AgentSpec, observation_space, action_space, seed: int = 0) -> Agent:
+        return cls(observation_space, action_space, from_dict(cls.config_class, spec.params, f"agent {spec.name}"), seed)
+
+    @abc.abstractmethod
+    def act(self, observations: dict[str, Any], deterministic: bool = False) -> ActResult:
+        """Actions for a batch of observations."""
+
+    def on_episode_start(self, slot: int, info: dict[str, Any]) -> None:
+        """Called by the rollout loop when env slot ``slot`` starts an episode (``info`` from reset)."""
+
+    def learn(self, rollout: Rollout) -> dict[str, float]:
+        """Update from a rollout; returns named diagnostics. Agents that do not learn return nothing."""
+        return {}
+
+    def get_weights(self) -> dict[str, Any]:
+        return {}
+
+    def set_weights(self, weights: dict[str, Any]) -> None:
+        pass
+
+    def state(self) -> dict[str, Any]:
+        """Everything beyond the config that ``load`` needs (weights, optimiser state)."""
+        return self.get_weights()
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        self.set_weights(state)
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        torch.save({"agent": self.name, "config": to_dict(self.config), "observation_space": self.observation_space,
+                    "action_space": self.action_space, "seed": self.seed, "state": self.state()}, path)
+        return path
+
+    @property
+    def name(self) -> str:
+        return getattr(type(self), "registered_name", type(self).__name__)
+
+
+def stack_observations(observations: list[dict[str, Any]]) -> dict[str, Any]:
+    """List of (nested) dict observations → dict of stacked arrays."""
+    first = observations[0]
+    return {k: stack_observations([o[k] for o in observations]) if isinstance(first[k], dict)
+            else np.stack([o[k] for o in observations]) for k in first}
+
+
+def index_observations(batch: dict[str, Any], index) -> dict[str, Any]:
+    return {k: index_observations(v, index) if isinstance(v, dict) else v[index] for k, v in batch.items()}

@@ -1,0 +1,188 @@
+"""``ppo-gnn``: PPO actor-critic over CNN + GNN features (the paper's Eq. 1–6).
+
+A tanh-squashed Gaussian policy keeps actions in [-1, 1] with an exact log-probability; advantages
+come from GAE; the actor follows the clipped surrogate (Eq. 6). Timeouts bootstrap from the value of
+the final observation, so a time limit is not mistaken for a terminal state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
+from urbanexp.agents.networks import MultimodalEncoder, mlp, to_tensors
+from urbanexp.agents.registry import register_agent
+from urbanexp.platform.config import require
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    epochs: int = 4
+    minibatch_size: int = 256
+    value_coef: float = 0.5
+    entropy_coef: float = 0.0
+    max_grad_norm: float = 0.5
+    init_log_std: float = -0.5
+    head_sizes: tuple[int, ...] = (256, 128, 64)
+    use_graph: bool = True  # the ablation switch: False drops the GNN pathway g_t
+    device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
+
+    def validate(self, where: str) -> None:
+        require(self.learning_rate > 0, where, f"learning_rate must be positive, got {self.learning_rate}")
+        require(0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]")
+        require(self.epochs >= 1 and self.minibatch_size >= 1, where, "epochs and minibatch_size must be >= 1")
+        require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
+
+
+class ActorCritic(nn.Module):
+    def __init__(self, observation_space, action_dim: int, config: PPOConfig) -> None:
+        super().__init__()
+        self.encoder = MultimodalEncoder(observation_space, use_graph=config.use_graph)
+        sizes = [self.encoder.out_features, *config.head_sizes]
+        self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))
+        self.critic = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], 1))
+        self.log_std = nn.Parameter(torch.full((action_dim,), config.init_log_std))
+        nn.init.orthogonal_(self.actor[-1].weight, 0.01)
+        nn.init.zeros_(self.actor[-1].bias)
+
+    def forward(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        features = self.encoder(obs)
+        return self.actor(features), self.critic(features).squeeze(-1)
+
+
+def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor) -> torch.Tensor:
+    """log π(tanh(raw)) for a Gaussian over ``raw``: the Gaussian density with the tanh Jacobian."""
+    gauss = torch.distributions.Normal(mean, log_std.exp()).log_prob(raw)
+    jacobian = 2.0 * (math.log(2.0) - raw - nn.functional.softplus(-2.0 * raw))
+    return (gauss - jacobian).sum(-1)
+
+
+def gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_values: np.ndarray,
+        gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates and returns over time-major (T, N) arrays."""
+    advantages = np.zeros_like(rewards)
+    next_adv = np.zeros(rewards.shape[1])
+    next_value = last_values
+    for t in reversed(range(len(rewards))):
+        alive = 1.0 - dones[t]
+        delta = rewards[t] + gamma * next_value * alive - values[t]
+        next_adv = delta + gamma * lam * alive * next_adv
+        advantages[t] = next_adv
+        next_value = values[t]
+    return advantages, advantages + values
+
+
+@register_agent("ppo-gnn")
+class PPOGNNAgent(Agent):
+    config_class = PPOConfig
+    trainable = True
+
+    def __init__(self, observation_space, action_space, config: PPOConfig, seed: int = 0) -> None:
+        super().__init__(observation_space, action_space, config, seed)
+        torch.manual_seed(seed)
+        use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
+        self.device = torch.device("cuda" if use_cuda else "cpu")
+        self.model = ActorCritic(observation_space, action_space.shape[0], config).to(self.device)
+        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, eps=1e-5)
+        self._generator = torch.Generator().manual_seed(seed)
+
+    @torch.no_grad()
+    def act(self, observations: dict, deterministic: bool = False) -> ActResult:
+        obs = to_tensors(observations, self.device)
+        mean, value = self.model(obs)
+        if deterministic:
+            raw = mean
+        else:
+            noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
+            raw = mean + noise * self.model.log_std.exp()
+        logp = squashed_log_prob(mean, self.model.log_std, raw)
+        return ActResult(torch.tanh(raw).cpu().numpy(),
+                         {"raw_action": raw.cpu().numpy(), "log_prob": logp.cpu().numpy(), "value": value.cpu().numpy()})
+
+    @torch.no_grad()
+    def _values(self, observations: dict) -> np.ndarray:
+        return self.model(to_tensors(observations, self.device))[1].cpu().numpy()
+
+    def learn(self, rollout: Rollout) -> dict[str, float]:
+        cfg = self.config
+        rewards = rollout.rewards.astype(np.float64).copy()
+        if rollout.final_observations:  # bootstrap timeouts from V(final observation)
+            keys = list(rollout.final_observations)
+            finals = self._values(stack_observations([rollout.final_observations[k] for k in keys]))
+            for (t, n), v in zip(keys, finals):
+                rewards[t, n] += cfg.gamma * v
+        values = rollout.extras["value"].astype(np.float64)
+        dones = (rollout.terminated | rollout.truncated).astype(np.float64)
+        advantages, returns = gae(rewards, values, dones, self._values(rollout.last_observations), cfg.gamma,
+                                  cfg.gae_lambda)
+
+        total = rollout.steps
+        flat = lambda a: a.reshape(total, *a.shape[2:])  # noqa: E731
+        b_obs = to_tensors(_map(rollout.observations, flat), self.device)
+        b_raw = torch.as_tensor(flat(rollout.extras["raw_action"]), device=self.device)
+        b_logp = torch.as_tensor(flat(rollout.extras["log_prob"]), device=self.device)
+        b_adv = torch.as_tensor(flat(advantages), dtype=torch.float32, device=self.device)
+        b_ret = torch.as_tensor(flat(returns), dtype=torch.float32, device=self.device)
+
+        stats: dict[str, list[float]] = {}
+        for _ in range(cfg.epochs):
+            order = torch.randperm(total, generator=self._generator)
+            for start in range(0, total, cfg.minibatch_size):
+                mb = order[start:start + cfg.minibatch_size].to(self.device)
+                terms = self._loss(index_observations(b_obs, mb), b_raw[mb], b_logp[mb], b_adv[mb], b_ret[mb])
+                self.optimizer.zero_grad()
+                terms["loss"].backward()
+                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                for k, v in terms.items():
+                    stats.setdefault(k, []).append(float(v.detach()))
+        out = {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
+        var = float(np.var(returns))
+        out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
+        out["charts/action_std"] = float(self.model.log_std.exp().mean())
+        return out
+
+    def _loss(self, obs, raw, old_logp, adv, ret) -> dict[str, torch.Tensor]:
+        cfg = self.config
+        mean, value = self.model(obs)
+        logp = squashed_log_prob(mean, self.model.log_std, raw)
+        log_ratio = logp - old_logp
+        ratio = log_ratio.exp()
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(adv) > 1 else adv
+        surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range) * adv)
+        loss_objective = -surrogate.mean()
+        loss_critic = 0.5 * (value - ret).pow(2).mean()
+        entropy = (0.5 + 0.5 * math.log(2 * math.pi) + self.model.log_std).sum()  # of the Gaussian before tanh
+        loss_entropy = -entropy
+        loss = loss_objective + cfg.value_coef * loss_critic + cfg.entropy_coef * loss_entropy
+        with torch.no_grad():
+            kl = ((ratio - 1) - log_ratio).mean()
+            clip_fraction = ((ratio - 1).abs() > cfg.clip_range).float().mean()
+        return {"loss": loss, "loss_objective": loss_objective, "loss_critic": loss_critic,
+                "loss_entropy": loss_entropy, "kl_approx": kl, "clip_fraction": clip_fraction}
+
+    def get_weights(self) -> dict:
+        return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
+
+    def set_weights(self, weights: dict) -> None:
+        self.model.load_state_dict(weights)
+
+    def state(self) -> dict:
+        return {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
+
+    def load_state(self, state: dict) -> None:
+        self.set_weights(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+
+
+def _map(obs: dict, fn) -> dict:
+    return {k: _map(v, fn) if isinstance(v, dict) else fn(v) for k, v in obs.items()}

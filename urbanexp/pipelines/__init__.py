@@ -1,0 +1,1 @@
+"""Pipelines: suites, job planning, the rollout loop, training, evaluation and episode records."""

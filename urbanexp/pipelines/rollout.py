@@ -1,0 +1,109 @@
+"""The one rollout loop: steps a batch of envs with one agent, for training and evaluation alike."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from urbanexp.agents.base import Agent, Rollout, stack_observations
+
+
+@dataclass
+class FinishedEpisode:
+    slot: int
+    seed: int
+    episode_return: float
+    termination: str
+    metrics: dict[str, float]
+
+
+@dataclass
+class Step:
+    observations: dict[str, Any]  # batch the agent acted on
+    actions: np.ndarray
+    extras: dict[str, np.ndarray]
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    active: np.ndarray  # slots that stepped (evaluation idles slots once its seeds run out)
+    final_observations: dict[int, dict[str, Any]] = field(default_factory=dict)  # slot -> obs before a reset
+    finished: list[FinishedEpisode] = field(default_factory=list)
+
+
+class RolloutLoop:
+    """N envs in lockstep; each slot resets with the next seed from ``seeds`` and idles when they run out."""
+
+    def __init__(self, envs: list[gym.Env], agent: Agent, seeds: Iterator[int]) -> None:
+        self.envs = envs
+        self.agent = agent
+        self.seeds = seeds
+        self.obs: list[dict | None] = [None] * len(envs)
+        self.episode_seed = [0] * len(envs)
+        self.returns = np.zeros(len(envs))
+        for slot in range(len(envs)):
+            self._reset(slot)
+
+    @property
+    def active(self) -> np.ndarray:
+        return np.array([o is not None for o in self.obs])
+
+    def _reset(self, slot: int) -> None:
+        seed = next(self.seeds, None)
+        if seed is None:
+            self.obs[slot] = None
+            return
+        self.obs[slot], info = self.envs[slot].reset(seed=int(seed))
+        self.episode_seed[slot] = int(seed)
+        self.returns[slot] = 0.0
+        self.agent.on_episode_start(slot, info)
+
+    def step(self, deterministic: bool = False) -> Step:
+        active = self.active
+        template = next(o for o in self.obs if o is not None)
+        batch = stack_observations([o if o is not None else template for o in self.obs])
+        result = self.agent.act(batch, deterministic=deterministic)
+        n = len(self.envs)
+        rewards, terminated, truncated = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
+        step = Step(batch, result.actions, result.extras, rewards, terminated, truncated, active)
+        for slot in np.flatnonzero(active):
+            obs, reward, term, trunc, info = self.envs[slot].step(result.actions[slot])
+            rewards[slot], terminated[slot], truncated[slot] = reward, term, trunc
+            self.returns[slot] += reward
+            self.obs[slot] = obs
+            if term or trunc:
+                if trunc and not term:
+                    step.final_observations[slot] = obs
+                step.finished.append(FinishedEpisode(slot, self.episode_seed[slot], float(self.returns[slot]),
+                                                     info.get("termination", "unknown"), info["episode_metrics"]))
+                self._reset(slot)
+        return step
+
+
+def collect(loop: RolloutLoop, steps: int) -> tuple[Rollout, list[FinishedEpisode]]:
+    """``steps`` lockstep steps of every slot as a time-major Rollout, with the episodes that ended."""
+    records: list[Step] = [loop.step() for _ in range(steps)]
+    finished = [e for s in records for e in s.finished]
+    finals = {(t, slot): obs for t, s in enumerate(records) for slot, obs in s.final_observations.items()}
+    rollout = Rollout(
+        observations=stack_observations([s.observations for s in records]),
+        actions=np.stack([s.actions for s in records]),
+        rewards=np.stack([s.rewards for s in records]),
+        terminated=np.stack([s.terminated for s in records]),
+        truncated=np.stack([s.truncated for s in records]),
+        extras={k: np.stack([s.extras[k] for s in records]) for k in records[0].extras},
+        final_observations=finals,
+        last_observations=stack_observations(loop.obs),
+    )
+    return rollout, finished
+
+
+def run_episodes(loop: RolloutLoop, deterministic: bool = True) -> list[FinishedEpisode]:
+    """Run until every seed handed to the loop has finished its episode."""
+    finished: list[FinishedEpisode] = []
+    while loop.active.any():
+        finished.extend(loop.step(deterministic=deterministic).finished)
+    return finished
