@@ -148,7 +148,7 @@ class PPOGNNAgent(Agent):
         out = {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
-        out["charts/action_std"] = float(self.model.log_std.exp().mean())
+        out["charts/action_std"] = float(self.model.log_std.detach().exp().mean())
         return out
 
     def _loss(self, obs, raw, old_logp, adv, ret) -> dict[str, torch.Tensor]:

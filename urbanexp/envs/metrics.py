@@ -10,24 +10,6 @@ from urbanexp.envs.config import VehicleModelConfig
 
 G = 9.81  # [m/s²]
 
-# name -> unit: the columns every EpisodeRecord carries (docs/records.md mirrors this table)
-METRIC_UNITS = {
-    "success": "bool",
-    "completion_time": "s",
-    "path_length": "m",
-    "energy": "kJ",
-    "collisions": "count",
-    "near_misses": "count",
-    "mean_abs_jerk": "m/s^3",
-    "peak_lateral_acceleration": "m/s^2",
-    "speeding_time": "s",
-    "off_road_time": "s",
-    "wrong_way_time": "s",
-    "route_completion": "fraction",
-    "route_length": "m",
-    "steps": "count",
-    "reroutes": "count",
-}
 
 
 def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: float) -> np.ndarray:
@@ -49,7 +31,7 @@ def battery_energy(model: VehicleModelConfig, v0: float, v1: float, acceleration
 
 @dataclass
 class EpisodeMetrics:
-    """Running totals of one episode; ``summary()`` gives the values listed in METRIC_UNITS."""
+    """Running totals of one episode; ``summary()`` gives urbanexp.platform.records.METRIC_UNITS."""
 
     model: VehicleModelConfig
     near_miss_ttc: float

@@ -1,0 +1,128 @@
+"""The ``urbanexp`` command: thin Typer commands over pipelines and reports.
+
+Mistakes in what the user asked for (UrbanexpError) become one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from urbanexp.platform.errors import UrbanexpError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Deep-RL urban driving experiments: run suites on Ray, track them in MLflow, build reports.")
+console = Console(stderr=True)
+
+TrackingUri = Annotated[Optional[str], typer.Option(
+    "--tracking-uri", help="MLflow tracking URI. Default: $MLFLOW_TRACKING_URI, else sqlite:///mlflow.db here.")]
+
+
+class RichProgress:
+    """Jobs, steps and steps/s as rich progress bars."""
+
+    def __init__(self, progress: Progress) -> None:
+        self.progress = progress
+        self.tasks: dict[str, int] = {}
+
+    def job_started(self, job: str, total: int, unit: str) -> None:
+        self.tasks[job] = self.progress.add_task(job, total=total, unit=unit, rate="")
+
+    def job_advanced(self, job: str, done: int, rate: float) -> None:
+        unit = self.progress.tasks[self.tasks[job]].fields["unit"]
+        self.progress.update(self.tasks[job], completed=done, rate=f"{rate:,.1f} {unit}/s")
+
+    def job_finished(self, job: str, note: str) -> None:
+        if job in self.tasks:
+            task = self.tasks[job]
+            self.progress.update(task, completed=self.progress.tasks[task].total, rate=note)
+        else:
+            self.progress.console.print(f"{job}: {note}")
+
+    def message(self, text: str) -> None:
+        self.progress.console.print(text)
+
+
+def _fail(error: UrbanexpError) -> typer.Exit:
+    console.print(f"error: {error}", markup=False, highlight=False)
+    return typer.Exit(error.exit_code)
+
+
+@app.command("run-suite")
+def run_suite_command(
+    suite: Annotated[str, typer.Argument(help="A shipped suite name (see `urbanexp suites`) or a suite YAML path.")] = "quick",
+    tracking_uri: TrackingUri = None,
+    address: Annotated[Optional[str], typer.Option(help="Join this Ray cluster (e.g. auto, or host:port) "
+                                                         "instead of starting a local Ray.")] = None,
+    report_dir: Annotated[str, typer.Option(help="Where the HTML report is written.")] = "report",
+    fresh: Annotated[bool, typer.Option("--fresh", help="Start a new suite run instead of resuming the last "
+                                                        "run of this suite (which skips its finished jobs).")] = False,
+) -> None:
+    """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
+    from urbanexp.pipelines.run_suite import run_suite
+    from urbanexp.pipelines.suite import load_suite
+    from urbanexp.reports.html import build_report
+
+    try:
+        spec = load_suite(suite)  # validated completely before anything is written
+        columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("{task.fields[unit]}"), TextColumn("{task.fields[rate]}"), TimeElapsedColumn()]
+        with Progress(*columns, console=console) as bars:
+            bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
+            result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
+        page = build_report(result.run_id, result.tracking_uri, report_dir)
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"suite run {result.run_id} in {result.tracking_uri}")
+    console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
+
+
+@app.command("report")
+def report_command(
+    suite: Annotated[str, typer.Argument(help="Suite run id, or suite name (its latest run).")],
+    tracking_uri: TrackingUri = None,
+    out: Annotated[str, typer.Option(help="Output folder for index.html.")] = "report",
+) -> None:
+    """Build the HTML report of a suite run from what MLflow holds, and log it to that run."""
+    from urbanexp.platform.tracking import resolve_tracking_uri
+    from urbanexp.reports.html import build_report
+
+    uri = resolve_tracking_uri(tracking_uri)
+    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
+        raise _fail(UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri"))
+    try:
+        page = build_report(suite, uri, out)
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"report: {page}")
+
+
+@app.command("suites")
+def suites_command() -> None:
+    """List the shipped suites."""
+    from urbanexp.pipelines.suite import load_suite, shipped_suites
+
+    for name in shipped_suites():
+        typer.echo(f"{name}: {load_suite(name).description}")
+
+
+@app.command("agents")
+def agents_command() -> None:
+    """List the registered agents (built-in and from the urbanexp.agents entry points)."""
+    from urbanexp.agents import AGENTS
+
+    for name in AGENTS.names():
+        cls = AGENTS.get(name)
+        typer.echo(f"{name}: {(cls.__module__.split('.')[-1])}{' (trainable)' if cls.trainable else ''}")
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,76 @@
+"""Running a suite: one parent MLflow run, a nested run per job, finished jobs skipped on a rerun."""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from urbanexp.pipelines.evaluate import evaluate
+from urbanexp.pipelines.progress import Progress, SilentProgress
+from urbanexp.pipelines.suite import JobSpec, SuiteSpec
+from urbanexp.pipelines.train import CHECKPOINT, train
+from urbanexp.platform.config import to_dict
+from urbanexp.platform.execution import available_cpus, ray_session
+from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
+
+
+@dataclass
+class SuiteResult:
+    run_id: str
+    tracking_uri: str
+    skipped: list[str]
+
+
+def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | None = None,
+              progress: Progress | None = None, fresh: bool = False) -> SuiteResult:
+    """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run."""
+    progress = progress or SilentProgress()
+    tracker = Tracker(tracking_uri)
+    parent = None if fresh else tracker.find_suite_run(suite.suite_id)
+    if parent is None:
+        parent = tracker.start_run(f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id,
+                                                           TAG_KIND: "suite"})
+        tracker.log_params(parent, suite.to_dict())
+    else:
+        tracker.client.update_run(parent, status="RUNNING")
+        progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
+    finished = tracker.finished_job_runs(parent)
+    context = {"suite": suite.name, "suite_run_id": parent}
+    skipped: list[str] = []
+    checkpoints: dict[str, Path] = {}
+    workers = max(j.workers for j in suite.jobs)
+    try:
+        with tempfile.TemporaryDirectory(prefix="urbanexp-") as tmp, \
+                ray_session(address, num_cpus=max(available_cpus(), workers)):
+            for job in suite.jobs:
+                workdir = Path(tmp) / job.job_id
+                workdir.mkdir(parents=True, exist_ok=True)
+                if job.job_id in finished:
+                    skipped.append(job.name)
+                    if job.kind == "train":
+                        checkpoints[job.job_id] = tracker.download(finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir)
+                    progress.job_finished(job.name, "finished in an earlier run: skipped")
+                    continue
+                _run_job(job, tracker, parent, progress, workdir, checkpoints, context)
+    except BaseException:
+        tracker.end_run(parent, "FAILED")
+        raise
+    tracker.end_run(parent)
+    return SuiteResult(parent, tracker.uri, skipped)
+
+
+def _run_job(job: JobSpec, tracker: Tracker, parent: str, progress: Progress, workdir: Path,
+             checkpoints: dict[str, Path], context: dict) -> None:
+    run_id = tracker.start_run(job.name, {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id,
+                                          TAG_KIND: job.kind}, parent_run_id=parent)
+    tracker.log_params(run_id, to_dict(job))
+    try:
+        if job.kind == "train":
+            checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir)
+        else:
+            evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
+    except BaseException:
+        tracker.end_run(run_id, "FAILED")
+        raise
+    tracker.end_run(run_id)

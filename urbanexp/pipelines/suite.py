@@ -1,0 +1,173 @@
+"""Suites: YAML files (shipped ones by name, or a path) validated strictly into a SuiteSpec and JobSpecs."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
+from urbanexp.envs import SCENARIOS, ScenarioSpec
+from urbanexp.envs.scenarios import deep_merge
+from urbanexp.platform.config import from_dict, require, stable_id, to_dict
+from urbanexp.platform.errors import ConfigError, UnknownNameError
+
+SUITES_PACKAGE = "urbanexp.pipelines.suites"
+
+
+@dataclass(frozen=True)
+class NamedParams:
+    name: str
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class JobConfig:
+    """One job as written in a suite file."""
+
+    name: str
+    kind: Literal["train", "evaluate"]
+    agent: NamedParams | None = None
+    policy_from: str | None = None  # evaluate: the train job whose final checkpoint is evaluated
+    scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
+    total_steps: int = 0  # train: env steps over all workers
+    rollout_steps: int = 128  # train: steps per env slot between updates
+    episodes: int = 0  # evaluate: seeded episodes
+    deterministic: bool = True  # evaluate: act on the policy mean
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    name: str
+    description: str = ""
+    seed: int = 0
+    workers: int = 2  # Ray rollout actors per job
+    envs_per_worker: int = 1
+    scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
+    jobs: tuple[JobConfig, ...] = ()
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
+
+    name: str
+    kind: str
+    agent: dict[str, Any]
+    scenario: dict[str, Any]
+    seed: int
+    workers: int
+    envs_per_worker: int
+    total_steps: int = 0
+    rollout_steps: int = 0
+    episodes: int = 0
+    deterministic: bool = True
+    policy_from: str | None = None
+    depends_on: str | None = None  # job id of policy_from
+
+    @property
+    def job_id(self) -> str:
+        return stable_id({k: v for k, v in to_dict(self).items() if k != "name"})
+
+    @property
+    def agent_spec(self) -> AgentSpec:
+        return AgentSpec(self.agent["name"], self.agent["params"])
+
+    @property
+    def scenario_spec(self) -> ScenarioSpec:
+        return ScenarioSpec(self.scenario["name"], self.scenario["params"])
+
+    @property
+    def iterations(self) -> int:
+        return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
+
+
+@dataclass(frozen=True)
+class SuiteSpec:
+    name: str
+    description: str
+    seed: int
+    jobs: tuple[JobSpec, ...]
+    source: str
+
+    @property
+    def suite_id(self) -> str:
+        return stable_id({"name": self.name, "seed": self.seed, "jobs": [to_dict(j) for j in self.jobs]})
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "description": self.description, "seed": self.seed,
+                "jobs": {j.name: to_dict(j) for j in self.jobs}}
+
+
+def shipped_suites() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files(SUITES_PACKAGE).iterdir() if p.name.endswith(".yaml"))
+
+
+def load_suite(name_or_path: str) -> SuiteSpec:
+    """A shipped suite by name or a YAML file by path, validated completely before anything runs."""
+    path = Path(name_or_path)
+    if name_or_path in shipped_suites():
+        text = resources.files(SUITES_PACKAGE).joinpath(f"{name_or_path}.yaml").read_text()
+        source = f"shipped suite '{name_or_path}'"
+    elif path.suffix in (".yaml", ".yml") or path.exists():
+        if not path.is_file():
+            raise ConfigError(f"suite file '{name_or_path}' does not exist; give a shipped suite "
+                              f"({', '.join(shipped_suites())}) or the path of a YAML file")
+        text, source = path.read_text(), str(path)
+    else:
+        raise UnknownNameError("suite", name_or_path, shipped_suites(), "Or give the path of a suite YAML file.")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ConfigError(f"{source} is not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    return resolve_suite(from_dict(SuiteConfig, data, "suite"), source)
+
+
+def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
+    require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
+    require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
+    if config.scenario.name not in SCENARIOS:
+        raise UnknownNameError("scenario", config.scenario.name, SCENARIOS.names())
+    names = [j.name for j in config.jobs]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    require(not dupes, "suite.jobs", f"job names must be unique, repeated: {', '.join(dupes)}")
+    jobs: dict[str, JobSpec] = {}
+    for i, job in enumerate(config.jobs):
+        where = f"suite.jobs[{i}] ({job.name})"
+        scenario = ScenarioSpec(config.scenario.name, deep_merge(config.scenario.params, job.scenario))
+        resolved_scenario = to_dict(scenario.resolve(f"{where}.scenario"))
+        if job.kind == "train":
+            require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
+            require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
+            require(job.agent is not None, where, "a train job needs an agent")
+            require(AGENTS.get(job.agent.name).trainable, where, f"agent '{job.agent.name}' does not learn; "
+                    f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}")
+        else:
+            require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+            require((job.agent is None) != (job.policy_from is None), where,
+                    "an evaluate job needs exactly one of 'agent' or 'policy_from'")
+        agent = job.agent
+        depends_on = None
+        if job.policy_from is not None:
+            upstream = jobs.get(job.policy_from)
+            require(upstream is not None and upstream.kind == "train", where,
+                    f"policy_from '{job.policy_from}' must name an earlier train job; "
+                    f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}")
+            agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
+            depends_on = upstream.job_id
+        validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
+        jobs[job.name] = JobSpec(
+            name=job.name, kind=job.kind, agent={"name": agent.name, "params": dict(agent.params)},
+            scenario={"name": scenario.name, "params": resolved_scenario}, seed=config.seed,
+            workers=config.workers, envs_per_worker=config.envs_per_worker,
+            total_steps=job.total_steps if job.kind == "train" else 0,
+            rollout_steps=job.rollout_steps if job.kind == "train" else 0,
+            episodes=job.episodes if job.kind == "evaluate" else 0, deterministic=job.deterministic,
+            policy_from=job.policy_from, depends_on=depends_on)
+    return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)

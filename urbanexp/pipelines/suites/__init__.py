@@ -1,0 +1,1 @@
+"""Shipped suite files, loaded by name."""

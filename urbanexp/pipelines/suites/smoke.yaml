@@ -1,0 +1,25 @@
+# The smallest end-to-end run: a short PPO training, then ppo-gnn and astar on seeded episodes.
+name: smoke
+description: Walking skeleton on town-grid with tiny budgets (a minute or two on 2 cores).
+seed: 0
+workers: 2
+envs_per_worker: 1
+scenario:
+  name: town-grid
+  params:
+    duration: 50.0
+    traffic_density: 1.0
+jobs:
+  - name: train-ppo-gnn
+    kind: train
+    agent: {name: ppo-gnn, params: {minibatch_size: 64, epochs: 2}}
+    total_steps: 256
+    rollout_steps: 64
+  - name: eval-ppo-gnn
+    kind: evaluate
+    policy_from: train-ppo-gnn
+    episodes: 2
+  - name: eval-astar
+    kind: evaluate
+    agent: {name: astar}
+    episodes: 2

@@ -1,0 +1,64 @@
+"""Training jobs: rollout actors on Ray sample with the current weights; the learner updates and broadcasts."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from urbanexp.agents import build_agent
+from urbanexp.pipelines.progress import Progress
+from urbanexp.pipelines.suite import JobSpec
+from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
+from urbanexp.platform.seeding import child_seeds
+from urbanexp.platform.tracking import Tracker
+
+CHECKPOINT = "checkpoint.pt"
+
+
+def remote_workers(job: JobSpec, purpose: str, count: int | None = None):
+    import ray
+
+    actor = ray.remote(num_cpus=1)(RolloutWorker)
+    seeds = child_seeds(job.seed, count or job.workers, purpose)
+    return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s) for s in seeds]
+
+
+def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path) -> Path:
+    """Run ``job`` (kind train) and return the path of its final checkpoint (also logged to the run)."""
+    import ray
+
+    workers = remote_workers(job, "train")
+    observation_space, action_space = ray.get(workers[0].spaces.remote())
+    agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
+    steps_per_iteration = job.rollout_steps * job.workers * job.envs_per_worker
+    progress.job_started(job.name, job.iterations * steps_per_iteration, "steps")
+    done, started = 0, time.perf_counter()
+    for iteration in range(job.iterations):
+        t0 = time.perf_counter()
+        weights = ray.put(agent.get_weights())
+        results = ray.get([w.sample.remote(weights, job.rollout_steps) for w in workers])
+        t1 = time.perf_counter()
+        rollout = concat_rollouts([r[0] for r in results])
+        stats = agent.learn(rollout)
+        t2 = time.perf_counter()
+        done += rollout.steps
+        episodes = [e for r in results for e in r[1]]
+        metrics = {**stats, "perf/env_steps_per_s": rollout.steps / (t1 - t0),
+                   "perf/worker_steps_per_s": float(np.mean([r[2] for r in results])),
+                   "perf/learn_s": t2 - t1, "perf/steps_per_s": rollout.steps / (t2 - t0),
+                   "charts/iteration": iteration, "charts/reward_mean": float(rollout.rewards.mean())}
+        if episodes:
+            metrics.update({"charts/episode_return": float(np.mean([e.episode_return for e in episodes])),
+                            "charts/success_rate": float(np.mean([e.metrics["success"] for e in episodes])),
+                            "charts/route_completion": float(np.mean([e.metrics["route_completion"] for e in episodes])),
+                            "charts/episodes": len(episodes)})
+        tracker.log_metrics(run_id, metrics, step=done)
+        progress.job_advanced(job.name, done, done / (time.perf_counter() - started))
+    for w in workers:
+        ray.kill(w)
+    path = agent.save(workdir / CHECKPOINT)
+    tracker.log_artifact(run_id, path, "checkpoint")
+    progress.job_finished(job.name, f"{done} steps")
+    return path

@@ -1,0 +1,70 @@
+"""Rollout workers: Ray actors that build their envs and agent from specs and run the rollout loop."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from urbanexp.agents import AgentSpec, Rollout, build_agent
+from urbanexp.envs import ScenarioSpec, make_env
+from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, collect, run_episodes
+from urbanexp.platform.seeding import child_seeds
+
+
+def _endless_seeds(seed: int) -> Iterator[int]:
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    while True:
+        yield int(rng.integers(2**31 - 1))
+
+
+class RolloutWorker:
+    """Builds ``num_envs`` envs and one agent where it runs (specs travel, objects do not)."""
+
+    def __init__(self, scenario: dict[str, Any], agent: dict[str, Any], num_envs: int, seed: int) -> None:
+        import torch
+
+        torch.set_num_threads(1)
+        self.envs = [make_env(ScenarioSpec(**scenario)) for _ in range(num_envs)]
+        self.agent = build_agent(AgentSpec(**agent), self.envs[0].observation_space, self.envs[0].action_space,
+                                 seed=child_seeds(seed, 1, "agent")[0])
+        self.seed = seed
+        self._train_loop: RolloutLoop | None = None
+
+    def spaces(self):
+        return self.envs[0].observation_space, self.envs[0].action_space
+
+    def sample(self, weights: dict | None, steps: int) -> tuple[Rollout, list[FinishedEpisode], float]:
+        """``steps`` steps of every env with the given weights; returns the rollout, ended episodes and steps/s."""
+        if weights is not None:
+            self.agent.set_weights(weights)
+        if self._train_loop is None:
+            self._train_loop = RolloutLoop(self.envs, self.agent, _endless_seeds(self.seed))
+        start = time.perf_counter()
+        rollout, finished = collect(self._train_loop, steps)
+        return rollout, finished, rollout.steps / max(time.perf_counter() - start, 1e-9)
+
+    def evaluate(self, weights: dict | None, seeds: list[int], deterministic: bool) -> list[FinishedEpisode]:
+        if weights is not None:
+            self.agent.set_weights(weights)
+        return run_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
+
+
+def concat_rollouts(parts: list[Rollout]) -> Rollout:
+    """Join rollouts of equal length T from several workers along the env-slot axis."""
+    def cat(items, axis):
+        if isinstance(items[0], dict):
+            return {k: cat([i[k] for i in items], axis) for k in items[0]}
+        return np.concatenate(items, axis=axis)
+
+    finals, offset = {}, 0
+    for part in parts:
+        finals.update({(t, n + offset): obs for (t, n), obs in part.final_observations.items()})
+        offset += part.rewards.shape[1]
+    return Rollout(
+        observations=cat([p.observations for p in parts], 1), actions=cat([p.actions for p in parts], 1),
+        rewards=cat([p.rewards for p in parts], 1), terminated=cat([p.terminated for p in parts], 1),
+        truncated=cat([p.truncated for p in parts], 1), extras=cat([p.extras for p in parts], 1),
+        final_observations=finals, last_observations=cat([p.last_observations for p in parts], 0))

@@ -1,0 +1,115 @@
+"""The tracker: the only code that writes to MLflow. Metrics are buffered and written in batches.
+
+A suite is a parent run; each job is a nested run (tag ``mlflow.parentRunId``) tagged with its job
+id, so a rerun of the same suite finds and skips the jobs that finished.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from urbanexp.platform.config import flatten
+
+EXPERIMENT = "urbanexp"
+PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
+TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
+    "urbanexp.suite", "urbanexp.suite_id", "urbanexp.job", "urbanexp.job_id", "urbanexp.kind")
+
+
+def resolve_tracking_uri(uri: str | None) -> str:
+    """``--tracking-uri``, else ``MLFLOW_TRACKING_URI``, else an sqlite file in the working directory."""
+    return uri or os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{Path.cwd() / 'mlflow.db'}"
+
+
+class Tracker:
+    def __init__(self, tracking_uri: str | None = None, experiment: str = EXPERIMENT, flush_every: int = 500) -> None:
+        from mlflow.tracking import MlflowClient  # imported here: the CLI's --help must not pay for MLflow
+
+        self.uri = resolve_tracking_uri(tracking_uri)
+        self.client = MlflowClient(tracking_uri=self.uri)
+        found = self.client.get_experiment_by_name(experiment)
+        if found is None:
+            location = None
+            if self.uri.startswith("sqlite:///"):  # keep artifacts beside the database, not in the cwd
+                location = (Path(self.uri[len("sqlite:///"):]).parent / "mlartifacts").resolve().as_uri()
+            self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
+        else:
+            self.experiment_id = found.experiment_id
+        self.flush_every = flush_every
+        self._metrics: dict[str, list] = {}
+
+    def start_run(self, name: str, tags: dict[str, str], parent_run_id: str | None = None) -> str:
+        tags = dict(tags)
+        if parent_run_id:
+            tags["mlflow.parentRunId"] = parent_run_id
+        run = self.client.create_run(self.experiment_id, tags=tags, run_name=name)
+        return run.info.run_id
+
+    def log_params(self, run_id: str, params: dict[str, Any]) -> None:
+        from mlflow.entities import Param
+
+        flat = flatten(params)
+        items = [Param(k[:250], _param_value(v)) for k, v in sorted(flat.items())]
+        for i in range(0, len(items), 100):
+            self.client.log_batch(run_id, params=items[i:i + 100])
+        self.log_dict(run_id, params, "config.json")
+
+    def log_metrics(self, run_id: str, metrics: dict[str, float], step: int) -> None:
+        from mlflow.entities import Metric
+
+        now = int(time.time() * 1000)
+        buf = self._metrics.setdefault(run_id, [])
+        buf.extend(Metric(k, float(v), now, int(step)) for k, v in metrics.items())
+        if len(buf) >= self.flush_every:
+            self.flush(run_id)
+
+    def flush(self, run_id: str) -> None:
+        buf = self._metrics.pop(run_id, [])
+        for i in range(0, len(buf), 1000):
+            self.client.log_batch(run_id, metrics=buf[i:i + 1000])
+
+    def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
+        path = Path(path)
+        if path.is_dir():
+            self.client.log_artifacts(run_id, str(path), artifact_path)
+        else:
+            self.client.log_artifact(run_id, str(path), artifact_path)
+
+    def log_dict(self, run_id: str, data: Any, name: str) -> None:
+        with tempfile.TemporaryDirectory() as tmp:
+            file = Path(tmp) / name
+            file.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
+            self.client.log_artifact(run_id, str(file))
+
+    def end_run(self, run_id: str, status: str = "FINISHED") -> None:
+        self.flush(run_id)
+        self.client.set_terminated(run_id, status=status)
+
+    def set_tag(self, run_id: str, key: str, value: str) -> None:
+        self.client.set_tag(run_id, key, value)
+
+    def find_suite_run(self, suite_id: str) -> str | None:
+        """The latest parent run of the suite with this resolved-spec id, if any."""
+        runs = self.client.search_runs([self.experiment_id], f"tags.`{TAG_SUITE_ID}` = '{suite_id}'",
+                                       order_by=["attributes.start_time DESC"], max_results=1)
+        return runs[0].info.run_id if runs else None
+
+    def finished_job_runs(self, parent_run_id: str) -> dict[str, str]:
+        """job id -> run id of the finished nested runs of a suite run."""
+        runs = self.client.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
+                                       max_results=1000)
+        return {r.data.tags[TAG_JOB_ID]: r.info.run_id for r in runs
+                if r.info.status == "FINISHED" and TAG_JOB_ID in r.data.tags}
+
+    def download(self, run_id: str, artifact: str, dst: str | Path) -> Path:
+        return Path(self.client.download_artifacts(run_id, artifact, str(dst)))
+
+
+def _param_value(value: Any) -> str:
+    text = json.dumps(value) if isinstance(value, (list, dict)) else str(value)
+    return text if len(text) <= PARAM_VALUE_LIMIT else text[:PARAM_VALUE_LIMIT - 3] + "..."

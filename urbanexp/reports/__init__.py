@@ -1,0 +1,1 @@
+"""Reports: built only from what MLflow holds (episode records and run metadata)."""

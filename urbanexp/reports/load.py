@@ -1,0 +1,61 @@
+"""Reading suite runs and their episode records back from MLflow."""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.records import EPISODES_ARTIFACT
+from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE
+
+RUN_ID = re.compile(r"^[0-9a-f]{32}$")
+
+
+def client_for(tracking_uri: str):
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(tracking_uri=tracking_uri)
+
+
+def resolve_suite_run(client, suite: str):
+    """The suite run with this run id, or the latest suite run of this name."""
+    experiment = client.get_experiment_by_name(EXPERIMENT)
+    if experiment is None:
+        raise UrbanexpError(f"no urbanexp runs in the tracking store at {client.tracking_uri}; "
+                            "run `urbanexp run-suite` first or pass --tracking-uri")
+    if RUN_ID.match(suite):
+        run = client.get_run(suite)
+        if run.data.tags.get(TAG_KIND) != "suite":
+            raise UrbanexpError(f"run {suite} is not a suite run; give a suite name or a suite run id")
+        return run
+    runs = client.search_runs([experiment.experiment_id],
+                              f"tags.`{TAG_SUITE}` = '{suite}' and tags.`{TAG_KIND}` = 'suite'",
+                              order_by=["attributes.start_time DESC"], max_results=1)
+    if not runs:
+        names = sorted({r.data.tags.get(TAG_SUITE, "") for r in client.search_runs(
+            [experiment.experiment_id], f"tags.`{TAG_KIND}` = 'suite'", max_results=500)} - {""})
+        raise UrbanexpError(f"no suite run named '{suite}' in {client.tracking_uri}; "
+                            f"suites with runs: {', '.join(names) or '(none)'}")
+    return runs[0]
+
+
+def child_runs(client, parent_run_id: str, experiment_id: str) -> list:
+    return client.search_runs([experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'", max_results=1000)
+
+
+def load_episodes(client, suite_run) -> pd.DataFrame:
+    """Every EpisodeRecord of the suite's finished evaluation runs, in one frame."""
+    frames = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in child_runs(client, suite_run.info.run_id, suite_run.info.experiment_id):
+            if run.data.tags.get(TAG_KIND) != "evaluate" or run.info.status != "FINISHED":
+                continue
+            path = client.download_artifacts(run.info.run_id, EPISODES_ARTIFACT, str(Path(tmp) / run.info.run_id))
+            frames.append(pd.read_parquet(path))
+    if not frames:
+        raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
+    return pd.concat(frames, ignore_index=True)
