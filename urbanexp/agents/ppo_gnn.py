@@ -26,8 +26,8 @@ class PPOConfig:
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
-    epochs: int = 4
-    minibatch_size: int = 256
+    epochs: int = 10
+    minibatch_size: int = 64
     value_coef: float = 0.5
     entropy_coef: float = 0.0
     max_grad_norm: float = 0.5

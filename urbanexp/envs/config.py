@@ -91,6 +91,7 @@ class ScenarioConfig:
     off_route_distance: float = 10.0  # [m] from the route centre line ends the episode
     near_miss_ttc: float = 1.5  # [s] time-to-collision below which a near miss is counted
     initial_speed: float = 6.0  # [m/s]
+    initial_heading_noise: float = 0.0  # [rad] the ego starts up to this far off its lane heading
     max_acceleration: float = 4.0  # [m/s²] the action maps [-1, 1] to ±this
     max_steering: float = 0.5  # [rad] the action maps [-1, 1] to ±this
     reward: RewardConfig = field(default_factory=RewardConfig)

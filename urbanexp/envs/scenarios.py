@@ -19,9 +19,12 @@ from urbanexp.platform.registry import Registry
 # name -> overrides of ScenarioConfig defaults (plain data); plugins register the same shape.
 SCENARIOS: Registry[Mapping[str, Any]] = Registry("scenario", "urbanexp.scenarios")
 SCENARIOS.register("town-grid", {})
+# A short, empty road whose ego starts slow and askew: driving straight on leaves the road, so an
+# agent must steer onto its route and speed up (the PPO learning check uses it).
 SCENARIOS.register("straight-road", {
-    "town": {"layout": "straight", "straight_length": 80.0},
-    "traffic_density": 0.0, "min_route_segments": 1, "min_route_turns": 0, "duration": 15.0,
+    "town": {"layout": "straight", "straight_length": 150.0},
+    "traffic_density": 0.0, "min_route_segments": 1, "min_route_turns": 0, "duration": 20.0,
+    "initial_speed": 3.0, "initial_heading_noise": 0.25,
 })
 
 GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0"}

@@ -71,6 +71,7 @@ class TownEnv(AbstractEnv):
         start = self.route.position_at(self.route.start_s)
         ahead = self.route.position_at(self.route.start_s + 1.0)
         heading = float(np.arctan2(*(ahead - start)[::-1]))
+        heading += float(self.np_random.uniform(-1.0, 1.0)) * sc.initial_heading_noise
         ego = EgoVehicle(self.road, start, heading=heading, speed=sc.initial_speed)
         self.road.vehicles.append(ego)
         self.controlled_vehicles = [ego]

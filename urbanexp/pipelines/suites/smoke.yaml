@@ -12,7 +12,7 @@ scenario:
 jobs:
   - name: train-ppo-gnn
     kind: train
-    agent: {name: ppo-gnn, params: {minibatch_size: 64, epochs: 2}}
+    agent: {name: ppo-gnn, params: {epochs: 2}}
     total_steps: 256
     rollout_steps: 64
   - name: eval-ppo-gnn

@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+
+from urbanexp.envs import ScenarioSpec, make_env
+from urbanexp.envs.config import VehicleModelConfig
+from urbanexp.envs.metrics import G, battery_energy, min_time_to_collision
+
+
+def run_constant(params, action=(0.0, 0.0), seed=4):
+    env = make_env(ScenarioSpec("straight-road", params))
+    env.reset(seed=seed)
+    while True:
+        _, _, terminated, truncated, info = env.step(np.array(action, dtype=np.float32))
+        if terminated or truncated:
+            return env.unwrapped, info
+
+
+def test_constant_speed_on_a_straight_gives_path_length_v_times_t():
+    env, info = run_constant({"initial_heading_noise": 0.0, "initial_speed": 8.0})
+    m = info["episode_metrics"]
+    assert info["termination"] == "success" and m["success"] == 1.0
+    assert m["path_length"] == pytest.approx(8.0 * m["completion_time"], rel=1e-6)
+    assert m["steps"] == pytest.approx(m["completion_time"] * 5)  # 5 Hz policy
+    assert m["mean_abs_jerk"] == pytest.approx(0.0, abs=1e-9)
+    assert m["peak_lateral_acceleration"] == pytest.approx(0.0, abs=1e-9)
+    assert m["collisions"] == 0 and m["off_road_time"] == 0 and m["wrong_way_time"] == 0
+    model = VehicleModelConfig()
+    resistive = model.mass * G * model.rolling_resistance + 0.5 * model.air_density * model.drag_coefficient \
+        * model.frontal_area * 8.0**2
+    expected_kj = resistive * m["path_length"] / model.drivetrain_efficiency / 1000
+    assert m["energy"] == pytest.approx(expected_kj, rel=1e-6)
+    assert m["route_completion"] == pytest.approx(1.0, abs=0.05)
+
+
+def test_speeding_is_timed():
+    _, info = run_constant({"initial_heading_noise": 0.0, "initial_speed": 16.0})  # limit 13.9 m/s
+    m = info["episode_metrics"]
+    assert m["speeding_time"] == pytest.approx(m["completion_time"])
+
+
+def test_braking_recovers_energy_at_the_regenerative_share():
+    model = VehicleModelConfig(rolling_resistance=0.0, drag_coefficient=0.0)
+    spent = battery_energy(model, 10.0, 10.0 - 0.2 * 2.0, -2.0, 0.2)
+    wheel = model.mass * -2.0 * np.mean([10.0, 9.6]) * 0.2
+    assert spent == pytest.approx(wheel * model.regenerative_share)
+
+
+def test_time_to_collision_of_a_closing_vehicle():
+    ttc = min_time_to_collision(np.zeros(2), np.array([10.0, 0.0]), np.array([[25.0, 0.0]]), np.array([[0.0, 0.0]]))
+    assert ttc == pytest.approx((25.0 - 5.0) / 10.0)
+    assert min_time_to_collision(np.zeros(2), np.zeros(2), np.array([[25.0, 0.0]]), np.array([[5.0, 0.0]])) == np.inf
+
+
+def test_leaving_the_road_ends_the_episode():
+    _, info = run_constant({"initial_heading_noise": 0.0}, action=(0.5, 1.0))
+    assert info["termination"] in ("off_road", "off_route")
+    assert info["episode_metrics"]["success"] == 0.0
+
+
+def test_same_seed_same_episode_and_other_seeds_differ():
+    def episode(seed):
+        env = make_env(ScenarioSpec("town-grid", {"duration": 12.0}))
+        env.reset(seed=seed)
+        rng = np.random.default_rng(0)
+        while True:
+            _, _, te, tr, info = env.step(rng.uniform(-0.2, 0.6, 2).astype(np.float32))
+            if te or tr:
+                return info["episode_metrics"], [v.position.tolist() for v in env.unwrapped.road.vehicles]
+    first, again, other = episode(11), episode(11), episode(12)
+    assert first == again
+    assert first != other
