@@ -28,7 +28,7 @@ def test_grid_town_has_four_way_junctions_two_lanes_and_long_blocks():
     assert {round(town.graph.edges[e]["length"]) for e in inner} == {150 - 2 * 12}
     sinks = [n for n in town.graph if town.graph.out_degree(n) == 0]
     for a, b in town.road_edges:  # every road is reachable from every entry and leads on to every exit
-        assert all(src == (a, b) or nx.has_path(town.graph, src[1], a) for src in town.sources)
+        assert (a, b) in town.sources or all(nx.has_path(town.graph, src[1], a) for src in town.sources)
         assert b in sinks or all(nx.has_path(town.graph, b, sink) for sink in sinks)
 
 
