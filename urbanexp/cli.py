@@ -48,7 +48,7 @@ class RichProgress:
 
 
 def _fail(error: UrbanexpError) -> typer.Exit:
-    console.print(f"error: {error}", markup=False, highlight=False)
+    typer.echo(f"error: {error}", err=True)
     return typer.Exit(error.exit_code)
 
 

@@ -1,0 +1,24 @@
+import networkx as nx
+import numpy as np
+
+from urbanexp.agents import AgentSpec, build_agent
+from urbanexp.agents.astar import astar_path
+from urbanexp.envs import ScenarioSpec, make_env
+from urbanexp.envs.town_builder import TownSpec, build_town
+from urbanexp.pipelines.rollout import RolloutLoop, run_episodes
+
+
+def test_astar_finds_the_shortest_path_length():
+    graph = build_town(TownSpec()).graph
+    path = astar_path(graph, "J00:W:in", "J11:E:out")
+    length = sum(graph.edges[e]["length"] for e in zip(path[:-1], path[1:]))
+    assert length == nx.shortest_path_length(graph, "J00:W:in", "J11:E:out", weight="length")
+
+
+def test_astar_drives_its_routes_without_traffic():
+    envs = [make_env(ScenarioSpec("town-grid", {"traffic_density": 0.0})) for _ in range(2)]
+    agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+    episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
+    assert [e.termination for e in episodes] == ["success"] * 4
+    assert all(e.metrics["collisions"] == 0 and e.metrics["off_road_time"] == 0 for e in episodes)
+    assert np.mean([e.metrics["completion_time"] for e in episodes]) > 0

@@ -1,0 +1,62 @@
+import pytest
+
+from urbanexp.pipelines.suite import load_suite, shipped_suites
+from urbanexp.platform.errors import ConfigError, UnknownNameError
+
+SUITE = """
+name: tiny
+scenario: {name: town-grid}
+jobs:
+  - {name: train, kind: train, agent: {name: ppo-gnn}, total_steps: 64, rollout_steps: 16}
+  - {name: eval, kind: evaluate, policy_from: train, episodes: 2}
+"""
+
+
+def write(tmp_path, text):
+    path = tmp_path / "suite.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("name", shipped_suites())
+def test_shipped_suites_load(name):
+    suite = load_suite(name)
+    assert suite.name == name and suite.jobs
+
+
+def test_job_ids_are_stable_and_the_eval_job_depends_on_its_train_job(tmp_path):
+    a, b = load_suite(write(tmp_path, SUITE)), load_suite(write(tmp_path, SUITE))
+    assert [j.job_id for j in a.jobs] == [j.job_id for j in b.jobs]
+    train, evaluate = a.jobs
+    assert evaluate.depends_on == train.job_id and evaluate.agent == train.agent
+    assert train.iterations == 2  # 64 steps / (16 steps x 2 workers x 1 env)
+    changed = load_suite(write(tmp_path, SUITE.replace("total_steps: 64", "total_steps: 128")))
+    assert changed.jobs[0].job_id != train.job_id and changed.jobs[1].job_id != evaluate.job_id
+
+
+def test_scenario_params_are_resolved_into_the_job(tmp_path):
+    suite = load_suite(write(tmp_path, SUITE.replace("{name: town-grid}", "{name: town-grid, params: {duration: 9}}")))
+    assert suite.jobs[0].scenario["params"]["duration"] == 9.0
+    assert suite.jobs[0].scenario["params"]["town"]["block_length"] == 150.0
+
+
+@pytest.mark.parametrize("text, error, match", [
+    (SUITE.replace("total_steps: 64", "total_steps: 0"), ConfigError, "total_steps must be a positive integer, got 0"),
+    (SUITE.replace("episodes: 2", "episodes: -3"), ConfigError, "episodes must be a positive integer, got -3"),
+    (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnm}"), UnknownNameError, "unknown agent 'ppo-gnm'"),
+    (SUITE.replace("{name: town-grid}", "{name: town-gird}"), UnknownNameError, "unknown scenario 'town-gird'"),
+    (SUITE.replace("name: tiny", "name: tiny\nworkerz: 3"), ConfigError, "unknown config key 'suite.workerz'"),
+    (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {lr: 1}}"), ConfigError, "unknown config key .*lr"),
+    (SUITE.replace("policy_from: train", "policy_from: nope"), ConfigError, "policy_from 'nope'"),
+    (SUITE + "  - {name: x, kind: train, agent: {name: astar}, total_steps: 5}\n", ConfigError, "does not learn"),
+    ("name: [unclosed", ConfigError, "not valid YAML at line 1"),
+])
+def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, match):
+    with pytest.raises(error, match=match) as err:
+        load_suite(write(tmp_path, text))
+    assert "\n" not in str(err.value)
+
+
+def test_unknown_suite_name_lists_the_shipped_ones():
+    with pytest.raises(UnknownNameError, match="known suites: quick, smoke"):
+        load_suite("quik")
