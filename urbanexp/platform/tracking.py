@@ -7,6 +7,7 @@ id, so a rerun of the same suite finds and skips the jobs that finished.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import tempfile
 import time
@@ -30,6 +31,7 @@ class Tracker:
     def __init__(self, tracking_uri: str | None = None, experiment: str = EXPERIMENT, flush_every: int = 500) -> None:
         from mlflow.tracking import MlflowClient  # imported here: the CLI's --help must not pay for MLflow
 
+        logging.getLogger("mlflow").setLevel(logging.WARNING)  # no INFO lines about creating database tables
         self.uri = resolve_tracking_uri(tracking_uri)
         self.client = MlflowClient(tracking_uri=self.uri)
         found = self.client.get_experiment_by_name(experiment)
@@ -41,7 +43,9 @@ class Tracker:
         else:
             self.experiment_id = found.experiment_id
         self.flush_every = flush_every
+        self.flush_seconds = 10.0  # so the MLflow UI shows a running job's curves while it trains
         self._metrics: dict[str, list] = {}
+        self._flushed_at: dict[str, float] = {}
 
     def start_run(self, name: str, tags: dict[str, str], parent_run_id: str | None = None) -> str:
         tags = dict(tags)
@@ -65,10 +69,11 @@ class Tracker:
         now = int(time.time() * 1000)
         buf = self._metrics.setdefault(run_id, [])
         buf.extend(Metric(k, float(v), now, int(step)) for k, v in metrics.items())
-        if len(buf) >= self.flush_every:
+        if len(buf) >= self.flush_every or time.monotonic() - self._flushed_at.get(run_id, 0.0) > self.flush_seconds:
             self.flush(run_id)
 
     def flush(self, run_id: str) -> None:
+        self._flushed_at[run_id] = time.monotonic()
         buf = self._metrics.pop(run_id, [])
         for i in range(0, len(buf), 1000):
             self.client.log_batch(run_id, metrics=buf[i:i + 1000])
