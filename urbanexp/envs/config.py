@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 from urbanexp.envs.town_builder import TownSpec
 from urbanexp.platform.config import require
@@ -81,6 +82,7 @@ class ScenarioConfig:
     """Everything that defines an urban scenario apart from its seed."""
 
     town: TownSpec = field(default_factory=TownSpec)
+    simulation_core: Literal["fast", "stock"] = "fast"  # "stock": highway-env's own code paths, for checks
     traffic_density: float = 2.0  # background vehicles per km of lane
     duration: float = 80.0  # [s] time limit of an episode
     policy_frequency: int = 5  # [Hz]

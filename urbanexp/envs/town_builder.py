@@ -19,6 +19,8 @@ import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
 from highway_env.road.road import RoadNetwork
 
+from urbanexp.envs.lane_index import IndexedRoadNetwork
+
 from urbanexp.platform.config import require
 
 # Sides of a junction, as unit vectors pointing from the junction centre outwards.
@@ -89,7 +91,7 @@ def _lateral(u: np.ndarray) -> np.ndarray:
 class _Builder:
     def __init__(self, spec: TownSpec) -> None:
         self.spec = spec
-        self.net = RoadNetwork()
+        self.net = IndexedRoadNetwork()
         self.graph = nx.DiGraph()
         self.curbs: list[tuple[float, float, float, float]] = []
         self.road_edges: list[tuple[str, str]] = []

@@ -15,13 +15,16 @@ from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import ObservationType
+from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.config import ScenarioConfig
+from urbanexp.envs.lane_index import as_stock
 from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
 from urbanexp.envs.route import Route, reroute, sample_route
 from urbanexp.envs.scene import Scene
 from urbanexp.envs.town_builder import Town, build_town
-from urbanexp.envs.traffic import EgoVehicle, TownRoad, TrafficManager
+from urbanexp.envs.fast_road import TownRoad
+from urbanexp.envs.traffic import EgoVehicle, TrafficManager
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -65,7 +68,10 @@ class TownEnv(AbstractEnv):
 
     def _reset(self) -> None:
         sc = self.scenario
-        self.road = TownRoad(network=self.town.network, np_random=self.np_random)
+        if sc.simulation_core == "fast":
+            self.road = TownRoad(network=self.town.network, np_random=self.np_random)
+        else:
+            self.road = RegulatedRoad(network=as_stock(self.town.network), np_random=self.np_random)
         self.route: Route = sample_route(self.town, self.np_random, sc.min_route_segments, sc.min_route_turns,
                                          self.scenario.town.lanes_per_direction)
         start = self.route.position_at(self.route.start_s)

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from highway_env.road.regulation import RegulatedRoad
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
+from urbanexp.envs.fast_road import TownRoad
 from urbanexp.envs.town_builder import Town
 
 
@@ -23,22 +23,6 @@ class EgoVehicle(Vehicle):
 
     MIN_SPEED = 0.0  # [m/s]
     MAX_SPEED = 20.0  # [m/s]
-
-
-class TownRoad(RegulatedRoad):
-    """highway-env's regulated road with junction priorities from lane ``priority``.
-
-    A distance pre-filter skips pairs that cannot meet within the 3 s prediction horizon, which
-    leaves the stock result unchanged.
-    """
-
-    HORIZON = 3.0  # [s] the stock is_conflict_possible horizon
-
-    def is_conflict_possible(self, v1, v2, horizon: int = 3, step: float = 0.25) -> bool:  # noqa: D102
-        reach = (abs(v1.speed) + abs(v2.speed)) * self.HORIZON + 2 * max(v1.LENGTH, v2.LENGTH)
-        if np.sum((v1.position - v2.position) ** 2) > reach * reach:
-            return False
-        return RegulatedRoad.is_conflict_possible(v1, v2, horizon, step)
 
 
 class TrafficManager:

@@ -1,0 +1,114 @@
+"""Side-by-side runs of highway-env's stock road layer and urbanexp's fast one, compared step by step.
+
+Both runs start from the same seed on the same road network and get the same actions; after every
+policy step every vehicle's position, heading and speed are compared, and so are the sets of
+yielding and crashed vehicles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+from highway_env.envs.intersection_env import ContinuousIntersectionEnv
+from highway_env.envs.roundabout_env import RoundaboutEnv
+from highway_env.road.regulation import RegulatedRoad
+
+from urbanexp.envs.fast_road import FastRoad, TownRoad
+from urbanexp.envs.lane_index import IndexedRoadNetwork
+
+
+def indexed(network) -> IndexedRoadNetwork:
+    fast = IndexedRoadNetwork()
+    fast.graph = network.graph
+    return fast
+
+
+def on_fast_layer(road):
+    """The same road (network, vehicles, RNG) rebuilt on the fast layer."""
+    cls = TownRoad if isinstance(road, RegulatedRoad) else FastRoad
+    return cls(indexed(road.network), road.vehicles, road.objects, road.np_random, road.record_history,
+               road.neighbour_vehicles_connected_lanes)
+
+
+class FastIntersectionEnv(ContinuousIntersectionEnv):
+    """Stock ``intersection-v1`` on the fast road layer."""
+
+    def _make_road(self) -> None:
+        super()._make_road()
+        self.road = on_fast_layer(self.road)
+
+
+class FastRoundaboutEnv(RoundaboutEnv):
+    """Stock ``roundabout-v0`` on the fast road layer."""
+
+    def _make_road(self) -> None:
+        super()._make_road()
+        self.road = on_fast_layer(self.road)
+
+
+@dataclass
+class EquivalenceReport:
+    steps: int = 0
+    vehicles_compared: int = 0
+    max_position_error: float = 0.0  # [m]
+    max_heading_error: float = 0.0  # [rad]
+    max_speed_error: float = 0.0  # [m/s]
+    count_mismatches: int = 0  # steps with different vehicle counts
+    yield_mismatches: int = 0  # steps with different sets of yielding vehicles
+    collision_mismatches: int = 0  # steps with different sets of crashed vehicles
+    yield_events: int = 0  # vehicle-steps spent yielding (stock run)
+    collision_events: int = 0  # vehicle-steps crashed (stock run)
+
+    def ok(self, tolerance: float = 1e-6) -> bool:
+        return (self.count_mismatches == self.yield_mismatches == self.collision_mismatches == 0
+                and max(self.max_position_error, self.max_heading_error, self.max_speed_error) <= tolerance)
+
+
+def _state(road) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    vs = road.vehicles
+    x = np.array([[*v.position, v.heading, v.speed] for v in vs]).reshape(-1, 4)
+    yielding = np.array([bool(getattr(v, "is_yielding", False)) for v in vs])
+    crashed = np.array([bool(v.crashed) for v in vs])
+    return x, yielding, crashed
+
+
+def compare(make_stock: Callable[[], gym.Env], make_fast: Callable[[], gym.Env], seed: int, steps: int) -> EquivalenceReport:
+    """Run both envs for ``steps`` policy steps (resetting both, with the next seed, when an episode ends)."""
+    stock, fast = make_stock().unwrapped, make_fast().unwrapped
+    rng = np.random.default_rng(seed)
+    report = EquivalenceReport()
+    episode = 0
+    stock.reset(seed=seed)
+    fast.reset(seed=seed)
+    space = stock.action_space
+    for _ in range(steps):
+        if isinstance(space, gym.spaces.Discrete):
+            action = int(rng.integers(space.n))
+        else:
+            action = rng.uniform(space.low, space.high).astype(space.dtype)
+        _, _, te1, tr1, _ = stock.step(action)
+        _, _, te2, tr2, _ = fast.step(action)
+        report.steps += 1
+        (x1, y1, c1), (x2, y2, c2) = _state(stock.road), _state(fast.road)
+        if len(x1) != len(x2) or (te1 or tr1) != (te2 or tr2):
+            report.count_mismatches += 1
+            break
+        if len(x1):
+            err = np.abs(x1 - x2)
+            err[:, 2] = np.abs(np.angle(np.exp(1j * (x1[:, 2] - x2[:, 2]))))
+            report.max_position_error = max(report.max_position_error, float(err[:, :2].max()))
+            report.max_heading_error = max(report.max_heading_error, float(err[:, 2].max()))
+            report.max_speed_error = max(report.max_speed_error, float(err[:, 3].max()))
+        report.vehicles_compared += len(x1)
+        report.yield_mismatches += int(not np.array_equal(y1, y2))
+        report.collision_mismatches += int(not np.array_equal(c1, c2))
+        report.yield_events += int(y1.sum())
+        report.collision_events += int(c1.sum())
+        if te1 or tr1:
+            episode += 1
+            stock.reset(seed=seed + episode)
+            fast.reset(seed=seed + episode)
+    return report
