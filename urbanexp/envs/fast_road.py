@@ -4,8 +4,8 @@
   before ``handle_collisions``, which only far pairs skip, and for them it has no effect.
 - Regulation: each vehicle's 3 s trajectory is predicted once per regulation step, not once per
   pair; for the ego (a plain kinematic vehicle) by integrating the bicycle model directly instead of
-  stepping a deepcopy of it, which copied the whole road each time. Pairs too far apart to meet
-  within the horizon are skipped before any prediction.
+  stepping a deepcopy of it, which copied the whole road each time. Pairs whose predicted paths
+  stay farther apart than the stock threshold (boxes around each path) are skipped at once.
 - Lane lookups go through ``IndexedRoadNetwork`` (exact, see lane_index.py).
 """
 
@@ -90,22 +90,19 @@ class TownRoad(RegulatedRoad, FastRoad):
     """
 
     def enforce_road_rules(self) -> None:
-        # Predictions depend on position, speed, steering and route, which regulation never changes.
-        self._predictions: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # Predictions depend on position, speed, steering and route, which regulation never changes:
+        # compute each once, with the box around each predicted path for the pairwise pre-filter.
+        self._predictions = {id(v): predict_trajectory(v) for v in self.vehicles}
+        self._boxes = {key: (p.min(axis=0), p.max(axis=0)) for key, (p, _) in self._predictions.items()}
         super().enforce_road_rules()
 
-    def _trajectory(self, v: Vehicle) -> tuple[np.ndarray, np.ndarray]:
-        cached = self._predictions.get(id(v))
-        if cached is None:
-            cached = self._predictions[id(v)] = predict_trajectory(v)
-        return cached
-
     def is_conflict_possible(self, v1, v2, horizon: int = HORIZON, step: float = STEP) -> bool:  # noqa: D102
-        reach = (abs(v1.speed) + abs(v2.speed)) * horizon + 2 * max(v1.LENGTH, v2.LENGTH) + 10.0
-        if np.sum((v1.position - v2.position) ** 2) > reach * reach:
+        (lo1, hi1), (lo2, hi2) = self._boxes[id(v1)], self._boxes[id(v2)]
+        gap = np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)
+        if gap @ gap > v1.LENGTH * v1.LENGTH:  # no two predicted positions come within the stock v1.LENGTH
             return False
-        p1, h1 = self._trajectory(v1)
-        p2, h2 = self._trajectory(v2)
+        p1, h1 = self._predictions[id(v1)]
+        p2, h2 = self._predictions[id(v2)]
         close = np.linalg.norm(p2 - p1, axis=1) <= v1.LENGTH
         for k in np.flatnonzero(close):
             if utils.rotated_rectangles_intersect((p1[k], 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, h1[k]),

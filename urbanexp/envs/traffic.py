@@ -25,14 +25,18 @@ class EgoVehicle(Vehicle):
     MAX_SPEED = 20.0  # [m/s]
 
 
+def lane_kilometres(town: Town) -> float:
+    """Total lane length of the town's roads (junction boxes excluded) [km]: what densities are per."""
+    return sum(town.graph.edges[e]["length"] * town.graph.edges[e]["lanes"] for e in town.road_edges) / 1000.0
+
+
 class TrafficManager:
     """Spawns vehicles at a density of vehicles per km of lane and replaces those that leave the town."""
 
     def __init__(self, town: Town, density: float, rng: np.random.Generator) -> None:
         self.town = town
         self.rng = rng
-        lane_km = sum(town.graph.edges[e]["length"] * town.graph.edges[e]["lanes"] for e in town.road_edges) / 1000.0
-        self.target = int(round(density * lane_km))
+        self.target = int(round(density * lane_kilometres(town)))
         self.sinks = [n for n in town.graph.nodes if town.graph.out_degree(n) == 0]
 
     def populate(self, road: TownRoad, ego: Vehicle) -> None:

@@ -1,0 +1,46 @@
+"""The fast road layer against highway-env's stock one: same seeds, same actions, same traffic."""
+
+import numpy as np
+import pytest
+from highway_env.envs.intersection_env import ContinuousIntersectionEnv
+from highway_env.envs.roundabout_env import RoundaboutEnv
+
+from urbanexp.envs import ScenarioSpec
+from urbanexp.envs.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare, indexed
+from urbanexp.envs.lane_index import as_stock
+from urbanexp.envs.town_builder import TownSpec, build_town
+from urbanexp.envs.town_env import TownEnv
+
+
+def town(core):
+    return lambda: TownEnv(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": 3.0}).resolve())
+
+
+def test_town_grid_traffic_is_identical_on_both_cores():
+    report = compare(town("stock"), town("fast"), seed=0, steps=60)
+    assert report.ok(1e-6), report
+    assert report.steps == 60 and report.yield_events > 0  # regulation was exercised, not just skipped
+
+
+@pytest.mark.parametrize("stock, fast", [(ContinuousIntersectionEnv, FastIntersectionEnv),
+                                         (RoundaboutEnv, FastRoundaboutEnv)])
+def test_stock_highway_env_networks_are_identical_on_both_cores(stock, fast):
+    report = compare(stock, fast, seed=1, steps=12)
+    assert report.ok(1e-6), report
+    assert report.vehicles_compared > 0
+
+
+@pytest.mark.parametrize("network", ["town-grid", "roundabout"])
+def test_indexed_lane_lookup_returns_the_full_scan_answer(network):
+    if network == "town-grid":
+        net = build_town(TownSpec()).network
+    else:
+        env = RoundaboutEnv()
+        net = indexed(env.road.network)  # has SineLane entries, whose chords are not their extent
+    stock = as_stock(net)
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-120, 260, (1500, 2))
+    headings = rng.uniform(-np.pi, np.pi, 1500)
+    for p, h in zip(points, headings):
+        assert net.get_closest_lane_index(p) == stock.get_closest_lane_index(p)
+        assert net.get_closest_lane_index(p, h) == stock.get_closest_lane_index(p, h)
