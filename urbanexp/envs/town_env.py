@@ -98,7 +98,7 @@ class TownEnv(AbstractEnv):
 
     def _reset_info(self, info: dict) -> dict:
         info = {k: v for k, v in info.items() if k != "action"}
-        # The documented planning API: the road graph (nodes with "pos", edges with "length", "kind", "lanes").
+        # The documented planning API (docs/architecture.md): the road graph, the goal, the action scale.
         info["road_graph"] = self.town.graph
         info["goal"] = self.route.goal.copy()
         info["action_scale"] = {"acceleration": self.scenario.max_acceleration, "steering": self.scenario.max_steering}
@@ -123,14 +123,7 @@ class TownEnv(AbstractEnv):
         dt = self.dt
         self._acc = (ego.speed - v0) / dt
         self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
-        lane_index = self.road.network.get_closest_lane_index(ego.position)
-        lane = self.road.network.get_lane(lane_index)
-        long, lat = lane.local_coordinates(ego.position)
-        in_junction = self._in_junction(ego.position)
-        off_road = not (lane.on_lane(ego.position, long, lat) or in_junction)
-        heading_error = abs(np.angle(np.exp(1j * (ego.heading - lane.heading_at(long)))))
-        wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
-        limit = lane.speed_limit or self.scenario.town.speed_limit
+        off_road, wrong_way, limit = self._road_status(ego)
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
@@ -161,6 +154,20 @@ class TownEnv(AbstractEnv):
                                        "reroutes": float(self.reroutes)}
             info["termination"] = reason
         return {}, float(reward), terminated, truncated, info
+
+    def _road_status(self, ego) -> tuple[bool, bool, float]:
+        """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.
+
+        The nearest lane by position alone (not highway-env's heading-weighted one, which would pick a
+        lane in the ego's direction and hide wrong-way driving); junction boxes count as road.
+        """
+        lane = self.road.network.get_lane(self.road.network.get_closest_lane_index(ego.position))
+        long, lat = lane.local_coordinates(ego.position)
+        in_junction = self._in_junction(ego.position)
+        off_road = not (lane.on_lane(ego.position, long, lat) or in_junction)
+        heading_error = abs(np.angle(np.exp(1j * (ego.heading - lane.heading_at(long)))))
+        wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
+        return off_road, bool(wrong_way), float(lane.speed_limit or self.scenario.town.speed_limit)
 
     def _reward_terms(self, *, arrived: bool, failed: bool, near_miss: bool, d_steering: float, speed_ratio: float,
                       wrong_way: bool, progress_delta: float) -> dict[str, float]:

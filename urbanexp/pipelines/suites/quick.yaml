@@ -1,6 +1,6 @@
 # The default suite: the smoke suite's shape with budgets sized to finish in under 20 minutes on 2 cores.
 name: quick
-description: PPO CNN+GNN trained briefly on town-grid, then ppo-gnn and astar on 20 seeded episodes each.
+description: PPO CNN+GNN trained briefly on town-grid, then ppo-gnn and astar on 40 seeded episodes each.
 seed: 0
 workers: 2
 envs_per_worker: 2
@@ -13,13 +13,13 @@ jobs:
   - name: train-ppo-gnn
     kind: train
     agent: {name: ppo-gnn}
-    total_steps: 20480
+    total_steps: 40960
     rollout_steps: 128
   - name: eval-ppo-gnn
     kind: evaluate
     policy_from: train-ppo-gnn
-    episodes: 20
+    episodes: 40
   - name: eval-astar
     kind: evaluate
     agent: {name: astar}
-    episodes: 20
+    episodes: 40
