@@ -69,6 +69,62 @@ class GraphConfig:
     edge_radius: float = 25.0  # [m] nodes closer than this are joined by an edge
 
 
+SEVERITY_LEVELS = 8  # severities and noise levels run 0-7
+
+
+@dataclass(frozen=True)
+class WeatherConfig:
+    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/weather.py and docs/sensors.md."""
+
+    kind: Literal["sunny", "rain", "fog", "night"] = "sunny"
+    severity: int = 0
+
+    def validate(self, where: str) -> None:
+        require(0 <= self.severity < SEVERITY_LEVELS, where, f"severity must be 0-7, got {self.severity}")
+
+
+@dataclass(frozen=True)
+class ModalityNoise:
+    """Per-modality values for lidar, camera and telemetry."""
+
+    lidar: float = 0.0
+    camera: float = 0.0
+    telemetry: float = 0.0
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """Sensor noise of the paper's Eq. 11 (o + ε, ε ~ N(0, σ²)), dropout and failures, per modality.
+
+    ``level`` 0-7 scales each modality's σ (docs/sensors.md lists σ per level); ``dropout`` is the
+    chance a modality is blank in a given step; ``failure_rate`` is the chance per second that a
+    modality fails and stays blank for ``failure_duration`` seconds.
+    """
+
+    level: ModalityNoise = field(default_factory=ModalityNoise)
+    dropout: ModalityNoise = field(default_factory=ModalityNoise)
+    failure_rate: ModalityNoise = field(default_factory=ModalityNoise)  # [1/s]
+    failure_duration: float = 2.0  # [s]
+
+    def validate(self, where: str) -> None:
+        for name in ("lidar", "camera", "telemetry"):
+            level = getattr(self.level, name)
+            require(level == int(level) and 0 <= level < SEVERITY_LEVELS, where,
+                    f"level.{name} must be an integer 0-7, got {level}")
+            require(0 <= getattr(self.dropout, name) <= 1, where, f"dropout.{name} must be in [0, 1]")
+            require(getattr(self.failure_rate, name) >= 0, where, f"failure_rate.{name} must be >= 0")
+        require(self.failure_duration > 0, where, "failure_duration must be positive")
+
+    @property
+    def max_level(self) -> int:
+        return int(max(self.level.lidar, self.level.camera, self.level.telemetry))
+
+    @property
+    def active(self) -> bool:
+        return any(getattr(part, m) > 0 for part in (self.level, self.dropout, self.failure_rate)
+                   for m in ("lidar", "camera", "telemetry"))
+
+
 @dataclass(frozen=True)
 class SensorConfig:
     lidar: LidarConfig = field(default_factory=LidarConfig)
@@ -96,6 +152,8 @@ class ScenarioConfig:
     initial_heading_noise: float = 0.0  # [rad] the ego starts up to this far off its lane heading
     max_acceleration: float = 4.0  # [m/s²] the action maps [-1, 1] to ±this
     max_steering: float = 0.5  # [rad] the action maps [-1, 1] to ±this
+    weather: WeatherConfig = field(default_factory=WeatherConfig)
+    noise: NoiseConfig = field(default_factory=NoiseConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     vehicle: VehicleModelConfig = field(default_factory=VehicleModelConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)

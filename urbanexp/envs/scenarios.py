@@ -11,6 +11,7 @@ import gymnasium as gym
 
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.sensors import CameraObservation, GraphObservation, LidarObservation, TelemetryObservation
+from urbanexp.envs.sensors.noise import NoisyObservation
 from urbanexp.envs.town_env import TownEnv
 from urbanexp.platform.config import from_dict, to_dict
 from urbanexp.platform.errors import ConfigError
@@ -67,10 +68,13 @@ def make_env(spec: ScenarioSpec | str = "town-grid", render_mode: str | None = N
 
 def wrap_sensors(env: TownEnv, config: ScenarioConfig) -> gym.Env:
     s = config.sensors
-    env = LidarObservation(env, s.lidar)
-    env = CameraObservation(env, s.camera)
+    env = LidarObservation(env, s.lidar, config.weather)
+    env = CameraObservation(env, s.camera, config.weather)
     env = TelemetryObservation(env, s.graph.waypoints, s.waypoint_spacing)
-    return GraphObservation(env, s.graph, s.waypoint_spacing)
+    env = GraphObservation(env, s.graph, s.waypoint_spacing)
+    if config.noise.active:
+        env = NoisyObservation(env, config.noise, 1.0 / config.policy_frequency)
+    return env
 
 
 def _make_from_gym(scenario: str = "town-grid", params: dict | None = None, render_mode: str | None = None) -> gym.Env:

@@ -25,6 +25,7 @@ from urbanexp.envs.scene import Scene
 from urbanexp.envs.town_builder import Town, build_town
 from urbanexp.envs.fast_road import TownRoad
 from urbanexp.envs.traffic import EgoVehicle, TrafficManager
+from urbanexp.envs.weather import friction
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -81,7 +82,8 @@ class TownEnv(AbstractEnv):
         ego = EgoVehicle(self.road, start, heading=heading, speed=sc.initial_speed)
         self.road.vehicles.append(ego)
         self.controlled_vehicles = [ego]
-        self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random)
+        self.friction = friction(sc.weather)
+        self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random, self.friction)
         self.traffic.populate(self.road, ego)
         self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
         self.progress = self.route.start_s
@@ -108,7 +110,9 @@ class TownEnv(AbstractEnv):
         ego = self.vehicle
         pos0, v0, h0 = ego.position.copy(), float(ego.speed), float(ego.heading)
         self.time += self.dt
-        self._simulate(np.asarray(action, dtype=np.float64))
+        action = np.array(action, dtype=np.float64)
+        action[0] = np.clip(action[0], -self.friction, self.friction)  # rain: less grip to brake and accelerate
+        self._simulate(action)
         self.traffic.step(self.road, ego)
         self._scene = None
 

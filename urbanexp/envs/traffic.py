@@ -33,9 +33,10 @@ def lane_kilometres(town: Town) -> float:
 class TrafficManager:
     """Spawns vehicles at a density of vehicles per km of lane and replaces those that leave the town."""
 
-    def __init__(self, town: Town, density: float, rng: np.random.Generator) -> None:
+    def __init__(self, town: Town, density: float, rng: np.random.Generator, friction: float = 1.0) -> None:
         self.town = town
         self.rng = rng
+        self.friction = friction  # scales every vehicle's acceleration and braking limits (rain)
         self.target = int(round(density * lane_kilometres(town)))
         self.sinks = [n for n in town.graph.nodes if town.graph.out_degree(n) == 0]
 
@@ -73,4 +74,8 @@ class TrafficManager:
         vehicle.target_speed = float(self.rng.uniform(0.8, 1.0) * lane.speed_limit)
         vehicle.plan_route_to(self.sinks[self.rng.integers(len(self.sinks))])
         vehicle.randomize_behavior()
+        if self.friction < 1.0:
+            vehicle.ACC_MAX = vehicle.ACC_MAX * self.friction
+            vehicle.COMFORT_ACC_MAX = vehicle.COMFORT_ACC_MAX * self.friction
+            vehicle.COMFORT_ACC_MIN = vehicle.COMFORT_ACC_MIN * self.friction
         road.vehicles.append(vehicle)

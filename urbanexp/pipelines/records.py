@@ -18,8 +18,10 @@ def episodes_frame(episodes: list[FinishedEpisode], context: dict, scenario: dic
                    seed_index: dict[int, int]) -> pd.DataFrame:
     """One row per episode with every EPISODE_COLUMNS column, typed as the schema says."""
     params = scenario["params"]
-    base = {**context, "scenario": scenario["name"], "town": town_label(params["town"]), "weather": "sunny",
-            "severity": 0, "noise_level": 0, "traffic_density": float(params["traffic_density"]),
+    noise_level = max(int(v) for v in params["noise"]["level"].values())
+    base = {**context, "scenario": scenario["name"], "town": town_label(params["town"]),
+            "weather": params["weather"]["kind"], "severity": int(params["weather"]["severity"]),
+            "noise_level": noise_level, "traffic_density": float(params["traffic_density"]),
             "obstacle_density": 0.0}
     rows = [{**base, "seed": e.seed, "episode_index": seed_index[e.seed], "termination": e.termination,
              "episode_return": e.episode_return, **{m: float(e.metrics[m]) for m in METRIC_UNITS}} for e in episodes]

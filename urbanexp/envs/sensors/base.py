@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import zlib
+
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 from urbanexp.envs.scene import Scene
@@ -19,6 +22,13 @@ class AddObservationKey(gym.ObservationWrapper, gym.utils.RecordConstructorArgs)
         if not isinstance(env.observation_space, spaces.Dict):
             raise TypeError(f"{type(self).__name__} needs a Dict observation space, got {env.observation_space}")
         self.observation_space = spaces.Dict({**env.observation_space.spaces, self.key: space})
+        self.rng = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        # A stream of its own per sensor, from the episode seed: sensor noise never shifts the traffic's RNG.
+        if seed is not None:
+            self.rng = np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(self.key.encode())]))
+        return super().reset(seed=seed, options=options)
 
     def observation(self, observation: dict) -> dict:
         return {**observation, self.key: self.measure(self.env.unwrapped.scene())}

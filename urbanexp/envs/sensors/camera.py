@@ -12,11 +12,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from urbanexp.envs.config import CameraConfig
+from urbanexp.envs.config import CameraConfig, WeatherConfig
 from urbanexp.envs.route import Route
 from urbanexp.envs.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
 from urbanexp.envs.town_builder import Town, TownSpec, build_town
+from urbanexp.envs.weather import apply_camera_weather
 
 WORLD_RESOLUTION = 0.5  # [m] per cell of the static world raster
 OFF_ROAD, ROAD, MARKING = 0, 1, 2
@@ -145,9 +146,11 @@ class CameraObservation(AddObservationKey):
 
     key = "camera"
 
-    def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig()) -> None:
-        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config)
+    def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig(), weather: WeatherConfig = WeatherConfig()) -> None:
+        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config,
+                         weather=weather)
         self.config = config
+        self.weather = weather
         self._grid = pixel_grid(config)
         self._route: Route | None = None
         self._route_mask: np.ndarray | None = None
@@ -156,7 +159,8 @@ class CameraObservation(AddObservationKey):
         raster = world_raster(scene.town.spec)
         if self._route is not scene.route:
             self._route, self._route_mask = scene.route, route_mask(raster, scene.route)
-        return camera_frame(scene, self.config, raster, self._route_mask, self._grid)
+        return apply_camera_weather(camera_frame(scene, self.config, raster, self._route_mask, self._grid),
+                                    self._grid, self.weather)
 
 
 def town_picture(town: Town) -> np.ndarray:
