@@ -12,14 +12,21 @@ from urbanexp.envs.town_builder import TownSpec, build_town
 from urbanexp.envs.town_env import TownEnv
 
 
-def town(core):
-    return lambda: TownEnv(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": 3.0}).resolve())
+def town(core, **params):
+    return lambda: TownEnv(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": 3.0,
+                                                      **params}).resolve())
 
 
 def test_town_grid_traffic_is_identical_on_both_cores():
     report = compare(town("stock"), town("fast"), seed=0, steps=60)
     assert report.ok(1e-6), report
     assert report.steps == 60 and report.yield_events > 0  # regulation was exercised, not just skipped
+
+
+def test_obstacles_and_hazards_are_identical_on_both_cores():
+    extra = {"obstacle_density": 2.0, "hazard": "cut_in"}
+    report = compare(town("stock", **extra), town("fast", **extra), seed=0, steps=40)
+    assert report.ok(1e-6), report
 
 
 @pytest.mark.parametrize("stock, fast", [(ContinuousIntersectionEnv, FastIntersectionEnv),

@@ -140,6 +140,9 @@ class ScenarioConfig:
     town: TownSpec = field(default_factory=TownSpec)
     simulation_core: Literal["fast", "stock"] = "fast"  # "stock": highway-env's own code paths, for checks
     traffic_density: float = 2.0  # background vehicles per km of lane
+    obstacle_density: float = 0.0  # static obstacles (parked cars, road works) per km of lane
+    hazard: Literal["none", "lead_brake", "cut_in"] = "none"  # a scripted emergency ahead of the ego
+    hazard_time: float = 3.0  # [s] into the episode when the hazard strikes
     duration: float = 80.0  # [s] time limit of an episode
     policy_frequency: int = 5  # [Hz]
     simulation_frequency: int = 15  # [Hz]
@@ -160,6 +163,7 @@ class ScenarioConfig:
 
     def validate(self, where: str) -> None:
         require(self.traffic_density >= 0, where, f"traffic_density must be >= 0, got {self.traffic_density}")
+        require(self.obstacle_density >= 0, where, f"obstacle_density must be >= 0, got {self.obstacle_density}")
         require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
         require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
                 "simulation_frequency must be a positive multiple of policy_frequency")

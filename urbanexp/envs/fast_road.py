@@ -34,6 +34,17 @@ def _close_pairs(road: Road, dt: float) -> np.ndarray:
     return np.triu(dist <= reach, 1)
 
 
+def _close_to_objects(road: Road, dt: float) -> np.ndarray:
+    """Mask (vehicle, object) of pairs that pass the stock spherical collision pre-check."""
+    vs, objs = road.vehicles, road.objects
+    pv = np.array([v.position for v in vs]).reshape(-1, 2)
+    po = np.array([o.position for o in objs]).reshape(-1, 2)
+    dist = np.linalg.norm(pv[:, None, :] - po[None, :, :], axis=-1)
+    reach = (np.array([v.diagonal for v in vs])[:, None] + np.array([o.diagonal for o in objs])[None, :]) / 2 \
+        + np.array([v.speed for v in vs])[:, None] * dt
+    return dist <= reach
+
+
 class FastRoad(Road):
     """Road.step with a vectorized collision broad phase; same order of handle_collisions calls."""
 
@@ -44,9 +55,10 @@ class FastRoad(Road):
             close = _close_pairs(self, dt)
             for i, j in zip(*np.nonzero(close)):  # row-major: the stock (i, j) order
                 self.vehicles[i].handle_collisions(self.vehicles[j], dt)
-        for vehicle in self.vehicles:
-            for other in self.objects:
-                vehicle.handle_collisions(other, dt)
+        if self.objects:
+            close = _close_to_objects(self, dt)
+            for i, j in zip(*np.nonzero(close)):  # row-major: the stock (vehicle, object) order
+                self.vehicles[i].handle_collisions(self.objects[j], dt)
 
 
 def predict_trajectory(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:

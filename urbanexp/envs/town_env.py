@@ -19,6 +19,7 @@ from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.lane_index import as_stock
+from urbanexp.envs.obstacles import place_obstacles, spawn_hazard
 from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
 from urbanexp.envs.route import Route, reroute, sample_route
 from urbanexp.envs.scene import Scene
@@ -82,6 +83,9 @@ class TownEnv(AbstractEnv):
         ego = EgoVehicle(self.road, start, heading=heading, speed=sc.initial_speed)
         self.road.vehicles.append(ego)
         self.controlled_vehicles = [ego]
+        place_obstacles(self.town, self.road, sc.obstacle_density, self.np_random, keep_clear=start)
+        if sc.hazard != "none":
+            spawn_hazard(sc.hazard, sc.hazard_time, self.road, self.town, self.route, ego)
         self.friction = friction(sc.weather)
         self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random, self.friction)
         self.traffic.populate(self.road, ego)

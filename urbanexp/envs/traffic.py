@@ -67,7 +67,7 @@ class TrafficManager:
         position = lane.position(longitudinal, 0.0)
         if np.linalg.norm(position - ego.position) < 30.0:
             return
-        if any(np.linalg.norm(position - v.position) < 12.0 for v in road.vehicles):
+        if any(np.linalg.norm(position - v.position) < 12.0 for v in (*road.vehicles, *road.objects)):
             return
         speed = float(self.rng.uniform(0.6, 0.9) * lane.speed_limit)
         vehicle = TrafficVehicle.make_on_lane(road, lane_index, longitudinal=longitudinal, speed=speed)

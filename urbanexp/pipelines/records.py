@@ -22,7 +22,7 @@ def episodes_frame(episodes: list[FinishedEpisode], context: dict, scenario: dic
     base = {**context, "scenario": scenario["name"], "town": town_label(params["town"]),
             "weather": params["weather"]["kind"], "severity": int(params["weather"]["severity"]),
             "noise_level": noise_level, "traffic_density": float(params["traffic_density"]),
-            "obstacle_density": 0.0}
+            "obstacle_density": float(params["obstacle_density"]), "hazard": params["hazard"]}
     rows = [{**base, "seed": e.seed, "episode_index": seed_index[e.seed], "termination": e.termination,
              "episode_return": e.episode_return, **{m: float(e.metrics[m]) for m in METRIC_UNITS}} for e in episodes]
     frame = pd.DataFrame(rows, columns=EPISODE_COLUMNS)
