@@ -120,6 +120,55 @@ def agents_command() -> None:
         typer.echo(f"{name}: {(cls.__module__.split('.')[-1])}{' (trainable)' if cls.trainable else ''}")
 
 
+scenarios_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
+                            help="List, inspect and draw the registered scenarios.")
+app.add_typer(scenarios_app, name="scenarios")
+
+
+@scenarios_app.command("list")
+def scenarios_list() -> None:
+    """Every registered scenario: name, family and main parameters."""
+    from rich.table import Table
+
+    from urbanexp.pipelines.scenario_views import scenario_rows
+
+    table = Table("name", "family", "parameters")
+    for row in scenario_rows():
+        table.add_row(row["name"], row["family"], row["parameters"])
+    Console().print(table)
+
+
+@scenarios_app.command("show")
+def scenarios_show(name: Annotated[str, typer.Argument(help="A registered scenario name.")]) -> None:
+    """The scenario's full resolved config, as YAML (every key can be overridden in a suite's params)."""
+    import yaml
+
+    from urbanexp.pipelines.scenario_views import scenario_config
+
+    try:
+        typer.echo(yaml.safe_dump(scenario_config(name), sort_keys=False))
+    except UrbanexpError as error:
+        raise _fail(error) from None
+
+
+@scenarios_app.command("render")
+def scenarios_render(
+    name: Annotated[str, typer.Argument(help="A registered scenario name.")],
+    out: Annotated[str, typer.Option(help="Output file: .png for the town, .gif for an episode (with --agent).")] = "town.png",
+    seed: Annotated[int, typer.Option(help="Episode seed: town traffic, route and obstacles.")] = 0,
+    agent: Annotated[Optional[str], typer.Option(help="Drive an episode with this agent and write a GIF.")] = None,
+    steps: Annotated[int, typer.Option(help="At most this many policy steps in the GIF.")] = 300,
+) -> None:
+    """Draw the scenario top-down (town, route, traffic, obstacles), or an episode of an agent as a GIF."""
+    from urbanexp.pipelines.scenario_views import render
+
+    try:
+        path = render(name, seed, out, agent, steps)
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"wrote {path}")
+
+
 def main() -> None:
     app()
 
