@@ -1,9 +1,10 @@
 import networkx as nx
 import numpy as np
+import pytest
 
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.astar import astar_path
-from urbanexp.envs import ScenarioSpec, make_env
+from urbanexp.envs import SCENARIOS, ScenarioSpec, make_env
 from urbanexp.envs.town_builder import TownSpec, build_town
 from urbanexp.pipelines.rollout import RolloutLoop, run_episodes
 
@@ -15,8 +16,9 @@ def test_astar_finds_the_shortest_path_length():
     assert length == nx.shortest_path_length(graph, "J00:W:in", "J11:E:out", weight="length")
 
 
-def test_astar_drives_its_routes_without_traffic():
-    envs = [make_env(ScenarioSpec("town-grid", {"traffic_density": 0.0})) for _ in range(2)]
+@pytest.mark.parametrize("scenario", [n for n in SCENARIOS.names() if n != "straight-road"])
+def test_astar_drives_its_routes_without_traffic(scenario):
+    envs = [make_env(ScenarioSpec(scenario, {"traffic_density": 0.0})) for _ in range(2)]
     agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
     episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
     assert [e.termination for e in episodes] == ["success"] * 4

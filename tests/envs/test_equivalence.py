@@ -37,10 +37,10 @@ def test_stock_highway_env_networks_are_identical_on_both_cores(stock, fast):
     assert report.vehicles_compared > 0
 
 
-@pytest.mark.parametrize("network", ["town-grid", "roundabout"])
+@pytest.mark.parametrize("network", ["grid", "skewed", "five-way", "roundabout"])
 def test_indexed_lane_lookup_returns_the_full_scan_answer(network):
-    if network == "town-grid":
-        net = build_town(TownSpec()).network
+    if network != "roundabout":
+        net = build_town(TownSpec(layout=network)).network
     else:
         env = RoundaboutEnv()
         net = indexed(env.road.network)  # has SineLane entries, whose chords are not their extent

@@ -26,10 +26,19 @@ def test_grid_town_has_four_way_junctions_two_lanes_and_long_blocks():
     assert inner and all(town.graph.edges[e]["lanes"] == 2 for e in town.road_edges)
     # junction centres are a block apart; roads between them are the block minus the two junction boxes
     assert {round(town.graph.edges[e]["length"]) for e in inner} == {150 - 2 * 12}
+
+
+@pytest.mark.parametrize("scenario", [n for n in SCENARIOS.names() if n != "straight-road"])
+def test_every_town_is_connected(scenario):
+    town = build_town(ScenarioSpec(scenario).resolve().town)
     sinks = [n for n in town.graph if town.graph.out_degree(n) == 0]
-    for a, b in town.road_edges:  # every road is reachable from every entry and leads on to every exit
-        assert (a, b) in town.sources or all(nx.has_path(town.graph, src[1], a) for src in town.sources)
-        assert b in sinks or all(nx.has_path(town.graph, b, sink) for sink in sinks)
+    for a, b in town.road_edges:  # every road is reachable from an entry and leads on to an exit
+        assert (a, b) in town.sources or any(nx.has_path(town.graph, src[1], a) for src in town.sources)
+        assert b in sinks or any(nx.has_path(town.graph, b, sink) for sink in sinks)
+    if town.spec.layout == "grid":  # grids have loops: from every entry to every road and exit
+        for a, b in town.road_edges:
+            assert (a, b) in town.sources or all(nx.has_path(town.graph, src[1], a) for src in town.sources)
+            assert b in sinks or all(nx.has_path(town.graph, b, sink) for sink in sinks)
 
 
 def test_routes_cross_three_segments_with_a_turn():

@@ -28,7 +28,18 @@ SCENARIOS.register("straight-road", {
     "initial_speed": 3.0, "initial_heading_noise": 0.25,
 })
 
-GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0"}
+SCENARIOS.register("town-grid-3x3", {"town": {"rows": 3, "cols": 3}, "duration": 100.0})
+SCENARIOS.register("town-grid-4x4", {"town": {"rows": 4, "cols": 4}, "duration": 120.0})
+# Rare junction geometries: one junction, arms running 120 m out of town; routes cross it.
+_SINGLE_JUNCTION = {"min_route_segments": 2, "min_route_turns": 0, "duration": 40.0}
+SCENARIOS.register("t-junction", {"town": {"layout": "t-junction", "stub_length": 120.0}, **_SINGLE_JUNCTION})
+SCENARIOS.register("skewed-crossing", {"town": {"layout": "skewed", "stub_length": 120.0}, **_SINGLE_JUNCTION})
+SCENARIOS.register("five-way", {"town": {"layout": "five-way", "stub_length": 120.0}, **_SINGLE_JUNCTION})
+
+GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0",
+           "town-grid-3x3": "urbanexp/TownGrid3x3-v0", "town-grid-4x4": "urbanexp/TownGrid4x4-v0",
+           "t-junction": "urbanexp/TJunction-v0", "skewed-crossing": "urbanexp/SkewedCrossing-v0",
+           "five-way": "urbanexp/FiveWay-v0"}
 
 
 def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:

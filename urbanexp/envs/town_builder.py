@@ -16,9 +16,10 @@ from typing import Literal
 
 import networkx as nx
 import numpy as np
-from highway_env.road.lane import CircularLane, LineType, StraightLane
+from highway_env.road.lane import LineType, StraightLane
 from highway_env.road.road import RoadNetwork
 
+from urbanexp.envs.junctions import add_junction, junction_half_size, lateral, mouth_polygon
 from urbanexp.envs.lane_index import IndexedRoadNetwork
 
 from urbanexp.platform.config import require
@@ -30,9 +31,14 @@ OPPOSITE = {"E": "W", "W": "E", "N": "S", "S": "N"}
 
 @dataclass(frozen=True)
 class TownSpec:
-    """Geometry of a town. ``grid``: rows×cols four-way junctions; ``straight``: one straight road."""
+    """Geometry of a town.
 
-    layout: Literal["grid", "straight"] = "grid"
+    ``grid``: rows×cols four-way junctions; ``straight``: one straight road; ``t-junction``,
+    ``skewed`` (two roads crossing at ``skew_angle``) and ``five-way``: one junction whose arms run
+    ``stub_length`` metres out of town.
+    """
+
+    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way"] = "grid"
     rows: int = 2
     cols: int = 2
     block_length: float = 150.0  # [m] junction centre to junction centre
@@ -42,13 +48,15 @@ class TownSpec:
     lane_width: float = 4.0  # [m]
     speed_limit: float = 13.9  # [m/s] (50 km/h)
     junction_speed_limit: float = 9.0  # [m/s] inside junction boxes
+    skew_angle: float = 60.0  # [deg] between the two roads of the ``skewed`` layout
 
     def validate(self, where: str) -> None:
         require(self.rows >= 1 and self.cols >= 1, where, f"rows and cols must be >= 1, got {self.rows}x{self.cols}")
         require(self.lanes_per_direction in (1, 2, 3), where, f"lanes_per_direction must be 1-3, got {self.lanes_per_direction}")
         require(self.lane_width > 2.5, where, f"lane_width must exceed 2.5 m, got {self.lane_width}")
-        half = self.junction_half_size
+        half = self.half_road_width + 4.0
         require(self.block_length >= 2 * half + 20, where, f"block_length must be at least {2 * half + 20:.0f} m, got {self.block_length}")
+        require(20.0 <= self.skew_angle <= 90.0, where, f"skew_angle must be 20-90 degrees, got {self.skew_angle}")
         require(self.stub_length > 10 and self.straight_length > 20, where, "stub_length must exceed 10 m and straight_length 20 m")
         require(self.speed_limit > 0 and self.junction_speed_limit > 0, where, "speed limits must be positive")
 
@@ -56,10 +64,6 @@ class TownSpec:
     def half_road_width(self) -> float:
         return self.lanes_per_direction * self.lane_width
 
-    @property
-    def junction_half_size(self) -> float:
-        """Distance from a junction centre to where its approach lanes end [m]."""
-        return self.half_road_width + 4.0
 
 
 @dataclass(frozen=True)
@@ -69,6 +73,8 @@ class Town:
     graph: nx.DiGraph
     curbs: np.ndarray  # (M, 4) curb segments x0, y0, x1, y1 [m]
     junctions: np.ndarray  # (J, 2) junction centres [m]
+    junction_half_sizes: np.ndarray  # (J,) centre to the mouths of each junction's arms [m]
+    junction_areas: tuple[np.ndarray, ...]  # per junction, the polygon through its arms' mouth corners
     road_edges: tuple[tuple[str, str], ...]  # edges between junctions (and stubs): routes start and end on these
     sources: tuple[tuple[str, str], ...]  # road edges entering the town (traffic spawns here)
 
@@ -81,11 +87,8 @@ class Town:
 @lru_cache(maxsize=16)
 def build_town(spec: TownSpec) -> Town:
     """Build (and cache: towns are immutable) the town described by ``spec``."""
-    return _build_straight(spec) if spec.layout == "straight" else _build_grid(spec)
-
-
-def _lateral(u: np.ndarray) -> np.ndarray:
-    return np.array([-u[1], u[0]])
+    builders = {"grid": _build_grid, "straight": _build_straight}
+    return builders.get(spec.layout, _build_single_junction)(spec)
 
 
 class _Builder:
@@ -95,6 +98,7 @@ class _Builder:
         self.graph = nx.DiGraph()
         self.curbs: list[tuple[float, float, float, float]] = []
         self.road_edges: list[tuple[str, str]] = []
+        self.junctions: list[tuple[np.ndarray, float, np.ndarray]] = []
 
     def offsets(self) -> list[float]:
         w = self.spec.lane_width
@@ -103,7 +107,7 @@ class _Builder:
     def road(self, a: str, b: str, start: np.ndarray, end: np.ndarray, priority: int) -> None:
         """A directed road from node a to b along the centre line start→end, lanes on its lateral side."""
         u = (end - start) / np.linalg.norm(end - start)
-        n = _lateral(u)
+        n = lateral(u)
         s, c = LineType.STRIPED, LineType.CONTINUOUS
         for k, o in enumerate(self.offsets()):
             inner = c if k == 0 else s
@@ -113,10 +117,10 @@ class _Builder:
             self.net.add_lane(a, b, lane)
         curb = self.spec.half_road_width
         self.curbs.append((*(start + curb * n), *(end + curb * n)))
-        self._edge(a, b, "road")
+        self.edge(a, b, "road")
         self.road_edges.append((a, b))
 
-    def _edge(self, a: str, b: str, kind: str) -> None:
+    def edge(self, a: str, b: str, kind: str) -> None:
         lanes = self.net.graph[a][b]
         longs = np.linspace(0.0, lanes[0].length, max(int(lanes[0].length / 2.0), 1) + 1)
         geometry = np.array([lanes[0].position(x, 0.0) for x in longs])  # lane 0's centre line
@@ -124,72 +128,66 @@ class _Builder:
         for node, point in ((a, lanes[0].position(0, 0)), (b, lanes[0].position(lanes[0].length, 0))):
             self.graph.nodes[node].setdefault("pos", (float(point[0]), float(point[1])))
 
-    def junction(self, name: str, centre: np.ndarray, horizontal_priority: bool) -> None:
-        """Connector lanes from every approach side to every other side, and the curb corners."""
-        d = self.spec.junction_half_size
-        none = (LineType.NONE, LineType.NONE)
-        for side_in, out_vec in SIDES.items():
-            u = -out_vec  # heading of traffic entering from this side
-            n = _lateral(u)
-            base = 3 if (side_in in "EW") == horizontal_priority else 1
-            for side_out, v in SIDES.items():
-                if side_out == side_in:
-                    continue
-                a, b = f"{name}:{side_in}:in", f"{name}:{side_out}:out"
-                for o in self.offsets():
-                    p = centre - d * u + o * n
-                    if np.allclose(v, -out_vec):  # straight on
-                        lane = StraightLane(p, centre + d * v + o * _lateral(v), width=self.spec.lane_width,
-                                            line_types=none, priority=base, speed_limit=self.spec.junction_speed_limit)
-                        kind = "straight"
-                    else:
-                        short = np.allclose(v, n)  # turning towards the lane side: no crossing traffic
-                        arc_centre = centre - d * u + d * v
-                        radius = d - o if short else d + o
-                        start_phase = float(np.arctan2(*(p - arc_centre)[::-1]))
-                        end_phase = start_phase + (np.pi / 2 if short else -np.pi / 2)
-                        lane = CircularLane(arc_centre, radius, start_phase, end_phase, clockwise=short,
-                                            width=self.spec.lane_width, line_types=none,
-                                            priority=base if short else base - 1,
-                                            speed_limit=self.spec.junction_speed_limit)
-                        kind = "turn_short" if short else "turn_long"
-                    self.net.add_lane(a, b, lane)
-                self._edge(a, b, kind)
-            # Curb corner between this side and the next side clockwise on the lane side, as a 4-chord arc.
-            w = self.spec.half_road_width
-            corner = centre - d * u + d * n
-            phases = np.linspace(0, np.pi / 2, 5) + np.arctan2(*(-n)[::-1])
-            pts = corner + (d - w) * np.stack([np.cos(phases), np.sin(phases)], axis=1)
-            for p0, p1 in zip(pts[:-1], pts[1:]):
-                self.curbs.append((*p0, *p1))
+    def junction(self, name: str, centre: np.ndarray, arms: dict[str, np.ndarray], priorities: dict[str, int]) -> float:
+        """A junction at ``centre``; returns the distance from its centre to its arms' mouths [m]."""
+        half = junction_half_size(list(arms.values()), self.spec.half_road_width, self.offsets())
+        add_junction(self, name, centre, arms, priorities, half)
+        self.junctions.append((centre, half, mouth_polygon(centre, list(arms.values()), half, self.spec.half_road_width)))
+        return half
 
-    def town(self, junctions: list[np.ndarray], sources: list[tuple[str, str]]) -> Town:
-        return Town(self.spec, self.net, self.graph, np.asarray(self.curbs, dtype=np.float64),
-                    np.asarray(junctions, dtype=np.float64).reshape(-1, 2), tuple(self.road_edges), tuple(sources))
+    def stub(self, junction: str, arm: str, mouth: np.ndarray, direction: np.ndarray) -> tuple[str, str]:
+        """A two-way road from a junction's arm out of town; returns its incoming (source) edge."""
+        far = mouth + self.spec.stub_length * direction
+        self.road(f"{junction}:{arm}:out", f"{junction}:{arm}:sink", mouth, far, 0)
+        self.road(f"{junction}:{arm}:source", f"{junction}:{arm}:in", far, mouth, 0)
+        return (f"{junction}:{arm}:source", f"{junction}:{arm}:in")
+
+    def town(self, sources: list[tuple[str, str]]) -> Town:
+        centres = np.array([c for c, _, _ in self.junctions], dtype=np.float64).reshape(-1, 2)
+        halves = np.array([h for _, h, _ in self.junctions], dtype=np.float64)
+        return Town(self.spec, self.net, self.graph, np.asarray(self.curbs, dtype=np.float64), centres, halves,
+                    tuple(p for _, _, p in self.junctions), tuple(self.road_edges), tuple(sources))
 
 
 def _build_grid(spec: TownSpec) -> Town:
     b = _Builder(spec)
-    d = spec.junction_half_size
-    centres = {}
-    for i in range(spec.cols):
-        for j in range(spec.rows):
-            centres[(i, j)] = np.array([i * spec.block_length, j * spec.block_length])
-            b.junction(f"J{i}{j}", centres[(i, j)], horizontal_priority=True)
+    centres = {(i, j): np.array([i * spec.block_length, j * spec.block_length])
+               for i in range(spec.cols) for j in range(spec.rows)}
+    priorities = {"E": 3, "W": 3, "N": 1, "S": 1}  # east-west roads have the right of way
+    halves = {key: b.junction(f"J{key[0]}{key[1]}", c, SIDES, priorities) for key, c in centres.items()}
     sources = []
     for (i, j), c in centres.items():
         for side, vec in SIDES.items():
-            ni, nj = i + int(vec[0]), j + int(vec[1])
-            start, name = c + d * vec, f"J{i}{j}:{side}:out"
-            if (ni, nj) in centres:
-                priority = 3 if side in "EW" else 1
-                b.road(name, f"J{ni}{nj}:{OPPOSITE[side]}:in", start, centres[(ni, nj)] - d * vec, priority)
+            neighbour = (i + int(vec[0]), j + int(vec[1]))
+            start = c + halves[(i, j)] * vec
+            if neighbour in centres:
+                end = centres[neighbour] - halves[neighbour] * vec
+                b.road(f"J{i}{j}:{side}:out", f"J{neighbour[0]}{neighbour[1]}:{OPPOSITE[side]}:in", start, end,
+                       priorities[side])
             else:  # a stub leaving the grid, and the one coming back in
-                far = c + (d + spec.stub_length) * vec
-                b.road(name, f"J{i}{j}:{side}:sink", start, far, 0)
-                b.road(f"J{i}{j}:{side}:source", f"J{i}{j}:{side}:in", far, start, 0)
-                sources.append((f"J{i}{j}:{side}:source", f"J{i}{j}:{side}:in"))
-    return b.town(list(centres.values()), sources)
+                sources.append(b.stub(f"J{i}{j}", side, start, vec))
+    return b.town(sources)
+
+
+def _arms(spec: TownSpec) -> dict[str, np.ndarray]:
+    """Arm directions of the single-junction layouts."""
+    if spec.layout == "t-junction":
+        angles = {"E": 0.0, "S": 90.0, "W": 180.0}
+    elif spec.layout == "skewed":
+        angles = {"E": 0.0, "A": spec.skew_angle, "W": 180.0, "B": 180.0 + spec.skew_angle}
+    else:  # five-way
+        angles = {f"A{k}": 72.0 * k for k in range(5)}
+    return {name: np.array([np.cos(np.radians(a)), np.sin(np.radians(a))]) for name, a in angles.items()}
+
+
+def _build_single_junction(spec: TownSpec) -> Town:
+    b = _Builder(spec)
+    arms = _arms(spec)
+    main = {"t-junction": "EW", "skewed": "EW"}.get(spec.layout, "")  # the through road has the right of way
+    priorities = {name: (3 if name in main else 1) if main else 2 for name in arms}
+    half = b.junction("J", np.zeros(2), arms, priorities)
+    sources = [b.stub("J", name, half * vec, vec) for name, vec in arms.items()]
+    return b.town(sources)
 
 
 def _build_straight(spec: TownSpec) -> Town:
@@ -198,5 +196,4 @@ def _build_straight(spec: TownSpec) -> Town:
     # The two directions share no node, so traffic never U-turns at the ends.
     b.road("W:source", "E:sink", start, end, 0)
     b.road("E:source", "W:sink", end, start, 0)
-    return b.town([], [("W:source", "E:sink"), ("E:source", "W:sink")])
-
+    return b.town([("W:source", "E:sink"), ("E:source", "W:sink")])

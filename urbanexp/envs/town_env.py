@@ -192,8 +192,9 @@ class TownEnv(AbstractEnv):
     def _in_junction(self, position: np.ndarray) -> bool:
         if len(self.town.junctions) == 0:
             return False
-        d = np.abs(self.town.junctions - position).max(axis=1)
-        return bool(d.min() <= self.scenario.town.junction_half_size)
+        # Within the circle through the mouth corners of a junction's arms.
+        reach = np.hypot(self.town.junction_half_sizes, self.scenario.town.half_road_width)
+        return bool(np.any(np.linalg.norm(self.town.junctions - position, axis=1) <= reach))
 
     def scene(self) -> Scene:
         """The sensors' view of this step (computed once per step, shared by every wrapper)."""

@@ -11,6 +11,7 @@ from functools import lru_cache
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from matplotlib.path import Path as MplPath
 
 from urbanexp.envs.config import CameraConfig, WeatherConfig
 from urbanexp.envs.route import Route
@@ -67,11 +68,11 @@ def world_raster(spec: TownSpec) -> WorldRaster:
             lane = town.network.get_lane((a, b, k))
             _, centre, normal = _lane_samples(lane)
             raster.paint((centre[:, None, :] + lateral[None, :, None] * normal[:, None, :]).reshape(-1, 2), ROAD)
-    for centre in town.junctions:  # fill the junction box corners the connector lanes leave out
-        d = spec.junction_half_size
-        g = np.arange(-d, d + 0.01, 0.25)
-        xx, yy = np.meshgrid(g, g)
-        raster.paint(np.stack([xx.ravel(), yy.ravel()], axis=1) + centre, ROAD)
+    for polygon in town.junction_areas:  # fill what the connector lanes leave out between the mouths
+        lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+        xx, yy = np.meshgrid(np.arange(lo[0], hi[0] + 0.01, 0.25), np.arange(lo[1], hi[1] + 0.01, 0.25))
+        points = np.stack([xx.ravel(), yy.ravel()], axis=1)
+        raster.paint(points[MplPath(polygon).contains_points(points)], ROAD)
     for a, b in town.road_edges:  # centre line (solid) and lane dividers (dashed)
         for k in range(spec.lanes_per_direction):
             longs, centre, normal = _lane_samples(town.network.get_lane((a, b, k)), step=0.25)
