@@ -125,6 +125,46 @@ class NoiseConfig:
                    for m in ("lidar", "camera", "telemetry"))
 
 
+# The towns a training sampler may draw from, simplest first, and those kept for transfer tests.
+TRAINING_TOWNS = ("t-junction", "town-grid", "town-grid-3x3")
+HELD_OUT_TOWNS = ("skewed-crossing", "five-way", "town-grid-4x4")
+
+
+@dataclass(frozen=True)
+class RandomizationConfig:
+    """Per-episode domain randomization for training, with a curriculum (the ablation turns it off).
+
+    Each episode draws a town from ``towns``, a traffic density, a weather and sensor noise levels.
+    With the curriculum on, level k of ``levels`` unlocks the first (k+1)/levels of the towns and of
+    each range; an env moves up a level when its success rate over the last ``window`` episodes
+    reaches ``promote_at``. Without it every episode draws from the full ranges.
+    """
+
+    enabled: bool = False
+    towns: tuple[str, ...] = TRAINING_TOWNS
+    traffic_density: tuple[float, float] = (0.0, 3.0)  # vehicles per km of lane
+    weather: tuple[str, ...] = ("sunny", "rain", "fog", "night")
+    max_severity: int = 4
+    max_noise_level: int = 2
+    curriculum: bool = True
+    levels: int = 4
+    promote_at: float = 0.6
+    window: int = 20
+
+    def validate(self, where: str) -> None:
+        require(len(self.towns) > 0, where, "towns must name at least one scenario")
+        held = sorted(set(self.towns) & set(HELD_OUT_TOWNS))
+        require(not held, where, f"held-out towns may not be sampled in training: {', '.join(held)}; "
+                f"held-out: {', '.join(HELD_OUT_TOWNS)}")
+        require(0 <= self.traffic_density[0] <= self.traffic_density[1], where, "traffic_density must be [low, high], 0 <= low <= high")
+        bad = sorted(set(self.weather) - {"sunny", "rain", "fog", "night"})
+        require(not bad and self.weather, where, f"weather kinds must be among sunny, rain, fog, night; got {', '.join(bad) or 'none'}")
+        require(0 <= self.max_severity < SEVERITY_LEVELS and 0 <= self.max_noise_level < SEVERITY_LEVELS, where,
+                "max_severity and max_noise_level must be 0-7")
+        require(self.levels >= 1 and self.window >= 1 and 0 < self.promote_at <= 1, where,
+                "levels and window must be >= 1 and promote_at in (0, 1]")
+
+
 @dataclass(frozen=True)
 class SensorConfig:
     lidar: LidarConfig = field(default_factory=LidarConfig)
@@ -157,6 +197,7 @@ class ScenarioConfig:
     max_steering: float = 0.5  # [rad] the action maps [-1, 1] to ±this
     weather: WeatherConfig = field(default_factory=WeatherConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
+    randomize: RandomizationConfig = field(default_factory=RandomizationConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     vehicle: VehicleModelConfig = field(default_factory=VehicleModelConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)

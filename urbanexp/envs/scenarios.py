@@ -12,9 +12,10 @@ import gymnasium as gym
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.sensors import CameraObservation, GraphObservation, LidarObservation, TelemetryObservation
 from urbanexp.envs.sensors.noise import NoisyObservation
+from urbanexp.envs.randomization import EpisodeSampler
 from urbanexp.envs.town_env import TownEnv
 from urbanexp.platform.config import from_dict, to_dict
-from urbanexp.platform.errors import ConfigError
+from urbanexp.platform.errors import ConfigError, UnknownNameError
 from urbanexp.platform.registry import Registry
 
 # name -> overrides of ScenarioConfig defaults (plain data); plugins register the same shape.
@@ -36,10 +37,13 @@ SCENARIOS.register("t-junction", {"town": {"layout": "t-junction", "stub_length"
 SCENARIOS.register("skewed-crossing", {"town": {"layout": "skewed", "stub_length": 120.0}, **_SINGLE_JUNCTION})
 SCENARIOS.register("five-way", {"town": {"layout": "five-way", "stub_length": 120.0}, **_SINGLE_JUNCTION})
 
+# Training draws every episode from the training towns, traffic, weather and noise (see RandomizationConfig).
+SCENARIOS.register("randomized-towns", {"randomize": {"enabled": True}})
+
 GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0",
            "town-grid-3x3": "urbanexp/TownGrid3x3-v0", "town-grid-4x4": "urbanexp/TownGrid4x4-v0",
            "t-junction": "urbanexp/TJunction-v0", "skewed-crossing": "urbanexp/SkewedCrossing-v0",
-           "five-way": "urbanexp/FiveWay-v0"}
+           "five-way": "urbanexp/FiveWay-v0", "randomized-towns": "urbanexp/RandomizedTowns-v0"}
 
 
 def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
@@ -64,7 +68,11 @@ class ScenarioSpec:
         if not isinstance(self.params, Mapping):
             raise ConfigError(f"{where}.params: expected a mapping of scenario parameters, got {self.params!r}")
         merged = deep_merge(deep_merge(to_dict(ScenarioConfig()), defaults), self.params)
-        return from_dict(ScenarioConfig, merged, f"{where}.params")
+        config = from_dict(ScenarioConfig, merged, f"{where}.params")
+        unknown = [t for t in config.randomize.towns if t not in SCENARIOS]
+        if unknown:
+            raise UnknownNameError("scenario", unknown[0], SCENARIOS.names(), f"(in {where}.params.randomize.towns)")
+        return config
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "params": to_dict(self.params)}
@@ -74,18 +82,17 @@ def make_env(spec: ScenarioSpec | str = "town-grid", render_mode: str | None = N
     """The scenario's TownEnv with every sensor wrapper: observation keys lidar, camera, telemetry, graph."""
     spec = ScenarioSpec(spec) if isinstance(spec, str) else spec
     config = spec.resolve()
-    return wrap_sensors(TownEnv(config, render_mode=render_mode), config)
+    sampler = EpisodeSampler(config, lambda name: ScenarioSpec(name).resolve()) if config.randomize.enabled else None
+    return wrap_sensors(TownEnv(config, render_mode=render_mode, name=spec.name, sampler=sampler), config)
 
 
 def wrap_sensors(env: TownEnv, config: ScenarioConfig) -> gym.Env:
     s = config.sensors
-    env = LidarObservation(env, s.lidar, config.weather)
-    env = CameraObservation(env, s.camera, config.weather)
+    env = LidarObservation(env, s.lidar)
+    env = CameraObservation(env, s.camera)
     env = TelemetryObservation(env, s.graph.waypoints, s.waypoint_spacing)
     env = GraphObservation(env, s.graph, s.waypoint_spacing)
-    if config.noise.active:
-        env = NoisyObservation(env, config.noise, 1.0 / config.policy_frequency)
-    return env
+    return NoisyObservation(env, 1.0 / config.policy_frequency)
 
 
 def _make_from_gym(scenario: str = "town-grid", params: dict | None = None, render_mode: str | None = None) -> gym.Env:

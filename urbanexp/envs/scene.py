@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from urbanexp.envs.config import WeatherConfig
 from urbanexp.envs.route import Route
 from urbanexp.envs.town_builder import Town
 
@@ -29,6 +30,7 @@ class Scene:
     vehicles: np.ndarray  # (V, 7): x, y, heading, speed, vx, vy, length  (other vehicles only)
     vehicle_widths: np.ndarray  # (V,)
     obstacles: np.ndarray  # (O, 5): x, y, heading, length, width
+    weather: WeatherConfig  # of this episode: the sensors apply its effects
 
     @property
     def rotation(self) -> np.ndarray:

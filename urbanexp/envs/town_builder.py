@@ -61,6 +61,11 @@ class TownSpec:
         require(self.speed_limit > 0 and self.junction_speed_limit > 0, where, "speed limits must be positive")
 
     @property
+    def label(self) -> str:
+        """Layout and size, e.g. grid-2x2, as in the episode records."""
+        return f"grid-{self.rows}x{self.cols}" if self.layout == "grid" else self.layout
+
+    @property
     def half_road_width(self) -> float:
         return self.lanes_per_direction * self.lane_width
 

@@ -19,6 +19,7 @@ from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.lane_index import as_stock
+from urbanexp.envs.randomization import EpisodeSampler
 from urbanexp.envs.obstacles import place_obstacles, spawn_hazard
 from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
 from urbanexp.envs.route import Route, reroute, sample_route
@@ -42,8 +43,13 @@ class _NoObservation(ObservationType):
 class TownEnv(AbstractEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
-    def __init__(self, scenario: ScenarioConfig | None = None, render_mode: str | None = None) -> None:
+    def __init__(self, scenario: ScenarioConfig | None = None, render_mode: str | None = None,
+                 name: str = "custom", sampler: EpisodeSampler | None = None) -> None:
+        """``scenario`` fixes the spaces and rates; with a ``sampler`` each episode draws its own town,
+        traffic, weather and noise (domain randomization), else every episode uses ``scenario``."""
         self.scenario = scenario or ScenarioConfig()
+        self.scenario_name = name
+        self.sampler = sampler
         self.town: Town = build_town(self.scenario.town)
         self._scene: Scene | None = None
         super().__init__(config={
@@ -69,6 +75,9 @@ class TownEnv(AbstractEnv):
         return 1.0 / self.scenario.policy_frequency
 
     def _reset(self) -> None:
+        if self.sampler is not None:
+            self.scenario_name, self.scenario = self.sampler.sample(self.np_random)
+            self.town = build_town(self.scenario.town)
         sc = self.scenario
         if sc.simulation_core == "fast":
             self.road = TownRoad(network=self.town.network, np_random=self.np_random)
@@ -161,7 +170,18 @@ class TownEnv(AbstractEnv):
             info["episode_metrics"] = {**self.metrics.summary(bool(arrived), done, self.route_length),
                                        "reroutes": float(self.reroutes)}
             info["termination"] = reason
+            info["episode_context"] = self.episode_context()
+            if self.sampler is not None:
+                self.sampler.record(bool(arrived))
         return {}, float(reward), terminated, truncated, info
+
+    def episode_context(self) -> dict[str, Any]:
+        """What this episode was: scenario, town, weather, noise, densities, hazard (the records' context)."""
+        sc = self.scenario
+        return {"scenario": self.scenario_name, "town": sc.town.label, "weather": sc.weather.kind,
+                "severity": sc.weather.severity, "noise_level": sc.noise.max_level,
+                "traffic_density": sc.traffic_density, "obstacle_density": sc.obstacle_density, "hazard": sc.hazard,
+                "curriculum_level": self.sampler.level if self.sampler is not None else -1}
 
     def _road_status(self, ego) -> tuple[bool, bool, float]:
         """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.
@@ -215,7 +235,7 @@ class TownEnv(AbstractEnv):
                 ego_speed=float(ego.speed), ego_length=ego.LENGTH, ego_width=ego.WIDTH, acceleration=self._acc,
                 yaw_rate=self._yaw_rate, steering=float(ego.action["steering"]),
                 speed_limit=float(lane.speed_limit or self.scenario.town.speed_limit), progress=self.progress,
-                vehicles=vehicles, vehicle_widths=widths, obstacles=obstacles,
+                vehicles=vehicles, vehicle_widths=widths, obstacles=obstacles, weather=self.scenario.weather,
             )
         return self._scene
 

@@ -48,7 +48,7 @@ def evaluate(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, wo
     order = {s: i for i, s in enumerate(seeds)}
     finished.sort(key=lambda e: order[e.seed])
     frame = episodes_frame(finished, {**context, "job": job.name, "job_id": job.job_id, "agent": job.agent["name"]},
-                           job.scenario, order)
+                           order)
     path = workdir / EPISODES_ARTIFACT
     frame.to_parquet(path, index=False)
     tracker.log_artifact(run_id, path)

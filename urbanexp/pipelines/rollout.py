@@ -19,6 +19,7 @@ class FinishedEpisode:
     episode_return: float
     termination: str
     metrics: dict[str, float]
+    context: dict = field(default_factory=dict)  # the env's episode_context(): scenario, town, weather, ...
 
 
 @dataclass
@@ -78,7 +79,8 @@ class RolloutLoop:
                 if trunc and not term:
                     step.final_observations[slot] = obs
                 step.finished.append(FinishedEpisode(slot, self.episode_seed[slot], float(self.returns[slot]),
-                                                     info.get("termination", "unknown"), info["episode_metrics"]))
+                                                     info.get("termination", "unknown"), info["episode_metrics"],
+                                                     info.get("episode_context", {})))
                 self._reset(slot)
         return step
 

@@ -6,6 +6,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.evaluate import evaluate
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
@@ -13,6 +14,10 @@ from urbanexp.pipelines.train import CHECKPOINT, train
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
+
+
+# The town split that makes "transfer to unseen layouts" well defined, in every run's params.
+SPLIT = {"train": list(TRAINING_TOWNS), "held_out": list(HELD_OUT_TOWNS)}
 
 
 @dataclass
@@ -31,7 +36,7 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
     if parent is None:
         parent = tracker.start_run(f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id,
                                                            TAG_KIND: "suite"})
-        tracker.log_params(parent, suite.to_dict())
+        tracker.log_params(parent, {**suite.to_dict(), "split": SPLIT})
     else:
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
@@ -64,7 +69,7 @@ def _run_job(job: JobSpec, tracker: Tracker, parent: str, progress: Progress, wo
              checkpoints: dict[str, Path], context: dict) -> None:
     run_id = tracker.start_run(job.name, {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id,
                                           TAG_KIND: job.kind}, parent_run_id=parent)
-    tracker.log_params(run_id, to_dict(job))
+    tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
     try:
         if job.kind == "train":
             checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir)

@@ -54,6 +54,9 @@ def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workd
                             "charts/success_rate": float(np.mean([e.metrics["success"] for e in episodes])),
                             "charts/route_completion": float(np.mean([e.metrics["route_completion"] for e in episodes])),
                             "charts/episodes": len(episodes)})
+            levels = [e.context.get("curriculum_level", -1) for e in episodes]
+            if max(levels) >= 0:
+                metrics["charts/curriculum_level"] = float(np.mean(levels))
         tracker.log_metrics(run_id, metrics, step=done)
         progress.job_advanced(job.name, done, done / (time.perf_counter() - started))
     for w in workers:

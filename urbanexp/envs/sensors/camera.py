@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 from matplotlib.path import Path as MplPath
 
-from urbanexp.envs.config import CameraConfig, WeatherConfig
+from urbanexp.envs.config import CameraConfig
 from urbanexp.envs.route import Route
 from urbanexp.envs.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
@@ -147,11 +147,9 @@ class CameraObservation(AddObservationKey):
 
     key = "camera"
 
-    def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig(), weather: WeatherConfig = WeatherConfig()) -> None:
-        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config,
-                         weather=weather)
+    def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig()) -> None:
+        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config)
         self.config = config
-        self.weather = weather
         self._grid = pixel_grid(config)
         self._route: Route | None = None
         self._route_mask: np.ndarray | None = None
@@ -161,7 +159,7 @@ class CameraObservation(AddObservationKey):
         if self._route is not scene.route:
             self._route, self._route_mask = scene.route, route_mask(raster, scene.route)
         return apply_camera_weather(camera_frame(scene, self.config, raster, self._route_mask, self._grid),
-                                    self._grid, self.weather)
+                                    self._grid, scene.weather)
 
 
 def town_picture(town: Town) -> np.ndarray:

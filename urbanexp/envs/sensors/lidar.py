@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from urbanexp.envs import weather as weather_effects
-from urbanexp.envs.config import LidarConfig, WeatherConfig
+from urbanexp.envs.config import LidarConfig
 from urbanexp.envs.scene import Scene, box_corners
 from urbanexp.envs.sensors.base import AddObservationKey
 
@@ -76,22 +76,21 @@ class LidarObservation(AddObservationKey):
 
     key = "lidar"
 
-    def __init__(self, env: gym.Env, config: LidarConfig = LidarConfig(), weather: WeatherConfig = WeatherConfig()) -> None:
+    def __init__(self, env: gym.Env, config: LidarConfig = LidarConfig()) -> None:
         r = config.range
         low = np.tile(np.array([-r, -r, 0.0], dtype=np.float32), (config.rays, 1))
         high = np.tile(np.array([r, r, 3.0], dtype=np.float32), (config.rays, 1))
-        super().__init__(env, spaces.Box(low, high, dtype=np.float32), config=config, weather=weather)
+        super().__init__(env, spaces.Box(low, high, dtype=np.float32), config=config)
         self.config = config
-        self.weather = weather
-        # Fog shortens the range the LiDAR sees; the observation keeps its nominal bounds.
-        self._scan_config = LidarConfig(config.rays, config.range * weather_effects.lidar_range_factor(weather))
-        self._dropout = weather_effects.lidar_dropout(weather)
 
     def measure(self, scene: Scene) -> np.ndarray:
-        scan = lidar_scan(scene, self._scan_config)
-        if self._dropout > 0:  # rain: dropped rays return nothing at the end of their range
-            lost = self.rng.random(len(scan)) < self._dropout
+        # Fog shortens the range the LiDAR sees (the observation keeps its nominal bounds); rain drops rays.
+        scan_config = LidarConfig(self.config.rays, self.config.range * weather_effects.lidar_range_factor(scene.weather))
+        scan = lidar_scan(scene, scan_config)
+        dropout = weather_effects.lidar_dropout(scene.weather)
+        if dropout > 0:  # dropped rays return nothing at the end of their range
+            lost = self.rng.random(len(scan)) < dropout
             angles = 2.0 * np.pi * np.flatnonzero(lost) / len(scan)
-            reach = self._scan_config.range
+            reach = scan_config.range
             scan[lost] = np.stack([reach * np.cos(angles), reach * np.sin(angles), np.zeros(len(angles))], axis=1)
         return scan

@@ -24,10 +24,12 @@ MODALITIES = ("lidar", "camera", "telemetry")
 
 
 class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
-    def __init__(self, env: gym.Env, config: NoiseConfig, policy_dt: float) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, config=config, policy_dt=policy_dt)
+    """Reads the noise config of the env's current episode (``scenario.noise``) at every reset."""
+
+    def __init__(self, env: gym.Env, policy_dt: float) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, policy_dt=policy_dt)
         gym.ObservationWrapper.__init__(self, env)
-        self.config = config
+        self.config: NoiseConfig = env.unwrapped.scenario.noise
         self.policy_dt = policy_dt
         size = env.observation_space["telemetry"].shape[0]
         fixed = [TELEMETRY_SIGMA[name] for name, _ in TELEMETRY_FIELDS]
@@ -42,13 +44,17 @@ class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
             self.rng = np.random.default_rng(np.random.SeedSequence([seed, zlib.crc32(b"noise")]))
         self._failed_until = dict.fromkeys(MODALITIES, -1.0)
         self._time = 0.0
-        return super().reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.config = self.env.unwrapped.scenario.noise  # the episode's, once the env has reset
+        return self.observation(obs), info
 
     def step(self, action):
         self._time += self.policy_dt
         return super().step(action)
 
     def observation(self, obs: dict) -> dict:
+        if not self.config.active:
+            return obs
         out = dict(obs)
         for m in MODALITIES:
             if self._blank(m):

@@ -13,6 +13,7 @@ jobs:
   - name: train-ppo-gnn
     kind: train
     agent: {name: ppo-gnn}
+    scenario: {randomize: {enabled: true}}  # training episodes come from the randomized sampler
     total_steps: 40960
     rollout_steps: 128
   - name: eval-ppo-gnn

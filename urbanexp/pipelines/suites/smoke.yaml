@@ -13,6 +13,7 @@ jobs:
   - name: train-ppo-gnn
     kind: train
     agent: {name: ppo-gnn, params: {epochs: 2}}
+    scenario: {randomize: {enabled: true}}  # training episodes come from the randomized sampler
     total_steps: 256
     rollout_steps: 64
   - name: eval-ppo-gnn
