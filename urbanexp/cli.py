@@ -169,6 +169,22 @@ def scenarios_render(
     console.print(f"wrote {path}")
 
 
+@scenarios_app.command("import-nuscenes")
+def scenarios_import_nuscenes(
+    dataroot: Annotated[str, typer.Argument(help="The nuScenes dataroot: the folder that holds VERSION/.")],
+    out: Annotated[str, typer.Option(help="Scenario-statistics JSON to write.")] = "nuscenes-stats.json",
+    version: Annotated[str, typer.Option(help="The table folder under the dataroot.")] = "v1.0-mini",
+) -> None:
+    """Agent counts, speeds and night/rain shares from a nuScenes-format dataroot, for randomize.statistics."""
+    from urbanexp.envs.nuscenes_stats import write_statistics
+
+    try:
+        path = write_statistics(dataroot, out, version)
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"wrote {path}")
+
+
 def main() -> None:
     app()
 

@@ -137,7 +137,9 @@ class RandomizationConfig:
     Each episode draws a town from ``towns``, a traffic density, a weather and sensor noise levels.
     With the curriculum on, level k of ``levels`` unlocks the first (k+1)/levels of the towns and of
     each range; an env moves up a level when its success rate over the last ``window`` episodes
-    reaches ``promote_at``. Without it every episode draws from the full ranges.
+    reaches ``promote_at``. Without it every episode draws from the full ranges. With ``statistics``
+    (a file from ``urbanexp scenarios import-nuscenes``) the traffic density and the night and rain
+    shares are drawn from the recorded distribution instead (the density capped by the curriculum).
     """
 
     enabled: bool = False
@@ -150,6 +152,7 @@ class RandomizationConfig:
     levels: int = 4
     promote_at: float = 0.6
     window: int = 20
+    statistics: str | None = None  # a scenario-statistics file (urbanexp scenarios import-nuscenes) to draw from
 
     def validate(self, where: str) -> None:
         require(len(self.towns) > 0, where, "towns must name at least one scenario")

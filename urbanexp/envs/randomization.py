@@ -9,6 +9,7 @@ from collections import deque
 import numpy as np
 
 from urbanexp.envs.config import ModalityNoise, ScenarioConfig, WeatherConfig
+from urbanexp.envs.nuscenes_stats import draw_density_and_weather, load_statistics
 
 
 class EpisodeSampler:
@@ -21,6 +22,7 @@ class EpisodeSampler:
         self._resolve = resolve  # scenario name -> its ScenarioConfig (the registry lives above envs' core)
         self.level = 0 if self.randomize.curriculum else self.randomize.levels - 1
         self._recent: deque[float] = deque(maxlen=self.randomize.window)
+        self.statistics = load_statistics(self.randomize.statistics) if self.randomize.statistics else None
 
     @property
     def fraction(self) -> float:
@@ -34,11 +36,17 @@ class EpisodeSampler:
         severity = int(rng.integers(0, round(f * r.max_severity) + 1))
         noise_top = round(f * r.max_noise_level)
         levels = ModalityNoise(*(float(rng.integers(0, noise_top + 1)) for _ in range(3)))
+        density = float(rng.uniform(lo, lo + f * (hi - lo)))
+        kind = r.weather[int(rng.integers(len(r.weather)))]
+        if self.statistics is not None:  # recorded traffic and weather shares
+            recorded, recorded_kind = draw_density_and_weather(self.statistics, rng)
+            density = min(recorded, lo + f * (hi - lo))
+            dry = [k for k in r.weather if k not in ("night", "rain")] or ["sunny"]
+            kind = recorded_kind or dry[int(rng.integers(len(dry)))]
         town = self._resolve(name)
         b = self.base
         config = dataclasses.replace(
-            town, traffic_density=float(rng.uniform(lo, lo + f * (hi - lo))),
-            weather=WeatherConfig(r.weather[int(rng.integers(len(r.weather)))], severity),
+            town, traffic_density=density, weather=WeatherConfig(kind, severity),
             noise=dataclasses.replace(b.noise, level=levels) if noise_top else b.noise,
             sensors=b.sensors, reward=b.reward, vehicle=b.vehicle, policy_frequency=b.policy_frequency,
             simulation_frequency=b.simulation_frequency, max_acceleration=b.max_acceleration,

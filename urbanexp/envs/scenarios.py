@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -69,6 +70,10 @@ class ScenarioSpec:
             raise ConfigError(f"{where}.params: expected a mapping of scenario parameters, got {self.params!r}")
         merged = deep_merge(deep_merge(to_dict(ScenarioConfig()), defaults), self.params)
         config = from_dict(ScenarioConfig, merged, f"{where}.params")
+        stats = config.randomize.statistics
+        if stats is not None and not Path(stats).is_file():
+            raise ConfigError(f"{where}.params.randomize.statistics: file '{stats}' does not exist; write one with "
+                              "`urbanexp scenarios import-nuscenes DATAROOT --out FILE`")
         unknown = [t for t in config.randomize.towns if t not in SCENARIOS]
         if unknown:
             raise UnknownNameError("scenario", unknown[0], SCENARIOS.names(), f"(in {where}.params.randomize.towns)")
