@@ -109,11 +109,12 @@ def reroute(town: Town, route: Route, edge: tuple[str, str], position: np.ndarra
 def _polyline(town: Town, nodes: list[str], lane_id: int) -> tuple[np.ndarray, np.ndarray]:
     chunks = []
     for a, b in zip(nodes[:-1], nodes[1:]):
+        lane_id = min(lane_id, town.graph.edges[a, b]["lanes"] - 1)  # a dropped lane merges into the next one
         lane = town.network.get_lane((a, b, lane_id))
         n = max(int(np.ceil(lane.length)), 1)
         longs = np.linspace(0.0, lane.length, n + 1)[:-1]
         chunks.append(np.array([lane.position(x, 0.0) for x in longs]))
-    last = town.network.get_lane((nodes[-2], nodes[-1], lane_id))
+    last = town.network.get_lane((nodes[-2], nodes[-1], min(lane_id, town.graph.edges[nodes[-2], nodes[-1]]["lanes"] - 1)))
     chunks.append(last.position(last.length, 0.0)[None, :])
     points = np.concatenate(chunks)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])

@@ -35,10 +35,12 @@ class TownSpec:
 
     ``grid``: rows×cols four-way junctions; ``straight``: one straight road; ``t-junction``,
     ``skewed`` (two roads crossing at ``skew_angle``) and ``five-way``: one junction whose arms run
-    ``stub_length`` metres out of town.
+    ``stub_length`` metres out of town; ``mixed``: a T-junction, a skewed crossing and a four-way
+    junction in a row, ``block_length`` apart; ``bridge``: a straight road whose two lanes per
+    direction drop to one across a ``bridge_length`` span with no shoulder (traffic must merge).
     """
 
-    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way"] = "grid"
+    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way", "mixed", "bridge"] = "grid"
     rows: int = 2
     cols: int = 2
     block_length: float = 150.0  # [m] junction centre to junction centre
@@ -49,6 +51,8 @@ class TownSpec:
     speed_limit: float = 13.9  # [m/s] (50 km/h)
     junction_speed_limit: float = 9.0  # [m/s] inside junction boxes
     skew_angle: float = 60.0  # [deg] between the two roads of the ``skewed`` layout
+    bridge_length: float = 200.0  # [m] of the one-lane span of the ``bridge`` layout
+    taper_length: float = 40.0  # [m] over which the dropped lane merges into the other
 
     def validate(self, where: str) -> None:
         require(self.rows >= 1 and self.cols >= 1, where, f"rows and cols must be >= 1, got {self.rows}x{self.cols}")
@@ -92,7 +96,7 @@ class Town:
 @lru_cache(maxsize=16)
 def build_town(spec: TownSpec) -> Town:
     """Build (and cache: towns are immutable) the town described by ``spec``."""
-    builders = {"grid": _build_grid, "straight": _build_straight}
+    builders = {"grid": _build_grid, "straight": _build_straight, "mixed": _build_mixed, "bridge": _build_bridge}
     return builders.get(spec.layout, _build_single_junction)(spec)
 
 
@@ -193,6 +197,70 @@ def _build_single_junction(spec: TownSpec) -> Town:
     half = b.junction("J", np.zeros(2), arms, priorities)
     sources = [b.stub("J", name, half * vec, vec) for name, vec in arms.items()]
     return b.town(sources)
+
+
+def _unit(degrees: float) -> np.ndarray:
+    return np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
+
+
+def _build_mixed(spec: TownSpec) -> Town:
+    """Three junction geometries on one east-west main road (which has the right of way)."""
+    b = _Builder(spec)
+    arms = {"J0": {"W": _unit(180), "E": _unit(0), "S": _unit(90)},
+            "J1": {"W": _unit(180), "E": _unit(0), "A": _unit(180 + spec.skew_angle), "B": _unit(spec.skew_angle)},
+            "J2": dict(SIDES)}
+    centres = {name: np.array([k * spec.block_length, 0.0]) for k, name in enumerate(arms)}
+    halves = {name: b.junction(name, centres[name], a, {arm: 3 if arm in "EW" else 1 for arm in a})
+              for name, a in arms.items()}
+    links = {("J0", "E"): ("J1", "W"), ("J1", "E"): ("J2", "W")}
+    links.update({v: k for k, v in links.items()})
+    sources = []
+    for name, a in arms.items():
+        for arm, vec in a.items():
+            start = centres[name] + halves[name] * vec
+            if (name, arm) in links:
+                other, other_arm = links[(name, arm)]
+                end = centres[other] + halves[other] * arms[other][other_arm]
+                b.road(f"{name}:{arm}:out", f"{other}:{other_arm}:in", start, end, 3)
+            else:
+                sources.append(b.stub(name, arm, start, vec))
+    return b.town(sources)
+
+
+def _build_bridge(spec: TownSpec) -> Town:
+    """Each direction: a two-lane approach, a taper where the outer lane merges, the one-lane span, a
+    two-lane exit. The span's curb hugs its single lane: there is no shoulder to escape to."""
+    b = _Builder(spec)
+    w = spec.lane_width
+    approach, taper, span = spec.stub_length, spec.taper_length, spec.bridge_length
+    total = 2 * approach + 2 * taper + span
+    for sign, (src, dst) in ((1.0, ("W", "E")), (-1.0, ("E", "W"))):
+        u = np.array([sign, 0.0])
+        n = lateral(u)
+        origin = np.array([0.0 if sign > 0 else total, 0.0])
+        at = lambda s: origin + s * u  # noqa: E731  (a point on the centre line, s metres along this direction)
+        nodes = [f"{src}:source", f"{dst}bound:taper", f"{dst}bound:span", f"{dst}bound:exit", f"{dst}:sink"]
+        b.road(nodes[0], nodes[1], at(0.0), at(approach), 0)
+        # The taper: lane 0 runs on, lane 1 closes in on it and ends where the span begins.
+        t0, t1 = at(approach), at(approach + taper)
+        lanes = [StraightLane(t0 + 0.5 * w * n, t1 + 0.5 * w * n, width=w, priority=1, speed_limit=spec.speed_limit,
+                              line_types=(LineType.CONTINUOUS, LineType.STRIPED)),
+                 StraightLane(t0 + 1.5 * w * n, t1 + 0.5 * w * n, width=w, priority=0, speed_limit=spec.speed_limit,
+                              line_types=(LineType.STRIPED, LineType.CONTINUOUS))]
+        for lane in lanes:
+            b.net.add_lane(nodes[1], nodes[2], lane)
+        b.curbs.append((*(t0 + 2 * w * n), *(t1 + w * n)))
+        b.edge(nodes[1], nodes[2], "road")
+        b.road_edges.append((nodes[1], nodes[2]))
+        s0, s1 = at(approach + taper), at(approach + taper + span)
+        b.net.add_lane(nodes[2], nodes[3], StraightLane(s0 + 0.5 * w * n, s1 + 0.5 * w * n, width=w, priority=1,
+                                                       speed_limit=spec.speed_limit,
+                                                       line_types=(LineType.CONTINUOUS, LineType.CONTINUOUS)))
+        b.curbs.append((*(s0 + w * n), *(s1 + w * n)))
+        b.edge(nodes[2], nodes[3], "road")
+        b.road_edges.append((nodes[2], nodes[3]))
+        b.road(nodes[3], nodes[4], s1, at(total), 0)
+    return b.town([("W:source", "Ebound:taper"), ("E:source", "Wbound:taper")])
 
 
 def _build_straight(spec: TownSpec) -> Town:

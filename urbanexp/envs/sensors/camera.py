@@ -74,11 +74,12 @@ def world_raster(spec: TownSpec) -> WorldRaster:
         points = np.stack([xx.ravel(), yy.ravel()], axis=1)
         raster.paint(points[MplPath(polygon).contains_points(points)], ROAD)
     for a, b in town.road_edges:  # centre line (solid) and lane dividers (dashed)
-        for k in range(spec.lanes_per_direction):
+        lanes = town.graph.edges[a, b]["lanes"]
+        for k in range(lanes):
             longs, centre, normal = _lane_samples(town.network.get_lane((a, b, k)), step=0.25)
             if k == 0:
                 raster.paint(centre - 0.5 * w * normal, MARKING)
-            if k < spec.lanes_per_direction - 1:
+            if k < lanes - 1:
                 dashed = (longs % 6.0) < 3.0
                 raster.paint((centre + 0.5 * w * normal)[dashed], MARKING)
     return raster
