@@ -65,3 +65,12 @@ def test_the_cut_in_vehicle_moves_into_the_ego_lane():
     trace = trace_of(env, hazard, 25)
     assert all(lane == start for t, _, lane in trace if t < 2.0)
     assert any(lane == target for t, _, lane in trace if t > 2.0)
+
+
+def test_density_levels_set_the_densities():
+    config = ScenarioSpec("town-grid", {"traffic_level": 5, "obstacle_level": 4}).resolve()
+    assert config.traffic_density == pytest.approx(3.0) and config.obstacle_density == pytest.approx(2.0)
+    from urbanexp.platform.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="traffic_level must be 0-9, got 10"):
+        ScenarioSpec("town-grid", {"traffic_level": 10}).resolve()

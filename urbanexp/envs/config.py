@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -70,6 +71,9 @@ class GraphConfig:
 
 
 SEVERITY_LEVELS = 8  # severities and noise levels run 0-7
+DENSITY_LEVELS = 10  # traffic and obstacle levels run 0-9
+TRAFFIC_PER_LEVEL = 0.6  # vehicles per km of lane per traffic level
+OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 
 
 @dataclass(frozen=True)
@@ -184,6 +188,8 @@ class ScenarioConfig:
     simulation_core: Literal["fast", "stock"] = "fast"  # "stock": highway-env's own code paths, for checks
     traffic_density: float = 2.0  # background vehicles per km of lane
     obstacle_density: float = 0.0  # static obstacles (parked cars, road works) per km of lane
+    traffic_level: int | None = None  # 0-9: sets traffic_density to TRAFFIC_PER_LEVEL × level
+    obstacle_level: int | None = None  # 0-9: sets obstacle_density to OBSTACLES_PER_LEVEL × level
     hazard: Literal["none", "lead_brake", "cut_in"] = "none"  # a scripted emergency ahead of the ego
     hazard_time: float = 3.0  # [s] into the episode when the hazard strikes
     duration: float = 80.0  # [s] time limit of an episode
@@ -208,6 +214,18 @@ class ScenarioConfig:
     def validate(self, where: str) -> None:
         require(self.traffic_density >= 0, where, f"traffic_density must be >= 0, got {self.traffic_density}")
         require(self.obstacle_density >= 0, where, f"obstacle_density must be >= 0, got {self.obstacle_density}")
+        for name in ("traffic_level", "obstacle_level"):
+            level = getattr(self, name)
+            require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")
+
+    def with_levels(self) -> "ScenarioConfig":
+        """The densities that ``traffic_level`` and ``obstacle_level`` stand for, when given."""
+        changes = {}
+        if self.traffic_level is not None:
+            changes["traffic_density"] = TRAFFIC_PER_LEVEL * self.traffic_level
+        if self.obstacle_level is not None:
+            changes["obstacle_density"] = OBSTACLES_PER_LEVEL * self.obstacle_level
+        return dataclasses.replace(self, **changes) if changes else self
         require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
         require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
                 "simulation_frequency must be a positive multiple of policy_frequency")

@@ -75,7 +75,7 @@ class ScenarioSpec:
         if not isinstance(self.params, Mapping):
             raise ConfigError(f"{where}.params: expected a mapping of scenario parameters, got {self.params!r}")
         merged = deep_merge(deep_merge(to_dict(ScenarioConfig()), defaults), self.params)
-        config = from_dict(ScenarioConfig, merged, f"{where}.params")
+        config = from_dict(ScenarioConfig, merged, f"{where}.params").with_levels()
         stats = config.randomize.statistics
         if stats is not None and not Path(stats).is_file():
             raise ConfigError(f"{where}.params.randomize.statistics: file '{stats}' does not exist; write one with "
