@@ -23,6 +23,13 @@ def test_town_grid_traffic_is_identical_on_both_cores():
     assert report.steps == 60 and report.yield_events > 0  # regulation was exercised, not just skipped
 
 
+def test_the_roundabout_town_is_identical_on_both_cores():
+    make = lambda core: lambda: TownEnv(ScenarioSpec("roundabout-town", {"simulation_core": core,  # noqa: E731
+                                                                         "traffic_density": 4.0}).resolve())
+    report = compare(make("stock"), make("fast"), seed=0, steps=40)
+    assert report.ok(1e-6), report
+
+
 def test_obstacles_and_hazards_are_identical_on_both_cores():
     extra = {"obstacle_density": 2.0, "hazard": "cut_in"}
     report = compare(town("stock", **extra), town("fast", **extra), seed=0, steps=40)
@@ -37,10 +44,10 @@ def test_stock_highway_env_networks_are_identical_on_both_cores(stock, fast):
     assert report.vehicles_compared > 0
 
 
-@pytest.mark.parametrize("network", ["grid", "skewed", "five-way", "roundabout"])
+@pytest.mark.parametrize("network", ["grid", "skewed", "five-way", "bridge", "roundabout-town", "roundabout"])
 def test_indexed_lane_lookup_returns_the_full_scan_answer(network):
-    if network != "roundabout":
-        net = build_town(TownSpec(layout=network)).network
+    if network != "roundabout":  # urbanexp towns; "roundabout" is highway-env's own roundabout-v0 network
+        net = build_town(TownSpec(layout=network.replace("-town", ""))).network
     else:
         env = RoundaboutEnv()
         net = indexed(env.road.network)  # has SineLane entries, whose chords are not their extent

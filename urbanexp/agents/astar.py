@@ -17,6 +17,7 @@ from urbanexp.agents.base import ActResult, Agent
 from urbanexp.agents.registry import register_agent
 
 JUNCTION_KINDS = ("straight", "turn_short", "turn_long")
+CURVE_KINDS = ("turn_short", "turn_long", "ring")  # slow down through these
 
 
 @dataclass(frozen=True)
@@ -159,7 +160,7 @@ class AStarAgent(Agent):
             if edge["kind"] in JUNCTION_KINDS:
                 # Where the approach and exit lines cross is near enough the junction centre.
                 junctions.append((offset, 0.5 * (geometry[0] + geometry[-1])))
-            if edge["kind"] in ("turn_short", "turn_long"):
+            if edge["kind"] in CURVE_KINDS:
                 turns.append((offset, offset + edge["length"]))
             offset += edge["length"]
         path = np.concatenate(pieces)

@@ -131,7 +131,7 @@ class NoiseConfig:
 
 # The towns a training sampler may draw from, simplest first, and those kept for transfer tests.
 TRAINING_TOWNS = ("t-junction", "town-grid", "town-grid-3x3")
-HELD_OUT_TOWNS = ("skewed-crossing", "five-way", "town-grid-4x4", "mixed-town", "bridge")
+HELD_OUT_TOWNS = ("skewed-crossing", "five-way", "town-grid-4x4", "mixed-town", "bridge", "roundabout-town")
 
 
 @dataclass(frozen=True)

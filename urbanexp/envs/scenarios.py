@@ -39,6 +39,8 @@ SCENARIOS.register("skewed-crossing", {"town": {"layout": "skewed", "stub_length
 SCENARIOS.register("five-way", {"town": {"layout": "five-way", "stub_length": 120.0}, **_SINGLE_JUNCTION})
 SCENARIOS.register("mixed-town", {"town": {"layout": "mixed", "block_length": 160.0}, "duration": 80.0,
                                   "min_route_segments": 3, "min_route_turns": 1})
+SCENARIOS.register("roundabout-town", {"town": {"layout": "roundabout", "stub_length": 120.0}, **_SINGLE_JUNCTION,
+                                       "duration": 90.0})
 # The bridge: the route crosses the span, traffic in the outer lane merges at the taper.
 SCENARIOS.register("bridge", {"town": {"layout": "bridge", "stub_length": 100.0}, "traffic_density": 4.0,
                               "duration": 60.0, "min_route_segments": 4, "min_route_turns": 0})
@@ -50,6 +52,7 @@ GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/Strai
            "town-grid-3x3": "urbanexp/TownGrid3x3-v0", "town-grid-4x4": "urbanexp/TownGrid4x4-v0",
            "t-junction": "urbanexp/TJunction-v0", "skewed-crossing": "urbanexp/SkewedCrossing-v0",
            "five-way": "urbanexp/FiveWay-v0", "mixed-town": "urbanexp/MixedTown-v0", "bridge": "urbanexp/Bridge-v0",
+           "roundabout-town": "urbanexp/RoundaboutTown-v0",
            "randomized-towns": "urbanexp/RandomizedTowns-v0"}
 
 

@@ -37,10 +37,11 @@ class TownSpec:
     ``skewed`` (two roads crossing at ``skew_angle``) and ``five-way``: one junction whose arms run
     ``stub_length`` metres out of town; ``mixed``: a T-junction, a skewed crossing and a four-way
     junction in a row, ``block_length`` apart; ``bridge``: a straight road whose two lanes per
-    direction drop to one across a ``bridge_length`` span with no shoulder (traffic must merge).
+    direction drop to one across a ``bridge_length`` span with no shoulder (traffic must merge);
+    ``roundabout``: a ring of ``ring_lanes`` lanes around an island of ``ring_radius`` with four arms.
     """
 
-    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way", "mixed", "bridge"] = "grid"
+    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way", "mixed", "bridge", "roundabout"] = "grid"
     rows: int = 2
     cols: int = 2
     block_length: float = 150.0  # [m] junction centre to junction centre
@@ -53,6 +54,9 @@ class TownSpec:
     skew_angle: float = 60.0  # [deg] between the two roads of the ``skewed`` layout
     bridge_length: float = 200.0  # [m] of the one-lane span of the ``bridge`` layout
     taper_length: float = 40.0  # [m] over which the dropped lane merges into the other
+    ring_radius: float = 20.0  # [m] of the roundabout's central island
+    ring_lanes: int = 2  # lanes of the roundabout's ring (1 or 2)
+    entry_radius: float = 12.0  # [m] of the arcs joining the arms to the ring
 
     def validate(self, where: str) -> None:
         require(self.rows >= 1 and self.cols >= 1, where, f"rows and cols must be >= 1, got {self.rows}x{self.cols}")
@@ -61,6 +65,8 @@ class TownSpec:
         half = self.half_road_width + 4.0
         require(self.block_length >= 2 * half + 20, where, f"block_length must be at least {2 * half + 20:.0f} m, got {self.block_length}")
         require(20.0 <= self.skew_angle <= 90.0, where, f"skew_angle must be 20-90 degrees, got {self.skew_angle}")
+        require(self.ring_lanes in (1, 2) and self.ring_radius >= 8.0 and self.entry_radius >= 5.0, where,
+                "ring_lanes must be 1 or 2, ring_radius at least 8 m and entry_radius at least 5 m")
         require(self.stub_length > 10 and self.straight_length > 20, where, "stub_length must exceed 10 m and straight_length 20 m")
         require(self.speed_limit > 0 and self.junction_speed_limit > 0, where, "speed limits must be positive")
 
@@ -96,7 +102,10 @@ class Town:
 @lru_cache(maxsize=16)
 def build_town(spec: TownSpec) -> Town:
     """Build (and cache: towns are immutable) the town described by ``spec``."""
-    builders = {"grid": _build_grid, "straight": _build_straight, "mixed": _build_mixed, "bridge": _build_bridge}
+    from urbanexp.envs.roundabout import build_roundabout
+
+    builders = {"grid": _build_grid, "straight": _build_straight, "mixed": _build_mixed, "bridge": _build_bridge,
+                "roundabout": lambda s: build_roundabout(_Builder(s))}
     return builders.get(spec.layout, _build_single_junction)(spec)
 
 
@@ -113,16 +122,21 @@ class _Builder:
         w = self.spec.lane_width
         return [(k + 0.5) * w for k in range(self.spec.lanes_per_direction)]
 
-    def road(self, a: str, b: str, start: np.ndarray, end: np.ndarray, priority: int) -> None:
-        """A directed road from node a to b along the centre line start→end, lanes on its lateral side."""
+    def road(self, a: str, b: str, start: np.ndarray, end: np.ndarray, priority: int,
+             extend: tuple[tuple[float, float], ...] | None = None) -> None:
+        """A directed road from node a to b along the centre line start→end, lanes on its lateral side.
+
+        ``extend`` lengthens lane k by (before start, after end) metres, for lanes that meet a curved
+        junction at different points (the roundabout's entries and exits)."""
         u = (end - start) / np.linalg.norm(end - start)
         n = lateral(u)
         s, c = LineType.STRIPED, LineType.CONTINUOUS
         for k, o in enumerate(self.offsets()):
             inner = c if k == 0 else s
             outer = c if k == self.spec.lanes_per_direction - 1 else s
-            lane = StraightLane(start + o * n, end + o * n, width=self.spec.lane_width, line_types=(inner, outer),
-                                priority=priority, speed_limit=self.spec.speed_limit)
+            before, after = extend[k] if extend else (0.0, 0.0)
+            lane = StraightLane(start - before * u + o * n, end + after * u + o * n, width=self.spec.lane_width,
+                                line_types=(inner, outer), priority=priority, speed_limit=self.spec.speed_limit)
             self.net.add_lane(a, b, lane)
         curb = self.spec.half_road_width
         self.curbs.append((*(start + curb * n), *(end + curb * n)))
