@@ -27,21 +27,10 @@ from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.sensors.camera import CameraObservation  # noqa: E402
 from urbanexp.envs.town_env import TownEnv  # noqa: E402
 from urbanexp.pipelines.rollout import RolloutLoop, collect  # noqa: E402
-from urbanexp.pipelines.workers import _endless_seeds  # noqa: E402
+from urbanexp.platform.seeding import endless_seeds  # noqa: E402
+from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 SCENARIO = ScenarioSpec("town-grid")
-
-
-def env_steps_per_s(env: gym.Env, steps: int, seed: int = 0) -> float:
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    start = time.perf_counter()
-    for _ in range(steps):
-        action = np.array([rng.uniform(0.0, 0.5), rng.uniform(-0.05, 0.05)], dtype=np.float32)
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
 
 
 def sensor_costs(steps: int) -> dict[str, float]:
@@ -112,7 +101,7 @@ def ppo_training(steps: int) -> tuple[float, float]:
     n_steps = 256
     env = make_env(SCENARIO)
     agent = build_agent(AgentSpec("ppo-gnn"), env.observation_space, env.action_space, seed=0)
-    loop = RolloutLoop([env], agent, _endless_seeds(0))
+    loop = RolloutLoop([env], agent, endless_seeds(0))
     start = time.perf_counter()
     for _ in range(steps // n_steps):
         rollout, _ = collect(loop, n_steps)

@@ -13,31 +13,21 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
-
-import numpy as np  # noqa: E402
 
 from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.town_builder import TownSpec, build_town  # noqa: E402
 from urbanexp.envs.traffic import lane_kilometres  # noqa: E402
+from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 COUNTS = (10, 20, 40)
 
 
 def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
     density = vehicles / lane_kilometres(build_town(TownSpec()))
-    env = make_env(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": density}))
-    rng = np.random.default_rng(seed)
-    env.reset(seed=seed)
-    start = time.perf_counter()
-    for _ in range(steps):
-        action = np.array([rng.uniform(0.0, 0.5), rng.uniform(-0.05, 0.05)], dtype=np.float32)
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
+    return env_steps_per_s(make_env(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": density})),
+                           steps, seed)
 
 
 def main() -> None:

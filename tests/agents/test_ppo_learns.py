@@ -6,7 +6,7 @@ import torch
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.envs import make_env
 from urbanexp.pipelines.rollout import RolloutLoop, collect, run_episodes
-from urbanexp.pipelines.workers import _endless_seeds
+from urbanexp.platform.seeding import endless_seeds
 
 EVAL_SEEDS = range(1000, 1020)
 
@@ -23,7 +23,7 @@ def test_ppo_success_after_3k_steps_is_well_above_random():
     random_rate = success_rate(build_agent(AgentSpec("random"), space, actions, seed=0), envs, False)
     agent = build_agent(AgentSpec("ppo-gnn"), space, actions, seed=0)
     untrained_rate = success_rate(agent, envs, True)
-    loop = RolloutLoop(envs, agent, _endless_seeds(7))
+    loop = RolloutLoop(envs, agent, endless_seeds(7))
     for _ in range(6):  # 6 × 4 envs × 128 steps = 3072 steps
         rollout, _ = collect(loop, 128)
         agent.learn(rollout)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -11,13 +10,7 @@ import numpy as np
 from urbanexp.agents import AgentSpec, Rollout, build_agent
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, collect, run_episodes
-from urbanexp.platform.seeding import child_seeds
-
-
-def _endless_seeds(seed: int) -> Iterator[int]:
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    while True:
-        yield int(rng.integers(2**31 - 1))
+from urbanexp.platform.seeding import child_seeds, endless_seeds
 
 
 class RolloutWorker:
@@ -41,7 +34,7 @@ class RolloutWorker:
         if weights is not None:
             self.agent.set_weights(weights)
         if self._train_loop is None:
-            self._train_loop = RolloutLoop(self.envs, self.agent, _endless_seeds(self.seed))
+            self._train_loop = RolloutLoop(self.envs, self.agent, endless_seeds(self.seed))
         start = time.perf_counter()
         rollout, finished = collect(self._train_loop, steps)
         return rollout, finished, rollout.steps / max(time.perf_counter() - start, 1e-9)

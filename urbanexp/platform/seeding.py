@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 
@@ -13,3 +15,10 @@ def child_seeds(seed: int, count: int, purpose: str = "") -> list[int]:
 
 def generator(seed: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed))
+
+
+def endless_seeds(seed: int) -> Iterator[int]:
+    """An endless, reproducible stream of episode seeds (training draws one per episode)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    while True:
+        yield int(rng.integers(2**31 - 1))
