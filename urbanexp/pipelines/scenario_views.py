@@ -17,7 +17,18 @@ def scenario_rows() -> list[dict[str, str]]:
     for name in SCENARIOS.names():
         c = ScenarioSpec(name).resolve()
         t = c.town
-        size = f"{t.rows}x{t.cols} junctions, {t.block_length:g} m blocks" if t.layout == "grid" else f"{t.straight_length:g} m"
+        size = {"grid": f"{t.rows}x{t.cols} junctions, {t.block_length:g} m blocks",
+                "straight": f"{t.straight_length:g} m road", "bridge": f"{t.bridge_length:g} m one-lane span",
+                "roundabout": f"{t.ring_lanes}-lane ring, {t.ring_radius:g} m island",
+                "mixed": f"3 junctions {t.block_length:g} m apart"}.get(t.layout, f"arms of {t.stub_length:g} m")
+        r = c.randomize
+        if r.enabled:
+            rows.append({"name": name, "family": "randomized",
+                         "parameters": f"each episode from {', '.join(r.towns)}; traffic {r.traffic_density[0]:g}-"
+                                       f"{r.traffic_density[1]:g}/km; {', '.join(r.weather)} up to severity "
+                                       f"{r.max_severity}; noise up to {r.max_noise_level}; curriculum "
+                                       f"{'on' if r.curriculum else 'off'}"})
+            continue
         rows.append({"name": name, "family": t.layout,
                      "parameters": f"{size}, {t.lanes_per_direction} lanes/direction, traffic {c.traffic_density:g}/km, "
                                    f"obstacles {c.obstacle_density:g}/km, {c.weather.kind} {c.weather.severity}, "
