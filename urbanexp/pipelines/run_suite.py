@@ -10,7 +10,7 @@ from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.evaluate import evaluate
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
-from urbanexp.pipelines.train import CHECKPOINT, train
+from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
@@ -41,6 +41,7 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
     finished = tracker.finished_job_runs(parent)
+    interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
     skipped: list[str] = []
     checkpoints: dict[str, Path] = {}
@@ -57,7 +58,7 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
                         checkpoints[job.job_id] = tracker.download(finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir)
                     progress.job_finished(job.name, "finished in an earlier run: skipped")
                     continue
-                _run_job(job, tracker, parent, progress, workdir, checkpoints, context)
+                _run_job(job, tracker, parent, progress, workdir, checkpoints, context, interrupted.get(job.job_id))
     except BaseException:
         tracker.end_run(parent, "FAILED")
         raise
@@ -66,13 +67,20 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
 
 
 def _run_job(job: JobSpec, tracker: Tracker, parent: str, progress: Progress, workdir: Path,
-             checkpoints: dict[str, Path], context: dict) -> None:
-    run_id = tracker.start_run(job.name, {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id,
-                                          TAG_KIND: job.kind}, parent_run_id=parent)
-    tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
+             checkpoints: dict[str, Path], context: dict, interrupted_run: str | None = None) -> None:
+    resume = None
+    if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
+        run_id = interrupted_run
+        tracker.client.update_run(run_id, status="RUNNING")
+        (workdir / "resume").mkdir(parents=True, exist_ok=True)
+        resume = Path(tracker.download(run_id, "checkpoint", workdir / "resume"))
+    else:
+        run_id = tracker.start_run(job.name, {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id,
+                                              TAG_KIND: job.kind}, parent_run_id=parent)
+        tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
     try:
         if job.kind == "train":
-            checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir)
+            checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
         else:
             evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
     except BaseException:

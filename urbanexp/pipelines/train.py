@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from urbanexp.agents import build_agent
+from urbanexp.agents import build_agent, load_agent
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.suite import JobSpec
 from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
@@ -15,6 +16,8 @@ from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
 
 CHECKPOINT = "checkpoint.pt"
+PROGRESS = "progress.json"
+CHECKPOINT_SHARE = 0.1  # a checkpoint every tenth of the iterations
 
 
 def remote_workers(job: JobSpec, purpose: str, count: int | None = None):
@@ -25,17 +28,31 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None):
     return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s) for s in seeds]
 
 
-def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path) -> Path:
-    """Run ``job`` (kind train) and return the path of its final checkpoint (also logged to the run)."""
+def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path,
+          resume: Path | None = None) -> Path:
+    """Run ``job`` (kind train) and return the path of its final checkpoint (also logged to the run).
+
+    A checkpoint and ``progress.json`` are logged every CHECKPOINT_SHARE of the iterations; with
+    ``resume`` (a folder holding both, from an interrupted run) training goes on from there, with
+    fresh episode seeds for the iterations still to come.
+    """
     import ray
 
-    workers = remote_workers(job, "train")
+    start_iteration, done = 0, 0
+    if resume is not None:
+        state = json.loads((resume / PROGRESS).read_text())
+        start_iteration, done = state["iteration"] + 1, state["steps"]
+    workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}")
     observation_space, action_space = ray.get(workers[0].spaces.remote())
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
+    if resume is not None:
+        agent.load_state(load_agent(resume / CHECKPOINT).state())
+        progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
     steps_per_iteration = job.rollout_steps * job.workers * job.envs_per_worker
+    every = max(1, round(job.iterations * CHECKPOINT_SHARE))
     progress.job_started(job.name, job.iterations * steps_per_iteration, "steps")
-    done, started = 0, time.perf_counter()
-    for iteration in range(job.iterations):
+    started, done_at_start = time.perf_counter(), done
+    for iteration in range(start_iteration, job.iterations):
         t0 = time.perf_counter()
         weights = ray.put(agent.get_weights())
         results = ray.get([w.sample.remote(weights, job.rollout_steps) for w in workers])
@@ -58,10 +75,22 @@ def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workd
             if max(levels) >= 0:
                 metrics["charts/curriculum_level"] = float(np.mean(levels))
         tracker.log_metrics(run_id, metrics, step=done)
-        progress.job_advanced(job.name, done, done / (time.perf_counter() - started))
+        if (iteration + 1) % every == 0 and iteration + 1 < job.iterations:
+            _checkpoint(agent, tracker, run_id, workdir, iteration, done)
+        progress.job_advanced(job.name, done, (done - done_at_start) / (time.perf_counter() - started))
     for w in workers:
         ray.kill(w)
-    path = agent.save(workdir / CHECKPOINT)
-    tracker.log_artifact(run_id, path, "checkpoint")
+    path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done)
     progress.job_finished(job.name, f"{done} steps")
+    return path
+
+
+def _checkpoint(agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int) -> Path:
+    """The agent and how far training got, as the run's ``checkpoint/`` artifacts (metrics flushed first,
+    so the run's curves never run ahead of its checkpoint)."""
+    tracker.flush(run_id)
+    path = agent.save(workdir / CHECKPOINT)
+    (workdir / PROGRESS).write_text(json.dumps({"iteration": iteration, "steps": steps}))
+    tracker.log_artifact(run_id, path, "checkpoint")
+    tracker.log_artifact(run_id, workdir / PROGRESS, "checkpoint")
     return path

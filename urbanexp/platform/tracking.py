@@ -111,6 +111,20 @@ class Tracker:
         return {r.data.tags[TAG_JOB_ID]: r.info.run_id for r in runs
                 if r.info.status == "FINISHED" and TAG_JOB_ID in r.data.tags}
 
+    def interrupted_job_runs(self, parent_run_id: str, marker: str) -> dict[str, str]:
+        """job id -> run id of the latest unfinished nested run that logged the artifact ``marker``."""
+        runs = self.client.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
+                                       order_by=["attributes.start_time DESC"], max_results=1000)
+        found: dict[str, str] = {}
+        for r in runs:
+            job_id = r.data.tags.get(TAG_JOB_ID)
+            if r.info.status == "FINISHED" or job_id is None or job_id in found:
+                continue
+            folder, _, name = marker.rpartition("/")
+            if name in [Path(a.path).name for a in self.client.list_artifacts(r.info.run_id, folder or None)]:
+                found[job_id] = r.info.run_id
+        return found
+
     def download(self, run_id: str, artifact: str, dst: str | Path) -> Path:
         return Path(self.client.download_artifacts(run_id, artifact, str(dst)))
 
