@@ -77,6 +77,15 @@ def run_suite_command(
         page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
         raise _fail(error) from None
+    except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
+        cause = getattr(exc, "cause", None)
+        if isinstance(cause, UrbanexpError):
+            raise _fail(cause) from None
+        raise
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: run `urbanexp run-suite {suite}` again to resume (finished jobs are skipped, "
+                   "training goes on from its last checkpoint)", err=True)
+        raise typer.Exit(130) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
     console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
 
