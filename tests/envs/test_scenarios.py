@@ -83,3 +83,10 @@ def test_bad_scenario_params_are_errors():
         ScenarioSpec("town-grid", {"town": {"rowz": 3}}).resolve()
     with pytest.raises(ConfigError, match="traffic_density"):
         ScenarioSpec("town-grid", {"traffic_density": -1}).resolve()
+
+
+@pytest.mark.parametrize("params, match", [({"duration": 0}, "duration must be positive"),
+                                           ({"policy_frequency": 4}, "positive multiple of policy_frequency")])
+def test_bad_episode_params_are_errors(params, match):
+    with pytest.raises(ConfigError, match=match):
+        ScenarioSpec("town-grid", params).resolve()

@@ -217,6 +217,11 @@ class ScenarioConfig:
         for name in ("traffic_level", "obstacle_level"):
             level = getattr(self, name)
             require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")
+        require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
+        require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
+                "simulation_frequency must be a positive multiple of policy_frequency")
+        require(self.min_route_segments >= 1 and self.min_route_turns >= 0, where,
+                "min_route_segments must be >= 1 and min_route_turns >= 0")
 
     def with_levels(self) -> "ScenarioConfig":
         """The densities that ``traffic_level`` and ``obstacle_level`` stand for, when given."""
@@ -226,8 +231,3 @@ class ScenarioConfig:
         if self.obstacle_level is not None:
             changes["obstacle_density"] = OBSTACLES_PER_LEVEL * self.obstacle_level
         return dataclasses.replace(self, **changes) if changes else self
-        require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
-        require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
-                "simulation_frequency must be a positive multiple of policy_frequency")
-        require(self.min_route_segments >= 1 and self.min_route_turns >= 0, where,
-                "min_route_segments must be >= 1 and min_route_turns >= 0")

@@ -10,7 +10,7 @@ at its own point, so the ring's lanes start and end at lane-specific angles.
 from __future__ import annotations
 
 import numpy as np
-from highway_env.road.lane import CircularLane, LineType, StraightLane
+from highway_env.road.lane import CircularLane, LineType
 
 from urbanexp.envs.junctions import lateral
 
