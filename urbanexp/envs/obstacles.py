@@ -7,7 +7,7 @@ from highway_env.vehicle.objects import Obstacle
 
 from urbanexp.envs.route import Route
 from urbanexp.envs.town_builder import Town
-from urbanexp.envs.traffic import TrafficVehicle
+from urbanexp.envs.traffic import TrafficVehicle, lane_kilometres
 
 HAZARD_BRAKING = -7.0  # [m/s²] of the hard-braking lead vehicle
 HAZARD_GAP = 25.0  # [m] ahead of the ego, along its route, where the hazard vehicle starts
@@ -35,8 +35,7 @@ def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, 
     random lane. Obstacles stay 15 m clear of segment ends and 10 m from each other.
     """
     edges = [e for e in town.road_edges if town.graph.edges[e]["length"] > 40.0]
-    lane_km = sum(town.graph.edges[e]["length"] * town.graph.edges[e]["lanes"] for e in town.road_edges) / 1000.0
-    target = int(round(density * lane_km))
+    target = int(round(density * lane_kilometres(town)))
     placed: list[np.ndarray] = []
     for _ in range(target * 20):
         if len(placed) >= target or not edges:

@@ -17,7 +17,7 @@ from urbanexp.envs.config import CameraConfig
 from urbanexp.envs.route import Route
 from urbanexp.envs.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
-from urbanexp.envs.town_builder import Town, TownSpec, build_town
+from urbanexp.envs.town_builder import TownSpec, build_town
 from urbanexp.envs.weather import apply_camera_weather
 
 WORLD_RESOLUTION = 0.5  # [m] per cell of the static world raster
@@ -161,8 +161,3 @@ class CameraObservation(AddObservationKey):
             self._route, self._route_mask = scene.route, route_mask(raster, scene.route)
         return apply_camera_weather(camera_frame(scene, self.config, raster, self._route_mask, self._grid),
                                     self._grid, scene.weather)
-
-
-def town_picture(town: Town) -> np.ndarray:
-    """The static raster as an RGB image (x along rows), for docs and debugging."""
-    return PALETTE[world_raster(town.spec).labels]
