@@ -21,14 +21,14 @@ import gymnasium as gym  # noqa: E402
 import highway_env  # noqa: E402, F401  (registers intersection-v1)
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
 from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs.episode.town_env import TownEnv  # noqa: E402
 from urbanexp.envs.sensors.camera import CameraObservation  # noqa: E402
-from urbanexp.envs.town_env import TownEnv  # noqa: E402
 from urbanexp.pipelines.rollout import RolloutLoop, collect  # noqa: E402
 from urbanexp.platform.seeding import endless_seeds  # noqa: E402
-from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 SCENARIO = ScenarioSpec("town-grid")
 
@@ -65,8 +65,9 @@ def ray_rollout(workers: int, steps: int) -> float:
     from urbanexp.pipelines.workers import RolloutWorker
     from urbanexp.platform.execution import WORKER_ENV
 
-    ray.init(num_cpus=max(workers, 2), include_dashboard=False, logging_level="ERROR",
-             runtime_env={"env_vars": WORKER_ENV})
+    ray.init(
+        num_cpus=max(workers, 2), include_dashboard=False, logging_level="ERROR", runtime_env={"env_vars": WORKER_ENV}
+    )
     try:
         actor = ray.remote(num_cpus=1)(RolloutWorker)
         pool = [actor.remote(SCENARIO.to_dict(), {"name": "ppo-gnn", "params": {}}, 1, i) for i in range(workers)]
@@ -108,8 +109,18 @@ def ppo_training(steps: int) -> tuple[float, float]:
         agent.learn(rollout)
     ours = steps / (time.perf_counter() - start)
 
-    sb3 = PPO("MultiInputPolicy", FlattenGraph(make_env(SCENARIO)), n_steps=n_steps, batch_size=64, n_epochs=10,
-              learning_rate=3e-4, gamma=0.99, seed=0, device="cpu", verbose=0)
+    sb3 = PPO(
+        "MultiInputPolicy",
+        FlattenGraph(make_env(SCENARIO)),
+        n_steps=n_steps,
+        batch_size=64,
+        n_epochs=10,
+        learning_rate=3e-4,
+        gamma=0.99,
+        seed=0,
+        device="cpu",
+        verbose=0,
+    )
     start = time.perf_counter()
     sb3.learn(total_timesteps=steps)
     theirs = steps / (time.perf_counter() - start)
@@ -126,8 +137,14 @@ def main() -> None:
     results: dict[str, float] = {}
     ours = env_steps_per_s(make_env(SCENARIO), args.steps)
     stock = env_steps_per_s(gym.make("intersection-v1"), max(args.steps // 5, 20))
-    results.update({"town_grid_steps_per_s": ours, "intersection_v1_steps_per_s": stock,
-                    "town_grid_sim_s_per_s": ours / 5.0, "intersection_v1_sim_s_per_s": stock / 1.0})
+    results.update(
+        {
+            "town_grid_steps_per_s": ours,
+            "intersection_v1_steps_per_s": stock,
+            "town_grid_sim_s_per_s": ours / 5.0,
+            "intersection_v1_sim_s_per_s": stock / 1.0,
+        }
+    )
     results.update({f"sensor_ms_{k}": v for k, v in sensor_costs(min(args.steps, 200)).items()})
     one, two = ray_rollout(1, args.steps), ray_rollout(2, args.steps)
     results.update({"ray_1_worker_steps_per_s": one, "ray_2_workers_steps_per_s": two})
@@ -137,15 +154,21 @@ def main() -> None:
     if args.json:
         print(json.dumps(results, indent=2))
         return
-    print(f"env steps/s      town-grid (all sensors, 5 Hz)  {ours:8.1f}   intersection-v1 (stock, 1 Hz)  {stock:8.1f}"
-          f"   ratio {ours / stock:5.2f}")
-    print(f"simulated s/s    town-grid                      {ours / 5:8.1f}   intersection-v1                {stock:8.1f}"
-          f"   ratio {ours / 5 / stock:5.2f}")
+    print(
+        f"env steps/s      town-grid (all sensors, 5 Hz)  {ours:8.1f}   intersection-v1 (stock, 1 Hz)  {stock:8.1f}"
+        f"   ratio {ours / stock:5.2f}"
+    )
+    print(
+        f"simulated s/s    town-grid                      {ours / 5:8.1f}   intersection-v1                {stock:8.1f}"
+        f"   ratio {ours / 5 / stock:5.2f}"
+    )
     for key in ("lidar", "camera", "telemetry", "graph"):
         print(f"sensor {key:<10}{results[f'sensor_ms_{key}']:8.2f} ms/step")
     print(f"ray rollout      1 worker {one:8.1f} steps/s   2 workers {two:8.1f} steps/s   ratio {two / one:5.2f}")
-    print(f"ppo training     ppo-gnn {ppo:8.1f} steps/s   SB3 PPO MultiInputPolicy {sb3:8.1f} steps/s"
-          f"   ratio {ppo / sb3:5.2f}")
+    print(
+        f"ppo training     ppo-gnn {ppo:8.1f} steps/s   SB3 PPO MultiInputPolicy {sb3:8.1f} steps/s"
+        f"   ratio {ppo / sb3:5.2f}"
+    )
 
 
 if __name__ == "__main__":

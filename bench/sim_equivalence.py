@@ -13,8 +13,8 @@ from highway_env.envs.intersection_env import ContinuousIntersectionEnv
 from highway_env.envs.roundabout_env import RoundaboutEnv
 
 from urbanexp.envs import ScenarioSpec
-from urbanexp.envs.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare
-from urbanexp.envs.town_env import TownEnv
+from urbanexp.envs.episode.town_env import TownEnv
+from urbanexp.envs.sim.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare
 
 
 def town(core: str, density: float):
@@ -26,17 +26,22 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    cases = {"town-grid (density 4/km)": (town("stock", 4.0), town("fast", 4.0)),
-             "intersection-v1": (ContinuousIntersectionEnv, FastIntersectionEnv),
-             "roundabout-v0": (RoundaboutEnv, FastRoundaboutEnv)}
+    cases = {
+        "town-grid (density 4/km)": (town("stock", 4.0), town("fast", 4.0)),
+        "intersection-v1": (ContinuousIntersectionEnv, FastIntersectionEnv),
+        "roundabout-v0": (RoundaboutEnv, FastRoundaboutEnv),
+    }
     ok = True
     for name, (stock, fast) in cases.items():
         r = compare(stock, fast, args.seed, args.steps)
         ok &= r.ok(1e-6)
-        print(f"{name:26s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
-              f"max |dx| {r.max_position_error:.1e} m  |dh| {r.max_heading_error:.1e} rad  |dv| {r.max_speed_error:.1e} m/s  "
-              f"yield steps {r.yield_events}  crash steps {r.collision_events}  "
-              f"mismatches: count {r.count_mismatches} yield {r.yield_mismatches} crash {r.collision_mismatches}")
+        print(
+            f"{name:26s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
+            f"max |dx| {r.max_position_error:.1e} m  |dh| {r.max_heading_error:.1e} rad  "
+            f"|dv| {r.max_speed_error:.1e} m/s  "
+            f"yield steps {r.yield_events}  crash steps {r.collision_events}  "
+            f"mismatches: count {r.count_mismatches} yield {r.yield_mismatches} crash {r.collision_mismatches}"
+        )
     sys.exit(0 if ok else 1)
 
 

@@ -20,8 +20,9 @@ def test_render_a_town_and_an_episode(tmp_path):
     result = runner.invoke(app, ["scenarios", "render", "town-grid", "--seed", "3", "--out", str(png)])
     assert result.exit_code == 0, result.output
     assert Image.open(png).size[0] > 300
-    result = runner.invoke(app, ["scenarios", "render", "straight-road", "--agent", "astar", "--steps", "8",
-                                 "--out", str(gif)])
+    result = runner.invoke(
+        app, ["scenarios", "render", "straight-road", "--agent", "astar", "--steps", "8", "--out", str(gif)]
+    )
     assert result.exit_code == 0, result.output
     assert Image.open(gif).n_frames == 9  # the reset frame and 8 steps
 
@@ -29,6 +30,8 @@ def test_render_a_town_and_an_episode(tmp_path):
 def test_render_rejects_bad_outputs(tmp_path):
     result = runner.invoke(app, ["scenarios", "render", "town-grid", "--out", str(tmp_path / "town.jpg")])
     assert result.exit_code == 2 and ".png" in result.output
-    result = runner.invoke(app, ["scenarios", "render", "town-grid", "--agent", "astar", "--out", str(tmp_path / "e.png")])
+    result = runner.invoke(
+        app, ["scenarios", "render", "town-grid", "--agent", "astar", "--out", str(tmp_path / "e.png")]
+    )
     assert result.exit_code == 2 and ".gif" in result.output
     assert list(tmp_path.iterdir()) == []

@@ -6,7 +6,7 @@ Mistakes in what the user asked for (UrbanexpError) become one line on stderr an
 from __future__ import annotations
 
 import os
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -14,12 +14,20 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from urbanexp.platform.errors import UrbanexpError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
-                  help="Deep-RL urban driving experiments: run suites on Ray, track them in MLflow, build reports.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Deep-RL urban driving experiments: run suites on Ray, track them in MLflow, build reports.",
+)
 console = Console(stderr=True)
 
-TrackingUri = Annotated[Optional[str], typer.Option(
-    "--tracking-uri", help="MLflow tracking URI. Default: $MLFLOW_TRACKING_URI, else sqlite:///mlflow.db here.")]
+TrackingUri = Annotated[
+    str | None,
+    typer.Option(
+        "--tracking-uri", help="MLflow tracking URI. Default: $MLFLOW_TRACKING_URI, else sqlite:///mlflow.db here."
+    ),
+]
 
 
 class RichProgress:
@@ -54,13 +62,23 @@ def _fail(error: UrbanexpError) -> typer.Exit:
 
 @app.command("run-suite")
 def run_suite_command(
-    suite: Annotated[str, typer.Argument(help="A shipped suite name (see `urbanexp suites`) or a suite YAML path.")] = "quick",
+    suite: Annotated[
+        str, typer.Argument(help="A shipped suite name (see `urbanexp suites`) or a suite YAML path.")
+    ] = "quick",
     tracking_uri: TrackingUri = None,
-    address: Annotated[Optional[str], typer.Option(help="Join this Ray cluster (e.g. auto, or host:port) "
-                                                         "instead of starting a local Ray.")] = None,
+    address: Annotated[
+        str | None,
+        typer.Option(help="Join this Ray cluster (e.g. auto, or host:port) instead of starting a local Ray."),
+    ] = None,
     report_dir: Annotated[str, typer.Option(help="Where the HTML report is written.")] = "report",
-    fresh: Annotated[bool, typer.Option("--fresh", help="Start a new suite run instead of resuming the last "
-                                                        "run of this suite (which skips its finished jobs).")] = False,
+    fresh: Annotated[
+        bool,
+        typer.Option(
+            "--fresh",
+            help="Start a new suite run instead of resuming the last "
+            "run of this suite (which skips its finished jobs).",
+        ),
+    ] = False,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
     from urbanexp.pipelines.run_suite import run_suite
@@ -69,8 +87,14 @@ def run_suite_command(
 
     try:
         spec = load_suite(suite)  # validated completely before anything is written
-        columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                   TextColumn("{task.fields[unit]}"), TextColumn("{task.fields[rate]}"), TimeElapsedColumn()]
+        columns = [
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[unit]}"),
+            TextColumn("{task.fields[rate]}"),
+            TimeElapsedColumn(),
+        ]
         with Progress(*columns, console=console) as bars:
             bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
             result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
@@ -83,8 +107,11 @@ def run_suite_command(
             raise _fail(cause) from None
         raise
     except KeyboardInterrupt:
-        typer.echo(f"interrupted: run `urbanexp run-suite {suite}` again to resume (finished jobs are skipped, "
-                   "training goes on from its last checkpoint)", err=True)
+        typer.echo(
+            f"interrupted: run `urbanexp run-suite {suite}` again to resume (finished jobs are skipped, "
+            "training goes on from its last checkpoint)",
+            err=True,
+        )
         raise typer.Exit(130) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
     console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
@@ -101,7 +128,7 @@ def report_command(
     from urbanexp.reports.html import build_report
 
     uri = resolve_tracking_uri(tracking_uri)
-    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///"):]):
+    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///") :]):
         raise _fail(UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri"))
     try:
         page = build_report(suite, uri, out)
@@ -129,8 +156,9 @@ def agents_command() -> None:
         typer.echo(f"{name}: {(cls.__module__.split('.')[-1])}{' (trainable)' if cls.trainable else ''}")
 
 
-scenarios_app = typer.Typer(no_args_is_help=True, rich_markup_mode=None,
-                            help="List, inspect and draw the registered scenarios.")
+scenarios_app = typer.Typer(
+    no_args_is_help=True, rich_markup_mode=None, help="List, inspect and draw the registered scenarios."
+)
 app.add_typer(scenarios_app, name="scenarios")
 
 
@@ -163,9 +191,11 @@ def scenarios_show(name: Annotated[str, typer.Argument(help="A registered scenar
 @scenarios_app.command("render")
 def scenarios_render(
     name: Annotated[str, typer.Argument(help="A registered scenario name.")],
-    out: Annotated[str, typer.Option(help="Output file: .png for the town, .gif for an episode (with --agent).")] = "town.png",
+    out: Annotated[
+        str, typer.Option(help="Output file: .png for the town, .gif for an episode (with --agent).")
+    ] = "town.png",
     seed: Annotated[int, typer.Option(help="Episode seed: town traffic, route and obstacles.")] = 0,
-    agent: Annotated[Optional[str], typer.Option(help="Drive an episode with this agent and write a GIF.")] = None,
+    agent: Annotated[str | None, typer.Option(help="Drive an episode with this agent and write a GIF.")] = None,
     steps: Annotated[int, typer.Option(help="At most this many policy steps in the GIF.")] = 300,
 ) -> None:
     """Draw the scenario top-down (town, route, traffic, obstacles), or an episode of an agent as a GIF."""
@@ -185,7 +215,7 @@ def scenarios_import_nuscenes(
     version: Annotated[str, typer.Option(help="The table folder under the dataroot.")] = "v1.0-mini",
 ) -> None:
     """Agent counts, speeds and night/rain shares from a nuScenes-format dataroot, for randomize.statistics."""
-    from urbanexp.envs.nuscenes_stats import write_statistics
+    from urbanexp.envs.tools.nuscenes_stats import write_statistics
 
     try:
         path = write_statistics(dataroot, out, version)

@@ -5,14 +5,15 @@ import pytest
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.astar import astar_path
 from urbanexp.envs import SCENARIOS, ScenarioSpec, make_env
-from urbanexp.envs.town_builder import TownSpec, build_town
+from urbanexp.envs.config import TownSpec
+from urbanexp.envs.towns.layouts import build_town
 from urbanexp.pipelines.rollout import RolloutLoop, run_episodes
 
 
 def test_astar_finds_the_shortest_path_length():
     graph = build_town(TownSpec()).graph
     path = astar_path(graph, "J00:W:in", "J11:E:out")
-    length = sum(graph.edges[e]["length"] for e in zip(path[:-1], path[1:]))
+    length = sum(graph.edges[e]["length"] for e in zip(path[:-1], path[1:], strict=False))
     assert length == nx.shortest_path_length(graph, "J00:W:in", "J11:E:out", weight="length")
 
 

@@ -17,7 +17,7 @@ def envs():
 @pytest.mark.parametrize("name", AGENTS.names())
 def test_act_returns_bounded_actions_for_a_batch(name, envs):
     agent = build_agent(AgentSpec(name), envs[0].observation_space, envs[0].action_space, seed=1)
-    obs, infos = zip(*(env.reset(seed=s) for s, env in enumerate(envs)))
+    obs, infos = zip(*(env.reset(seed=s) for s, env in enumerate(envs)), strict=False)
     for slot, info in enumerate(infos):
         agent.on_episode_start(slot, info)
     result = agent.act(stack_observations(list(obs)), deterministic=True)
@@ -42,8 +42,12 @@ def test_save_and_load_rebuild_the_same_agent(name, envs, tmp_path):
 
 @pytest.mark.parametrize("name", AGENTS.names())
 def test_learn_returns_finite_named_diagnostics(name, envs):
-    agent = build_agent(AgentSpec(name, {"epochs": 1} if AGENTS.get(name).trainable else {}),
-                        envs[0].observation_space, envs[0].action_space, seed=3)
+    agent = build_agent(
+        AgentSpec(name, {"epochs": 1} if AGENTS.get(name).trainable else {}),
+        envs[0].observation_space,
+        envs[0].action_space,
+        seed=3,
+    )
     rollout, _ = collect(RolloutLoop(envs, agent, iter(range(100))), 8)
     assert rollout.rewards.shape == (8, 2) and rollout.actions.shape == (8, 2, 2)
     stats = agent.learn(rollout)

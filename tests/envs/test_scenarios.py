@@ -6,8 +6,9 @@ from gymnasium.utils.env_checker import check_env
 
 import urbanexp.envs  # noqa: F401  (registers the Gymnasium ids)
 from urbanexp.envs import GYM_IDS, SCENARIOS, ScenarioSpec, make_env
+from urbanexp.envs.config import TownSpec
 from urbanexp.envs.sensors.telemetry import TELEMETRY_FIELDS
-from urbanexp.envs.town_builder import TownSpec, build_town
+from urbanexp.envs.towns.layouts import build_town
 from urbanexp.platform.errors import ConfigError
 
 
@@ -63,7 +64,7 @@ def test_observation_spaces_dtypes_and_units():
     names = [n for n, _ in TELEMETRY_FIELDS]
     assert tel[names.index("speed")] == pytest.approx(ego.speed)  # m/s
     assert tel[names.index("x")] == pytest.approx(ego.position[0], abs=1e-3)  # m, world frame
-    goal_ego = tel[names.index("goal_x"):names.index("goal_y") + 1]
+    goal_ego = tel[names.index("goal_x") : names.index("goal_y") + 1]
     assert np.linalg.norm(goal_ego) == pytest.approx(np.linalg.norm(info["goal"] - ego.position), rel=1e-4)
     g = obs["graph"]
     assert g["nodes"].shape[0] == g["adjacency"].shape[0] == g["mask"].shape[0]
@@ -85,8 +86,13 @@ def test_bad_scenario_params_are_errors():
         ScenarioSpec("town-grid", {"traffic_density": -1}).resolve()
 
 
-@pytest.mark.parametrize("params, match", [({"duration": 0}, "duration must be positive"),
-                                           ({"policy_frequency": 4}, "positive multiple of policy_frequency")])
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        ({"duration": 0}, "duration must be positive"),
+        ({"policy_frequency": 4}, "positive multiple of policy_frequency"),
+    ],
+)
 def test_bad_episode_params_are_errors(params, match):
     with pytest.raises(ConfigError, match=match):
         ScenarioSpec("town-grid", params).resolve()

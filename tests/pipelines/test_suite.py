@@ -40,17 +40,24 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
     assert suite.jobs[0].scenario["params"]["town"]["block_length"] == 150.0
 
 
-@pytest.mark.parametrize("text, error, match", [
-    (SUITE.replace("total_steps: 64", "total_steps: 0"), ConfigError, "total_steps must be a positive integer, got 0"),
-    (SUITE.replace("episodes: 2", "episodes: -3"), ConfigError, "episodes must be a positive integer, got -3"),
-    (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnm}"), UnknownNameError, "unknown agent 'ppo-gnm'"),
-    (SUITE.replace("{name: town-grid}", "{name: town-gird}"), UnknownNameError, "unknown scenario 'town-gird'"),
-    (SUITE.replace("name: tiny", "name: tiny\nworkerz: 3"), ConfigError, "unknown config key 'suite.workerz'"),
-    (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {lr: 1}}"), ConfigError, "unknown config key .*lr"),
-    (SUITE.replace("policy_from: train", "policy_from: nope"), ConfigError, "policy_from 'nope'"),
-    (SUITE + "  - {name: x, kind: train, agent: {name: astar}, total_steps: 5}\n", ConfigError, "does not learn"),
-    ("name: [unclosed", ConfigError, "not valid YAML at line 1"),
-])
+@pytest.mark.parametrize(
+    "text, error, match",
+    [
+        (
+            SUITE.replace("total_steps: 64", "total_steps: 0"),
+            ConfigError,
+            "total_steps must be a positive integer, got 0",
+        ),
+        (SUITE.replace("episodes: 2", "episodes: -3"), ConfigError, "episodes must be a positive integer, got -3"),
+        (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnm}"), UnknownNameError, "unknown agent 'ppo-gnm'"),
+        (SUITE.replace("{name: town-grid}", "{name: town-gird}"), UnknownNameError, "unknown scenario 'town-gird'"),
+        (SUITE.replace("name: tiny", "name: tiny\nworkerz: 3"), ConfigError, "unknown config key 'suite.workerz'"),
+        (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {lr: 1}}"), ConfigError, "unknown config key .*lr"),
+        (SUITE.replace("policy_from: train", "policy_from: nope"), ConfigError, "policy_from 'nope'"),
+        (SUITE + "  - {name: x, kind: train, agent: {name: astar}, total_steps: 5}\n", ConfigError, "does not learn"),
+        ("name: [unclosed", ConfigError, "not valid YAML at line 1"),
+    ],
+)
 def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, match):
     with pytest.raises(error, match=match) as err:
         load_suite(write(tmp_path, text))

@@ -126,10 +126,11 @@ class AStarAgent(Agent):
         i = int(np.argmin(ahead[:, 0]))
         return float(ahead[i, 0] - 5.0), float(ahead[i, 2])
 
-    def _yield_gap(self, plan: _Plan, here: float, nodes: np.ndarray, position: np.ndarray,
-                   heading: float) -> float | None:
+    def _yield_gap(
+        self, plan: _Plan, here: float, nodes: np.ndarray, position: np.ndarray, heading: float
+    ) -> float | None:
         """Distance to the next junction entry if other vehicles occupy that junction, else None."""
-        for s_in, centre in plan.junctions:
+        for s_in, centre in plan.junctions:  # noqa: B007 (centre is used after the break)
             if 0.0 < s_in - here <= self.config.yield_distance:
                 break
         else:
@@ -153,7 +154,7 @@ class AStarAgent(Agent):
         else:
             nodes = [start_edge[0], *astar_path(graph, start_edge[1], goal_edge[0]), goal_edge[1]]
         pieces, junctions, turns, offset = [], [], [], 0.0
-        for a, b in zip(nodes[:-1], nodes[1:]):
+        for a, b in zip(nodes[:-1], nodes[1:], strict=False):
             edge = graph.edges[a, b]
             geometry = np.asarray(edge["geometry"])
             pieces.append(geometry if not pieces else geometry[1:])

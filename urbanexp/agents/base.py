@@ -60,8 +60,9 @@ class Agent(abc.ABC):
     config_class: ClassVar[type]
     trainable: ClassVar[bool] = False
 
-    def __init__(self, observation_space: gym.spaces.Dict, action_space: gym.spaces.Box, config: Any,
-                 seed: int = 0) -> None:
+    def __init__(
+        self, observation_space: gym.spaces.Dict, action_space: gym.spaces.Box, config: Any, seed: int = 0
+    ) -> None:
         self.observation_space = observation_space
         self.action_space = action_space
         self.config = config
@@ -69,13 +70,15 @@ class Agent(abc.ABC):
 
     @classmethod
     def from_spec(cls, spec: AgentSpec, observation_space, action_space, seed: int = 0) -> Agent:
-        return cls(observation_space, action_space, from_dict(cls.config_class, spec.params, f"agent {spec.name}"), seed)
+        return cls(
+            observation_space, action_space, from_dict(cls.config_class, spec.params, f"agent {spec.name}"), seed
+        )
 
     @abc.abstractmethod
     def act(self, observations: dict[str, Any], deterministic: bool = False) -> ActResult:
         """Actions for a batch of observations."""
 
-    def on_episode_start(self, slot: int, info: dict[str, Any]) -> None:
+    def on_episode_start(self, slot: int, info: dict[str, Any]) -> None:  # noqa: B027 (an optional hook)
         """Called by the rollout loop when env slot ``slot`` starts an episode (``info`` from reset)."""
 
     def learn(self, rollout: Rollout) -> dict[str, float]:
@@ -85,7 +88,7 @@ class Agent(abc.ABC):
     def get_weights(self) -> dict[str, Any]:
         return {}
 
-    def set_weights(self, weights: dict[str, Any]) -> None:
+    def set_weights(self, weights: dict[str, Any]) -> None:  # noqa: B027 (an optional hook)
         pass
 
     def state(self) -> dict[str, Any]:
@@ -98,8 +101,17 @@ class Agent(abc.ABC):
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        torch.save({"agent": self.name, "config": to_dict(self.config), "observation_space": self.observation_space,
-                    "action_space": self.action_space, "seed": self.seed, "state": self.state()}, path)
+        torch.save(
+            {
+                "agent": self.name,
+                "config": to_dict(self.config),
+                "observation_space": self.observation_space,
+                "action_space": self.action_space,
+                "seed": self.seed,
+                "state": self.state(),
+            },
+            path,
+        )
         return path
 
     @property
@@ -110,8 +122,12 @@ class Agent(abc.ABC):
 def stack_observations(observations: list[dict[str, Any]]) -> dict[str, Any]:
     """List of (nested) dict observations → dict of stacked arrays."""
     first = observations[0]
-    return {k: stack_observations([o[k] for o in observations]) if isinstance(first[k], dict)
-            else np.stack([o[k] for o in observations]) for k in first}
+    return {
+        k: stack_observations([o[k] for o in observations])
+        if isinstance(first[k], dict)
+        else np.stack([o[k] for o in observations])
+        for k in first
+    }
 
 
 def index_observations(batch: dict[str, Any], index) -> dict[str, Any]:

@@ -23,7 +23,7 @@ LIDAR_KINDS = 4
 
 def mlp(sizes: Sequence[int], activate_last: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
-    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=False)):
         layers.append(nn.Linear(a, b))
         if activate_last or i < len(sizes) - 2:
             layers.append(nn.ReLU())
@@ -36,9 +36,12 @@ class CameraEncoder(nn.Module):
     def __init__(self, shape: tuple[int, int, int], out: int = 128) -> None:
         super().__init__()
         self.conv = nn.Sequential(
-            nn.Conv2d(shape[2], 16, 5, stride=2, padding=2), nn.ReLU(),
-            nn.Conv2d(16, 32, 3, stride=2, padding=1), nn.ReLU(),
-            nn.Conv2d(32, 32, 3, stride=2, padding=1), nn.ReLU(),
+            nn.Conv2d(shape[2], 16, 5, stride=2, padding=2),
+            nn.ReLU(),
+            nn.Conv2d(16, 32, 3, stride=2, padding=1),
+            nn.ReLU(),
+            nn.Conv2d(32, 32, 3, stride=2, padding=1),
+            nn.ReLU(),
             nn.Flatten(),
         )
         with torch.no_grad():
@@ -58,8 +61,10 @@ class LidarEncoder(nn.Module):
         self.max_range = max_range
         channels = 3 + LIDAR_KINDS
         self.conv = nn.Sequential(
-            nn.Conv1d(channels, 32, 5, stride=2, padding=2, padding_mode="circular"), nn.ReLU(),
-            nn.Conv1d(32, 32, 5, stride=2, padding=2, padding_mode="circular"), nn.ReLU(),
+            nn.Conv1d(channels, 32, 5, stride=2, padding=2, padding_mode="circular"),
+            nn.ReLU(),
+            nn.Conv1d(32, 32, 5, stride=2, padding=2, padding_mode="circular"),
+            nn.ReLU(),
             nn.Flatten(),
         )
         with torch.no_grad():
@@ -128,5 +133,6 @@ class MultimodalEncoder(nn.Module):
 
 
 def to_tensors(obs: dict, device: torch.device) -> dict:
-    return {k: to_tensors(v, device) if isinstance(v, dict) else torch.as_tensor(v, device=device)
-            for k, v in obs.items()}
+    return {
+        k: to_tensors(v, device) if isinstance(v, dict) else torch.as_tensor(v, device=device) for k, v in obs.items()
+    }

@@ -38,7 +38,9 @@ class PPOConfig:
 
     def validate(self, where: str) -> None:
         require(self.learning_rate > 0, where, f"learning_rate must be positive, got {self.learning_rate}")
-        require(0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]")
+        require(
+            0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]"
+        )
         require(self.epochs >= 1 and self.minibatch_size >= 1, where, "epochs and minibatch_size must be >= 1")
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
 
@@ -66,8 +68,9 @@ def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tens
     return (gauss - jacobian).sum(-1)
 
 
-def gae(rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_values: np.ndarray,
-        gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+def gae(
+    rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_values: np.ndarray, gamma: float, lam: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Generalised advantage estimates and returns over time-major (T, N) arrays."""
     advantages = np.zeros_like(rewards)
     next_adv = np.zeros(rewards.shape[1])
@@ -105,8 +108,10 @@ class PPOGNNAgent(Agent):
             noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
             raw = mean + noise * self.model.log_std.exp()
         logp = squashed_log_prob(mean, self.model.log_std, raw)
-        return ActResult(torch.tanh(raw).cpu().numpy(),
-                         {"raw_action": raw.cpu().numpy(), "log_prob": logp.cpu().numpy(), "value": value.cpu().numpy()})
+        return ActResult(
+            torch.tanh(raw).cpu().numpy(),
+            {"raw_action": raw.cpu().numpy(), "log_prob": logp.cpu().numpy(), "value": value.cpu().numpy()},
+        )
 
     @torch.no_grad()
     def _values(self, observations: dict) -> np.ndarray:
@@ -118,12 +123,13 @@ class PPOGNNAgent(Agent):
         if rollout.final_observations:  # bootstrap timeouts from V(final observation)
             keys = list(rollout.final_observations)
             finals = self._values(stack_observations([rollout.final_observations[k] for k in keys]))
-            for (t, n), v in zip(keys, finals):
+            for (t, n), v in zip(keys, finals, strict=False):
                 rewards[t, n] += cfg.gamma * v
         values = rollout.extras["value"].astype(np.float64)
         dones = (rollout.terminated | rollout.truncated).astype(np.float64)
-        advantages, returns = gae(rewards, values, dones, self._values(rollout.last_observations), cfg.gamma,
-                                  cfg.gae_lambda)
+        advantages, returns = gae(
+            rewards, values, dones, self._values(rollout.last_observations), cfg.gamma, cfg.gae_lambda
+        )
 
         total = rollout.steps
         flat = lambda a: a.reshape(total, *a.shape[2:])  # noqa: E731
@@ -137,7 +143,7 @@ class PPOGNNAgent(Agent):
         for _ in range(cfg.epochs):
             order = torch.randperm(total, generator=self._generator)
             for start in range(0, total, cfg.minibatch_size):
-                mb = order[start:start + cfg.minibatch_size].to(self.device)
+                mb = order[start : start + cfg.minibatch_size].to(self.device)
                 terms = self._loss(index_observations(b_obs, mb), b_raw[mb], b_logp[mb], b_adv[mb], b_ret[mb])
                 self.optimizer.zero_grad()
                 terms["loss"].backward()
@@ -167,8 +173,14 @@ class PPOGNNAgent(Agent):
         with torch.no_grad():
             kl = ((ratio - 1) - log_ratio).mean()
             clip_fraction = ((ratio - 1).abs() > cfg.clip_range).float().mean()
-        return {"loss": loss, "loss_objective": loss_objective, "loss_critic": loss_critic,
-                "loss_entropy": loss_entropy, "kl_approx": kl, "clip_fraction": clip_fraction}
+        return {
+            "loss": loss,
+            "loss_objective": loss_objective,
+            "loss_critic": loss_critic,
+            "loss_entropy": loss_entropy,
+            "kl_approx": kl,
+            "clip_fraction": clip_fraction,
+        }
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}

@@ -18,6 +18,7 @@ def register_agent(name: str):
     def decorate(cls: type[Agent]) -> type[Agent]:
         cls.registered_name = name
         return AGENTS.register(name, cls)
+
     return decorate
 
 
@@ -38,7 +39,11 @@ def load_agent(path: str | Path) -> Agent:
     except (OSError, RuntimeError) as exc:
         raise ConfigError(f"cannot read agent checkpoint '{path}': {exc}") from None
     cls = AGENTS.get(data["agent"])
-    agent = cls(data["observation_space"], data["action_space"], from_dict(cls.config_class, data["config"]),
-                data.get("seed", 0))
+    agent = cls(
+        data["observation_space"],
+        data["action_space"],
+        from_dict(cls.config_class, data["config"]),
+        data.get("seed", 0),
+    )
     agent.load_state(data["state"])
     return agent

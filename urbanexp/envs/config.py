@@ -6,8 +6,73 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Literal
 
-from urbanexp.envs.town_builder import TownSpec
 from urbanexp.platform.config import require
+
+
+@dataclass(frozen=True)
+class TownSpec:
+    """Geometry of a town.
+
+    ``grid``: rows×cols four-way junctions; ``straight``: one straight road; ``t-junction``,
+    ``skewed`` (two roads crossing at ``skew_angle``) and ``five-way``: one junction whose arms run
+    ``stub_length`` metres out of town; ``mixed``: a T-junction, a skewed crossing and a four-way
+    junction in a row, ``block_length`` apart; ``bridge``: a straight road whose two lanes per
+    direction drop to one across a ``bridge_length`` span with no shoulder (traffic must merge);
+    ``roundabout``: a ring of ``ring_lanes`` lanes around an island of ``ring_radius`` with four arms.
+    """
+
+    layout: Literal["grid", "straight", "t-junction", "skewed", "five-way", "mixed", "bridge", "roundabout"] = "grid"
+    rows: int = 2
+    cols: int = 2
+    block_length: float = 150.0  # [m] junction centre to junction centre
+    stub_length: float = 80.0  # [m] roads leaving the grid at its border
+    straight_length: float = 100.0  # [m] length of the ``straight`` layout
+    lanes_per_direction: int = 2
+    lane_width: float = 4.0  # [m]
+    speed_limit: float = 13.9  # [m/s] (50 km/h)
+    junction_speed_limit: float = 9.0  # [m/s] inside junction boxes
+    skew_angle: float = 60.0  # [deg] between the two roads of the ``skewed`` layout
+    bridge_length: float = 200.0  # [m] of the one-lane span of the ``bridge`` layout
+    taper_length: float = 40.0  # [m] over which the dropped lane merges into the other
+    ring_radius: float = 20.0  # [m] of the roundabout's central island
+    ring_lanes: int = 2  # lanes of the roundabout's ring (1 or 2)
+    entry_radius: float = 12.0  # [m] of the arcs joining the arms to the ring
+
+    def validate(self, where: str) -> None:
+        require(self.rows >= 1 and self.cols >= 1, where, f"rows and cols must be >= 1, got {self.rows}x{self.cols}")
+        require(
+            self.lanes_per_direction in (1, 2, 3),
+            where,
+            f"lanes_per_direction must be 1-3, got {self.lanes_per_direction}",
+        )
+        require(self.lane_width > 2.5, where, f"lane_width must exceed 2.5 m, got {self.lane_width}")
+        half = self.half_road_width + 4.0
+        require(
+            self.block_length >= 2 * half + 20,
+            where,
+            f"block_length must be at least {2 * half + 20:.0f} m, got {self.block_length}",
+        )
+        require(20.0 <= self.skew_angle <= 90.0, where, f"skew_angle must be 20-90 degrees, got {self.skew_angle}")
+        require(
+            self.ring_lanes in (1, 2) and self.ring_radius >= 8.0 and self.entry_radius >= 5.0,
+            where,
+            "ring_lanes must be 1 or 2, ring_radius at least 8 m and entry_radius at least 5 m",
+        )
+        require(
+            self.stub_length > 10 and self.straight_length > 20,
+            where,
+            "stub_length must exceed 10 m and straight_length 20 m",
+        )
+        require(self.speed_limit > 0 and self.junction_speed_limit > 0, where, "speed limits must be positive")
+
+    @property
+    def label(self) -> str:
+        """Layout and size, e.g. grid-2x2, as in the episode records."""
+        return f"grid-{self.rows}x{self.cols}" if self.layout == "grid" else self.layout
+
+    @property
+    def half_road_width(self) -> float:
+        return self.lanes_per_direction * self.lane_width
 
 
 @dataclass(frozen=True)
@@ -78,7 +143,7 @@ OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 
 @dataclass(frozen=True)
 class WeatherConfig:
-    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/weather.py and docs/sensors.md."""
+    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/sim/weather.py, urbanexp/envs/sensors/weather.py and docs/sensors.md."""
 
     kind: Literal["sunny", "rain", "fog", "night"] = "sunny"
     severity: int = 0
@@ -113,8 +178,11 @@ class NoiseConfig:
     def validate(self, where: str) -> None:
         for name in ("lidar", "camera", "telemetry"):
             level = getattr(self.level, name)
-            require(level == int(level) and 0 <= level < SEVERITY_LEVELS, where,
-                    f"level.{name} must be an integer 0-7, got {level}")
+            require(
+                level == int(level) and 0 <= level < SEVERITY_LEVELS,
+                where,
+                f"level.{name} must be an integer 0-7, got {level}",
+            )
             require(0 <= getattr(self.dropout, name) <= 1, where, f"dropout.{name} must be in [0, 1]")
             require(getattr(self.failure_rate, name) >= 0, where, f"failure_rate.{name} must be >= 0")
         require(self.failure_duration > 0, where, "failure_duration must be positive")
@@ -125,8 +193,11 @@ class NoiseConfig:
 
     @property
     def active(self) -> bool:
-        return any(getattr(part, m) > 0 for part in (self.level, self.dropout, self.failure_rate)
-                   for m in ("lidar", "camera", "telemetry"))
+        return any(
+            getattr(part, m) > 0
+            for part in (self.level, self.dropout, self.failure_rate)
+            for m in ("lidar", "camera", "telemetry")
+        )
 
 
 # The towns a training sampler may draw from, simplest first, and those kept for transfer tests.
@@ -161,15 +232,32 @@ class RandomizationConfig:
     def validate(self, where: str) -> None:
         require(len(self.towns) > 0, where, "towns must name at least one scenario")
         held = sorted(set(self.towns) & set(HELD_OUT_TOWNS))
-        require(not held, where, f"held-out towns may not be sampled in training: {', '.join(held)}; "
-                f"held-out: {', '.join(HELD_OUT_TOWNS)}")
-        require(0 <= self.traffic_density[0] <= self.traffic_density[1], where, "traffic_density must be [low, high], 0 <= low <= high")
+        require(
+            not held,
+            where,
+            f"held-out towns may not be sampled in training: {', '.join(held)}; held-out: {', '.join(HELD_OUT_TOWNS)}",
+        )
+        require(
+            0 <= self.traffic_density[0] <= self.traffic_density[1],
+            where,
+            "traffic_density must be [low, high], 0 <= low <= high",
+        )
         bad = sorted(set(self.weather) - {"sunny", "rain", "fog", "night"})
-        require(not bad and self.weather, where, f"weather kinds must be among sunny, rain, fog, night; got {', '.join(bad) or 'none'}")
-        require(0 <= self.max_severity < SEVERITY_LEVELS and 0 <= self.max_noise_level < SEVERITY_LEVELS, where,
-                "max_severity and max_noise_level must be 0-7")
-        require(self.levels >= 1 and self.window >= 1 and 0 < self.promote_at <= 1, where,
-                "levels and window must be >= 1 and promote_at in (0, 1]")
+        require(
+            not bad and self.weather,
+            where,
+            f"weather kinds must be among sunny, rain, fog, night; got {', '.join(bad) or 'none'}",
+        )
+        require(
+            0 <= self.max_severity < SEVERITY_LEVELS and 0 <= self.max_noise_level < SEVERITY_LEVELS,
+            where,
+            "max_severity and max_noise_level must be 0-7",
+        )
+        require(
+            self.levels >= 1 and self.window >= 1 and 0 < self.promote_at <= 1,
+            where,
+            "levels and window must be >= 1 and promote_at in (0, 1]",
+        )
 
 
 @dataclass(frozen=True)
@@ -218,12 +306,18 @@ class ScenarioConfig:
             level = getattr(self, name)
             require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")
         require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
-        require(self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0, where,
-                "simulation_frequency must be a positive multiple of policy_frequency")
-        require(self.min_route_segments >= 1 and self.min_route_turns >= 0, where,
-                "min_route_segments must be >= 1 and min_route_turns >= 0")
+        require(
+            self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0,
+            where,
+            "simulation_frequency must be a positive multiple of policy_frequency",
+        )
+        require(
+            self.min_route_segments >= 1 and self.min_route_turns >= 0,
+            where,
+            "min_route_segments must be >= 1 and min_route_turns >= 0",
+        )
 
-    def with_levels(self) -> "ScenarioConfig":
+    def with_levels(self) -> ScenarioConfig:
         """The densities that ``traffic_level`` and ``obstacle_level`` stand for, when given."""
         changes = {}
         if self.traffic_level is not None:

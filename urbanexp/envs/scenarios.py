@@ -11,10 +11,10 @@ from typing import Any
 import gymnasium as gym
 
 from urbanexp.envs.config import ScenarioConfig
+from urbanexp.envs.episode.randomization import EpisodeSampler
+from urbanexp.envs.episode.town_env import TownEnv
 from urbanexp.envs.sensors import CameraObservation, GraphObservation, LidarObservation, TelemetryObservation
 from urbanexp.envs.sensors.noise import NoisyObservation
-from urbanexp.envs.randomization import EpisodeSampler
-from urbanexp.envs.town_env import TownEnv
 from urbanexp.platform.config import from_dict, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 from urbanexp.platform.registry import Registry
@@ -24,11 +24,18 @@ SCENARIOS: Registry[Mapping[str, Any]] = Registry("scenario", "urbanexp.scenario
 SCENARIOS.register("town-grid", {})
 # A short, empty road whose ego starts slow and askew: driving straight on leaves the road, so an
 # agent must steer onto its route and speed up (the PPO learning check uses it).
-SCENARIOS.register("straight-road", {
-    "town": {"layout": "straight", "straight_length": 150.0},
-    "traffic_density": 0.0, "min_route_segments": 1, "min_route_turns": 0, "duration": 20.0,
-    "initial_speed": 3.0, "initial_heading_noise": 0.25,
-})
+SCENARIOS.register(
+    "straight-road",
+    {
+        "town": {"layout": "straight", "straight_length": 150.0},
+        "traffic_density": 0.0,
+        "min_route_segments": 1,
+        "min_route_turns": 0,
+        "duration": 20.0,
+        "initial_speed": 3.0,
+        "initial_heading_noise": 0.25,
+    },
+)
 
 SCENARIOS.register("town-grid-3x3", {"town": {"rows": 3, "cols": 3}, "duration": 100.0})
 SCENARIOS.register("town-grid-4x4", {"town": {"rows": 4, "cols": 4}, "duration": 120.0})
@@ -37,23 +44,46 @@ _SINGLE_JUNCTION = {"min_route_segments": 2, "min_route_turns": 0, "duration": 4
 SCENARIOS.register("t-junction", {"town": {"layout": "t-junction", "stub_length": 120.0}, **_SINGLE_JUNCTION})
 SCENARIOS.register("skewed-crossing", {"town": {"layout": "skewed", "stub_length": 120.0}, **_SINGLE_JUNCTION})
 SCENARIOS.register("five-way", {"town": {"layout": "five-way", "stub_length": 120.0}, **_SINGLE_JUNCTION})
-SCENARIOS.register("mixed-town", {"town": {"layout": "mixed", "block_length": 160.0}, "duration": 80.0,
-                                  "min_route_segments": 3, "min_route_turns": 1})
-SCENARIOS.register("roundabout-town", {"town": {"layout": "roundabout", "stub_length": 120.0}, **_SINGLE_JUNCTION,
-                                       "duration": 90.0})
+SCENARIOS.register(
+    "mixed-town",
+    {
+        "town": {"layout": "mixed", "block_length": 160.0},
+        "duration": 80.0,
+        "min_route_segments": 3,
+        "min_route_turns": 1,
+    },
+)
+SCENARIOS.register(
+    "roundabout-town", {"town": {"layout": "roundabout", "stub_length": 120.0}, **_SINGLE_JUNCTION, "duration": 90.0}
+)
 # The bridge: the route crosses the span, traffic in the outer lane merges at the taper.
-SCENARIOS.register("bridge", {"town": {"layout": "bridge", "stub_length": 100.0}, "traffic_density": 4.0,
-                              "duration": 60.0, "min_route_segments": 4, "min_route_turns": 0})
+SCENARIOS.register(
+    "bridge",
+    {
+        "town": {"layout": "bridge", "stub_length": 100.0},
+        "traffic_density": 4.0,
+        "duration": 60.0,
+        "min_route_segments": 4,
+        "min_route_turns": 0,
+    },
+)
 
 # Training draws every episode from the training towns, traffic, weather and noise (see RandomizationConfig).
 SCENARIOS.register("randomized-towns", {"randomize": {"enabled": True}})
 
-GYM_IDS = {"town-grid": "urbanexp/TownGrid-v0", "straight-road": "urbanexp/StraightRoad-v0",
-           "town-grid-3x3": "urbanexp/TownGrid3x3-v0", "town-grid-4x4": "urbanexp/TownGrid4x4-v0",
-           "t-junction": "urbanexp/TJunction-v0", "skewed-crossing": "urbanexp/SkewedCrossing-v0",
-           "five-way": "urbanexp/FiveWay-v0", "mixed-town": "urbanexp/MixedTown-v0", "bridge": "urbanexp/Bridge-v0",
-           "roundabout-town": "urbanexp/RoundaboutTown-v0",
-           "randomized-towns": "urbanexp/RandomizedTowns-v0"}
+GYM_IDS = {
+    "town-grid": "urbanexp/TownGrid-v0",
+    "straight-road": "urbanexp/StraightRoad-v0",
+    "town-grid-3x3": "urbanexp/TownGrid3x3-v0",
+    "town-grid-4x4": "urbanexp/TownGrid4x4-v0",
+    "t-junction": "urbanexp/TJunction-v0",
+    "skewed-crossing": "urbanexp/SkewedCrossing-v0",
+    "five-way": "urbanexp/FiveWay-v0",
+    "mixed-town": "urbanexp/MixedTown-v0",
+    "bridge": "urbanexp/Bridge-v0",
+    "roundabout-town": "urbanexp/RoundaboutTown-v0",
+    "randomized-towns": "urbanexp/RandomizedTowns-v0",
+}
 
 
 def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
@@ -81,8 +111,10 @@ class ScenarioSpec:
         config = from_dict(ScenarioConfig, merged, f"{where}.params").with_levels()
         stats = config.randomize.statistics
         if stats is not None and not Path(stats).is_file():
-            raise ConfigError(f"{where}.params.randomize.statistics: file '{stats}' does not exist; write one with "
-                              "`urbanexp scenarios import-nuscenes DATAROOT --out FILE`")
+            raise ConfigError(
+                f"{where}.params.randomize.statistics: file '{stats}' does not exist; write one with "
+                "`urbanexp scenarios import-nuscenes DATAROOT --out FILE`"
+            )
         unknown = [t for t in config.randomize.towns if t not in SCENARIOS]
         if unknown:
             raise UnknownNameError("scenario", unknown[0], SCENARIOS.names(), f"(in {where}.params.randomize.towns)")
@@ -116,5 +148,9 @@ def _make_from_gym(scenario: str = "town-grid", params: dict | None = None, rend
 def register_gym_ids() -> None:
     for name, gym_id in GYM_IDS.items():
         if gym_id not in gym.registry:
-            gym.register(gym_id, entry_point="urbanexp.envs.scenarios:_make_from_gym", kwargs={"scenario": name},
-                         disable_env_checker=True)
+            gym.register(
+                gym_id,
+                entry_point="urbanexp.envs.scenarios:_make_from_gym",
+                kwargs={"scenario": name},
+                disable_env_checker=True,
+            )

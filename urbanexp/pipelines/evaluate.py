@@ -23,8 +23,15 @@ def episode_seeds(job: JobSpec) -> list[int]:
     return child_seeds(job.seed, job.episodes, "evaluate")
 
 
-def evaluate(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path,
-             checkpoint: Path | None, context: dict) -> pd.DataFrame:
+def evaluate(
+    job: JobSpec,
+    tracker: Tracker,
+    run_id: str,
+    progress: Progress,
+    workdir: Path,
+    checkpoint: Path | None,
+    context: dict,
+) -> pd.DataFrame:
     import ray
 
     seeds = episode_seeds(job)
@@ -34,7 +41,7 @@ def evaluate(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, wo
     pending = {}
     for i in range(0, len(seeds), chunk):
         worker = workers[(i // chunk) % len(workers)]
-        pending[worker.evaluate.remote(weights, seeds[i:i + chunk], job.deterministic)] = i
+        pending[worker.evaluate.remote(weights, seeds[i : i + chunk], job.deterministic)] = i
     progress.job_started(job.name, len(seeds), "episodes")
     finished, started = [], time.perf_counter()
     while pending:
@@ -47,8 +54,9 @@ def evaluate(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, wo
         ray.kill(w)
     order = {s: i for i, s in enumerate(seeds)}
     finished.sort(key=lambda e: order[e.seed])
-    frame = episodes_frame(finished, {**context, "job": job.name, "job_id": job.job_id, "agent": job.agent["name"]},
-                           order)
+    frame = episodes_frame(
+        finished, {**context, "job": job.name, "job_id": job.job_id, "agent": job.agent["name"]}, order
+    )
     path = workdir / EPISODES_ARTIFACT
     frame.to_parquet(path, index=False)
     tracker.log_artifact(run_id, path)

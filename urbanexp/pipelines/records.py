@@ -7,9 +7,16 @@ import pandas as pd
 from urbanexp.pipelines.rollout import FinishedEpisode
 from urbanexp.platform.records import CONTEXT_COLUMNS, EPISODE_COLUMNS, METRIC_UNITS
 
-
-CONTEXT_FROM_ENV = ("scenario", "town", "weather", "severity", "noise_level", "traffic_density", "obstacle_density",
-                    "hazard")
+CONTEXT_FROM_ENV = (
+    "scenario",
+    "town",
+    "weather",
+    "severity",
+    "noise_level",
+    "traffic_density",
+    "obstacle_density",
+    "hazard",
+)
 
 
 def episodes_frame(episodes: list[FinishedEpisode], context: dict, seed_index: dict[int, int]) -> pd.DataFrame:
@@ -18,9 +25,18 @@ def episodes_frame(episodes: list[FinishedEpisode], context: dict, seed_index: d
     ``context`` holds the job's columns (suite, job, agent, ...); each episode's own scenario, town,
     weather, noise and densities come from the env, so randomized episodes are recorded as they were.
     """
-    rows = [{**context, **{k: e.context[k] for k in CONTEXT_FROM_ENV}, "seed": e.seed,
-             "episode_index": seed_index[e.seed], "termination": e.termination, "episode_return": e.episode_return,
-             **{m: float(e.metrics[m]) for m in METRIC_UNITS}} for e in episodes]
+    rows = [
+        {
+            **context,
+            **{k: e.context[k] for k in CONTEXT_FROM_ENV},
+            "seed": e.seed,
+            "episode_index": seed_index[e.seed],
+            "termination": e.termination,
+            "episode_return": e.episode_return,
+            **{m: float(e.metrics[m]) for m in METRIC_UNITS},
+        }
+        for e in episodes
+    ]
     frame = pd.DataFrame(rows, columns=EPISODE_COLUMNS)
     dtypes = {name: dtype for name, (dtype, _) in CONTEXT_COLUMNS.items()}
     dtypes.update({m: "float64" for m in METRIC_UNITS})

@@ -78,9 +78,16 @@ class RolloutLoop:
             if term or trunc:
                 if trunc and not term:
                     step.final_observations[slot] = obs
-                step.finished.append(FinishedEpisode(slot, self.episode_seed[slot], float(self.returns[slot]),
-                                                     info.get("termination", "unknown"), info["episode_metrics"],
-                                                     info.get("episode_context", {})))
+                step.finished.append(
+                    FinishedEpisode(
+                        slot,
+                        self.episode_seed[slot],
+                        float(self.returns[slot]),
+                        info.get("termination", "unknown"),
+                        info["episode_metrics"],
+                        info.get("episode_context", {}),
+                    )
+                )
                 self._reset(slot)
         return step
 

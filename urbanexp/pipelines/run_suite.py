@@ -15,7 +15,6 @@ from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 
-
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
 SPLIT = {"train": list(TRAINING_TOWNS), "held_out": list(HELD_OUT_TOWNS)}
 
@@ -27,15 +26,21 @@ class SuiteResult:
     skipped: list[str]
 
 
-def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | None = None,
-              progress: Progress | None = None, fresh: bool = False) -> SuiteResult:
+def run_suite(
+    suite: SuiteSpec,
+    tracking_uri: str | None = None,
+    address: str | None = None,
+    progress: Progress | None = None,
+    fresh: bool = False,
+) -> SuiteResult:
     """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run."""
     progress = progress or SilentProgress()
     tracker = Tracker(tracking_uri)
     parent = None if fresh else tracker.find_suite_run(suite.suite_id)
     if parent is None:
-        parent = tracker.start_run(f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id,
-                                                           TAG_KIND: "suite"})
+        parent = tracker.start_run(
+            f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id, TAG_KIND: "suite"}
+        )
         tracker.log_params(parent, {**suite.to_dict(), "split": SPLIT})
     else:
         tracker.client.update_run(parent, status="RUNNING")
@@ -47,15 +52,19 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
     checkpoints: dict[str, Path] = {}
     workers = max(j.workers for j in suite.jobs)
     try:
-        with tempfile.TemporaryDirectory(prefix="urbanexp-") as tmp, \
-                ray_session(address, num_cpus=max(available_cpus(), workers)):
+        with (
+            tempfile.TemporaryDirectory(prefix="urbanexp-") as tmp,
+            ray_session(address, num_cpus=max(available_cpus(), workers)),
+        ):
             for job in suite.jobs:
                 workdir = Path(tmp) / job.job_id
                 workdir.mkdir(parents=True, exist_ok=True)
                 if job.job_id in finished:
                     skipped.append(job.name)
                     if job.kind == "train":
-                        checkpoints[job.job_id] = tracker.download(finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir)
+                        checkpoints[job.job_id] = tracker.download(
+                            finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir
+                        )
                     progress.job_finished(job.name, "finished in an earlier run: skipped")
                     continue
                 _run_job(job, tracker, parent, progress, workdir, checkpoints, context, interrupted.get(job.job_id))
@@ -66,8 +75,16 @@ def run_suite(suite: SuiteSpec, tracking_uri: str | None = None, address: str | 
     return SuiteResult(parent, tracker.uri, skipped)
 
 
-def _run_job(job: JobSpec, tracker: Tracker, parent: str, progress: Progress, workdir: Path,
-             checkpoints: dict[str, Path], context: dict, interrupted_run: str | None = None) -> None:
+def _run_job(
+    job: JobSpec,
+    tracker: Tracker,
+    parent: str,
+    progress: Progress,
+    workdir: Path,
+    checkpoints: dict[str, Path],
+    context: dict,
+    interrupted_run: str | None = None,
+) -> None:
     resume = None
     if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
         run_id = interrupted_run
@@ -75,8 +92,11 @@ def _run_job(job: JobSpec, tracker: Tracker, parent: str, progress: Progress, wo
         (workdir / "resume").mkdir(parents=True, exist_ok=True)
         resume = Path(tracker.download(run_id, "checkpoint", workdir / "resume"))
     else:
-        run_id = tracker.start_run(job.name, {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id,
-                                              TAG_KIND: job.kind}, parent_run_id=parent)
+        run_id = tracker.start_run(
+            job.name,
+            {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: job.kind},
+            parent_run_id=parent,
+        )
         tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
     try:
         if job.kind == "train":

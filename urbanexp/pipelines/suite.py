@@ -99,8 +99,12 @@ class SuiteSpec:
         return stable_id({"name": self.name, "seed": self.seed, "jobs": [to_dict(j) for j in self.jobs]})
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "description": self.description, "seed": self.seed,
-                "jobs": {j.name: to_dict(j) for j in self.jobs}}
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "jobs": {j.name: to_dict(j) for j in self.jobs},
+        }
 
 
 def shipped_suites() -> list[str]:
@@ -115,8 +119,10 @@ def load_suite(name_or_path: str) -> SuiteSpec:
         source = f"shipped suite '{name_or_path}'"
     elif path.suffix in (".yaml", ".yml") or path.exists():
         if not path.is_file():
-            raise ConfigError(f"suite file '{name_or_path}' does not exist; give a shipped suite "
-                              f"({', '.join(shipped_suites())}) or the path of a YAML file")
+            raise ConfigError(
+                f"suite file '{name_or_path}' does not exist; give a shipped suite "
+                f"({', '.join(shipped_suites())}) or the path of a YAML file"
+            )
         text, source = path.read_text(), str(path)
     else:
         raise UnknownNameError("suite", name_or_path, shipped_suites(), "Or give the path of a suite YAML file.")
@@ -146,28 +152,45 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
             require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
             require(job.agent is not None, where, "a train job needs an agent")
-            require(AGENTS.get(job.agent.name).trainable, where, f"agent '{job.agent.name}' does not learn; "
-                    f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}")
+            require(
+                AGENTS.get(job.agent.name).trainable,
+                where,
+                f"agent '{job.agent.name}' does not learn; "
+                f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
+            )
         else:
             require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
-            require((job.agent is None) != (job.policy_from is None), where,
-                    "an evaluate job needs exactly one of 'agent' or 'policy_from'")
+            require(
+                (job.agent is None) != (job.policy_from is None),
+                where,
+                "an evaluate job needs exactly one of 'agent' or 'policy_from'",
+            )
         agent = job.agent
         depends_on = None
         if job.policy_from is not None:
             upstream = jobs.get(job.policy_from)
-            require(upstream is not None and upstream.kind == "train", where,
-                    f"policy_from '{job.policy_from}' must name an earlier train job; "
-                    f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}")
+            require(
+                upstream is not None and upstream.kind == "train",
+                where,
+                f"policy_from '{job.policy_from}' must name an earlier train job; "
+                f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}",
+            )
             agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
             depends_on = upstream.job_id
         validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
         jobs[job.name] = JobSpec(
-            name=job.name, kind=job.kind, agent={"name": agent.name, "params": dict(agent.params)},
-            scenario={"name": scenario.name, "params": resolved_scenario}, seed=config.seed,
-            workers=config.workers, envs_per_worker=config.envs_per_worker,
+            name=job.name,
+            kind=job.kind,
+            agent={"name": agent.name, "params": dict(agent.params)},
+            scenario={"name": scenario.name, "params": resolved_scenario},
+            seed=config.seed,
+            workers=config.workers,
+            envs_per_worker=config.envs_per_worker,
             total_steps=job.total_steps if job.kind == "train" else 0,
             rollout_steps=job.rollout_steps if job.kind == "train" else 0,
-            episodes=job.episodes if job.kind == "evaluate" else 0, deterministic=job.deterministic,
-            policy_from=job.policy_from, depends_on=depends_on)
+            episodes=job.episodes if job.kind == "evaluate" else 0,
+            deterministic=job.deterministic,
+            policy_from=job.policy_from,
+            depends_on=depends_on,
+        )
     return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)

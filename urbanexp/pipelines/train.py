@@ -28,8 +28,9 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None):
     return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s) for s in seeds]
 
 
-def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path,
-          resume: Path | None = None) -> Path:
+def train(
+    job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path, resume: Path | None = None
+) -> Path:
     """Run ``job`` (kind train) and return the path of its final checkpoint (also logged to the run).
 
     A checkpoint and ``progress.json`` are logged every CHECKPOINT_SHARE of the iterations; with
@@ -62,15 +63,24 @@ def train(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workd
         t2 = time.perf_counter()
         done += rollout.steps
         episodes = [e for r in results for e in r[1]]
-        metrics = {**stats, "perf/env_steps_per_s": rollout.steps / (t1 - t0),
-                   "perf/worker_steps_per_s": float(np.mean([r[2] for r in results])),
-                   "perf/learn_s": t2 - t1, "perf/steps_per_s": rollout.steps / (t2 - t0),
-                   "charts/iteration": iteration, "charts/reward_mean": float(rollout.rewards.mean())}
+        metrics = {
+            **stats,
+            "perf/env_steps_per_s": rollout.steps / (t1 - t0),
+            "perf/worker_steps_per_s": float(np.mean([r[2] for r in results])),
+            "perf/learn_s": t2 - t1,
+            "perf/steps_per_s": rollout.steps / (t2 - t0),
+            "charts/iteration": iteration,
+            "charts/reward_mean": float(rollout.rewards.mean()),
+        }
         if episodes:
-            metrics.update({"charts/episode_return": float(np.mean([e.episode_return for e in episodes])),
-                            "charts/success_rate": float(np.mean([e.metrics["success"] for e in episodes])),
-                            "charts/route_completion": float(np.mean([e.metrics["route_completion"] for e in episodes])),
-                            "charts/episodes": len(episodes)})
+            metrics.update(
+                {
+                    "charts/episode_return": float(np.mean([e.episode_return for e in episodes])),
+                    "charts/success_rate": float(np.mean([e.metrics["success"] for e in episodes])),
+                    "charts/route_completion": float(np.mean([e.metrics["route_completion"] for e in episodes])),
+                    "charts/episodes": len(episodes),
+                }
+            )
             levels = [e.context.get("curriculum_level", -1) for e in episodes]
             if max(levels) >= 0:
                 metrics["charts/curriculum_level"] = float(np.mean(levels))

@@ -21,8 +21,12 @@ class RolloutWorker:
 
         torch.set_num_threads(1)
         self.envs = [make_env(ScenarioSpec(**scenario)) for _ in range(num_envs)]
-        self.agent = build_agent(AgentSpec(**agent), self.envs[0].observation_space, self.envs[0].action_space,
-                                 seed=child_seeds(seed, 1, "agent")[0])
+        self.agent = build_agent(
+            AgentSpec(**agent),
+            self.envs[0].observation_space,
+            self.envs[0].action_space,
+            seed=child_seeds(seed, 1, "agent")[0],
+        )
         self.seed = seed
         self._train_loop: RolloutLoop | None = None
 
@@ -47,6 +51,7 @@ class RolloutWorker:
 
 def concat_rollouts(parts: list[Rollout]) -> Rollout:
     """Join rollouts of equal length T from several workers along the env-slot axis."""
+
     def cat(items, axis):
         if isinstance(items[0], dict):
             return {k: cat([i[k] for i in items], axis) for k in items[0]}
@@ -57,7 +62,12 @@ def concat_rollouts(parts: list[Rollout]) -> Rollout:
         finals.update({(t, n + offset): obs for (t, n), obs in part.final_observations.items()})
         offset += part.rewards.shape[1]
     return Rollout(
-        observations=cat([p.observations for p in parts], 1), actions=cat([p.actions for p in parts], 1),
-        rewards=cat([p.rewards for p in parts], 1), terminated=cat([p.terminated for p in parts], 1),
-        truncated=cat([p.truncated for p in parts], 1), extras=cat([p.extras for p in parts], 1),
-        final_observations=finals, last_observations=cat([p.last_observations for p in parts], 0))
+        observations=cat([p.observations for p in parts], 1),
+        actions=cat([p.actions for p in parts], 1),
+        rewards=cat([p.rewards for p in parts], 1),
+        terminated=cat([p.terminated for p in parts], 1),
+        truncated=cat([p.truncated for p in parts], 1),
+        extras=cat([p.extras for p in parts], 1),
+        final_observations=finals,
+        last_observations=cat([p.last_observations for p in parts], 0),
+    )

@@ -21,11 +21,19 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         yield
         return
     try:
-        ray.init(address=address, num_cpus=None if address else num_cpus, include_dashboard=False,
-                 runtime_env={"env_vars": WORKER_ENV}, logging_level="ERROR", log_to_driver=True)
+        ray.init(
+            address=address,
+            num_cpus=None if address else num_cpus,
+            include_dashboard=False,
+            runtime_env={"env_vars": WORKER_ENV},
+            logging_level="ERROR",
+            log_to_driver=True,
+        )
     except ConnectionError as exc:
-        raise UrbanexpError(f"cannot join the Ray cluster at --address {address!r}: {exc}. "
-                            "Start one with `ray start --head` or leave --address out for a local Ray.") from None
+        raise UrbanexpError(
+            f"cannot join the Ray cluster at --address {address!r}: {exc}. "
+            "Start one with `ray start --head` or leave --address out for a local Ray."
+        ) from None
     try:
         yield
     finally:

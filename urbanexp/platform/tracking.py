@@ -19,7 +19,12 @@ from urbanexp.platform.config import flatten
 EXPERIMENT = "urbanexp"
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
 TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
-    "urbanexp.suite", "urbanexp.suite_id", "urbanexp.job", "urbanexp.job_id", "urbanexp.kind")
+    "urbanexp.suite",
+    "urbanexp.suite_id",
+    "urbanexp.job",
+    "urbanexp.job_id",
+    "urbanexp.kind",
+)
 
 
 def resolve_tracking_uri(uri: str | None) -> str:
@@ -38,7 +43,7 @@ class Tracker:
         if found is None:
             location = None
             if self.uri.startswith("sqlite:///"):  # keep artifacts beside the database, not in the cwd
-                location = (Path(self.uri[len("sqlite:///"):]).parent / "mlartifacts").resolve().as_uri()
+                location = (Path(self.uri[len("sqlite:///") :]).parent / "mlartifacts").resolve().as_uri()
             self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
         else:
             self.experiment_id = found.experiment_id
@@ -60,7 +65,7 @@ class Tracker:
         flat = flatten(params)
         items = [Param(k[:250], _param_value(v)) for k, v in sorted(flat.items())]
         for i in range(0, len(items), 100):
-            self.client.log_batch(run_id, params=items[i:i + 100])
+            self.client.log_batch(run_id, params=items[i : i + 100])
         self.log_dict(run_id, params, "config.json")
 
     def log_metrics(self, run_id: str, metrics: dict[str, float], step: int) -> None:
@@ -76,7 +81,7 @@ class Tracker:
         self._flushed_at[run_id] = time.monotonic()
         buf = self._metrics.pop(run_id, [])
         for i in range(0, len(buf), 1000):
-            self.client.log_batch(run_id, metrics=buf[i:i + 1000])
+            self.client.log_batch(run_id, metrics=buf[i : i + 1000])
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)
@@ -100,21 +105,33 @@ class Tracker:
 
     def find_suite_run(self, suite_id: str) -> str | None:
         """The latest parent run of the suite with this resolved-spec id, if any."""
-        runs = self.client.search_runs([self.experiment_id], f"tags.`{TAG_SUITE_ID}` = '{suite_id}'",
-                                       order_by=["attributes.start_time DESC"], max_results=1)
+        runs = self.client.search_runs(
+            [self.experiment_id],
+            f"tags.`{TAG_SUITE_ID}` = '{suite_id}'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1,
+        )
         return runs[0].info.run_id if runs else None
 
     def finished_job_runs(self, parent_run_id: str) -> dict[str, str]:
         """job id -> run id of the finished nested runs of a suite run."""
-        runs = self.client.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
-                                       max_results=1000)
-        return {r.data.tags[TAG_JOB_ID]: r.info.run_id for r in runs
-                if r.info.status == "FINISHED" and TAG_JOB_ID in r.data.tags}
+        runs = self.client.search_runs(
+            [self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'", max_results=1000
+        )
+        return {
+            r.data.tags[TAG_JOB_ID]: r.info.run_id
+            for r in runs
+            if r.info.status == "FINISHED" and TAG_JOB_ID in r.data.tags
+        }
 
     def interrupted_job_runs(self, parent_run_id: str, marker: str) -> dict[str, str]:
         """job id -> run id of the latest unfinished nested run that logged the artifact ``marker``."""
-        runs = self.client.search_runs([self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
-                                       order_by=["attributes.start_time DESC"], max_results=1000)
+        runs = self.client.search_runs(
+            [self.experiment_id],
+            f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
+            order_by=["attributes.start_time DESC"],
+            max_results=1000,
+        )
         found: dict[str, str] = {}
         for r in runs:
             job_id = r.data.tags.get(TAG_JOB_ID)
@@ -131,4 +148,4 @@ class Tracker:
 
 def _param_value(value: Any) -> str:
     text = json.dumps(value) if isinstance(value, (list, dict)) else str(value)
-    return text if len(text) <= PARAM_VALUE_LIMIT else text[:PARAM_VALUE_LIMIT - 3] + "..."
+    return text if len(text) <= PARAM_VALUE_LIMIT else text[: PARAM_VALUE_LIMIT - 3] + "..."

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import base64
 import html
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import pandas as pd
@@ -51,11 +51,12 @@ def render_html(frame: pd.DataFrame, suite_run, tracking_uri: str) -> str:
     paper = "".join(f"<tr><td>{html.escape(k)}</td><td>{v}</td></tr>" for k, v in PAPER_COMPLETION_TIME.items())
     scenarios = ", ".join(sorted(frame["scenario"].unique()))
     return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8"><title>urbanexp report: {html.escape(tags.get('urbanexp.suite', ''))}</title>
+<html lang="en"><head><meta charset="utf-8">
+<title>urbanexp report: {html.escape(tags.get("urbanexp.suite", ""))}</title>
 <style>{STYLE}</style></head><body>
-<h1>urbanexp report: suite <code>{html.escape(tags.get('urbanexp.suite', ''))}</code></h1>
+<h1>urbanexp report: suite <code>{html.escape(tags.get("urbanexp.suite", ""))}</code></h1>
 <p class="note">Suite run <code>{suite_run.info.run_id}</code> in <code>{html.escape(tracking_uri)}</code>;
-scenarios: {html.escape(scenarios)}; {len(frame)} evaluated episodes; built {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC}.
+scenarios: {html.escape(scenarios)}; {len(frame)} evaluated episodes; built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}.
 Every number below was measured by urbanexp and read back from MLflow.</p>
 <h2>Episode metrics per agent</h2>
 <p class="note">Mean over episodes with a 95% percentile-bootstrap interval (2000 resamples).</p>

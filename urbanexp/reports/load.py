@@ -25,21 +25,32 @@ def resolve_suite_run(client, suite: str):
     """The suite run with this run id, or the latest suite run of this name."""
     experiment = client.get_experiment_by_name(EXPERIMENT)
     if experiment is None:
-        raise UrbanexpError(f"no urbanexp runs in the tracking store at {client.tracking_uri}; "
-                            "run `urbanexp run-suite` first or pass --tracking-uri")
+        raise UrbanexpError(
+            f"no urbanexp runs in the tracking store at {client.tracking_uri}; "
+            "run `urbanexp run-suite` first or pass --tracking-uri"
+        )
     if RUN_ID.match(suite):
         run = client.get_run(suite)
         if run.data.tags.get(TAG_KIND) != "suite":
             raise UrbanexpError(f"run {suite} is not a suite run; give a suite name or a suite run id")
         return run
-    runs = client.search_runs([experiment.experiment_id],
-                              f"tags.`{TAG_SUITE}` = '{suite}' and tags.`{TAG_KIND}` = 'suite'",
-                              order_by=["attributes.start_time DESC"], max_results=1)
+    runs = client.search_runs(
+        [experiment.experiment_id],
+        f"tags.`{TAG_SUITE}` = '{suite}' and tags.`{TAG_KIND}` = 'suite'",
+        order_by=["attributes.start_time DESC"],
+        max_results=1,
+    )
     if not runs:
-        names = sorted({r.data.tags.get(TAG_SUITE, "") for r in client.search_runs(
-            [experiment.experiment_id], f"tags.`{TAG_KIND}` = 'suite'", max_results=500)} - {""})
-        raise UrbanexpError(f"no suite run named '{suite}' in {client.tracking_uri}; "
-                            f"suites with runs: {', '.join(names) or '(none)'}")
+        names = sorted(
+            {
+                r.data.tags.get(TAG_SUITE, "")
+                for r in client.search_runs([experiment.experiment_id], f"tags.`{TAG_KIND}` = 'suite'", max_results=500)
+            }
+            - {""}
+        )
+        raise UrbanexpError(
+            f"no suite run named '{suite}' in {client.tracking_uri}; suites with runs: {', '.join(names) or '(none)'}"
+        )
     return runs[0]
 
 

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from urbanexp.envs.scene import Scene
+from urbanexp.envs.episode.scene import Scene
 
 
 class AddObservationKey(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):

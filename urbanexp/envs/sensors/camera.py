@@ -13,12 +13,12 @@ import numpy as np
 from gymnasium import spaces
 from matplotlib.path import Path as MplPath
 
-from urbanexp.envs.config import CameraConfig
-from urbanexp.envs.route import Route
-from urbanexp.envs.scene import Scene
+from urbanexp.envs.config import CameraConfig, TownSpec
+from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
-from urbanexp.envs.town_builder import TownSpec, build_town
-from urbanexp.envs.weather import apply_camera_weather
+from urbanexp.envs.sensors.weather import apply_camera_weather
+from urbanexp.envs.towns.layouts import build_town
+from urbanexp.envs.towns.route import Route
 
 WORLD_RESOLUTION = 0.5  # [m] per cell of the static world raster
 OFF_ROAD, ROAD, MARKING = 0, 1, 2
@@ -37,8 +37,17 @@ class WorldRaster:
 
     def cells(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         idx = np.floor((points - self.origin) / WORLD_RESOLUTION).astype(np.int64)
-        inside = (idx[..., 0] >= 0) & (idx[..., 0] < self.labels.shape[0]) & (idx[..., 1] >= 0) & (idx[..., 1] < self.labels.shape[1])
-        return np.clip(idx[..., 0], 0, self.labels.shape[0] - 1), np.clip(idx[..., 1], 0, self.labels.shape[1] - 1), inside
+        inside = (
+            (idx[..., 0] >= 0)
+            & (idx[..., 0] < self.labels.shape[0])
+            & (idx[..., 1] >= 0)
+            & (idx[..., 1] < self.labels.shape[1])
+        )
+        return (
+            np.clip(idx[..., 0], 0, self.labels.shape[0] - 1),
+            np.clip(idx[..., 1], 0, self.labels.shape[1] - 1),
+            inside,
+        )
 
     def paint(self, points: np.ndarray, value: int) -> None:
         ix, iy, inside = self.cells(points)
@@ -99,8 +108,9 @@ def route_mask(raster: WorldRaster, route: Route, width: float = 1.2) -> np.ndar
     return mask
 
 
-def camera_frame(scene: Scene, config: CameraConfig, raster: WorldRaster, route: np.ndarray,
-                 grid: np.ndarray) -> np.ndarray:
+def camera_frame(
+    scene: Scene, config: CameraConfig, raster: WorldRaster, route: np.ndarray, grid: np.ndarray
+) -> np.ndarray:
     """(size, size, 3) uint8 image; row 0 is farthest ahead, columns grow along the ego's lateral axis."""
     world = scene.ego_position + grid @ scene.rotation  # ego → world
     ix, iy, inside = raster.cells(world)
@@ -108,8 +118,10 @@ def camera_frame(scene: Scene, config: CameraConfig, raster: WorldRaster, route:
     image = PALETTE[labels]
     on_route = inside & route[ix, iy] & (labels == ROAD)
     image[on_route] = ROUTE_COLOUR
-    for boxes, colour in ((_boxes_ego(scene), VEHICLE_COLOUR),
-                          (np.array([[0.0, 0.0, 0.0, scene.ego_length, scene.ego_width]]), EGO_COLOUR)):
+    for boxes, colour in (
+        (_boxes_ego(scene), VEHICLE_COLOUR),
+        (np.array([[0.0, 0.0, 0.0, scene.ego_length, scene.ego_width]]), EGO_COLOUR),
+    ):
         if len(boxes):
             image[_inside_any(grid, boxes)] = colour
     return image
@@ -159,5 +171,6 @@ class CameraObservation(AddObservationKey):
         raster = world_raster(scene.town.spec)
         if self._route is not scene.route:
             self._route, self._route_mask = scene.route, route_mask(raster, scene.route)
-        return apply_camera_weather(camera_frame(scene, self.config, raster, self._route_mask, self._grid),
-                                    self._grid, scene.weather)
+        return apply_camera_weather(
+            camera_frame(scene, self.config, raster, self._route_mask, self._grid), self._grid, scene.weather
+        )

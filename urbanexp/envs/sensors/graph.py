@@ -7,7 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from urbanexp.envs.config import GraphConfig
-from urbanexp.envs.scene import Scene
+from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
 
 NODE_TYPES = ("ego", "vehicle", "obstacle", "waypoint")
@@ -64,11 +64,13 @@ class GraphObservation(AddObservationKey):
 
     def __init__(self, env: gym.Env, config: GraphConfig = GraphConfig(), spacing: float = 8.0) -> None:
         n = 1 + config.vehicles + config.obstacles + config.waypoints
-        space = spaces.Dict({
-            "nodes": spaces.Box(-np.inf, np.inf, (n, len(NODE_FEATURES)), dtype=np.float32),
-            "adjacency": spaces.Box(0.0, 1.0, (n, n), dtype=np.float32),
-            "mask": spaces.Box(0.0, 1.0, (n,), dtype=np.float32),
-        })
+        space = spaces.Dict(
+            {
+                "nodes": spaces.Box(-np.inf, np.inf, (n, len(NODE_FEATURES)), dtype=np.float32),
+                "adjacency": spaces.Box(0.0, 1.0, (n, n), dtype=np.float32),
+                "mask": spaces.Box(0.0, 1.0, (n,), dtype=np.float32),
+            }
+        )
         super().__init__(env, space, config=config, spacing=spacing)
         self.config = config
         self.spacing = spacing

@@ -6,16 +6,17 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from urbanexp.envs import weather as weather_effects
 from urbanexp.envs.config import LidarConfig
-from urbanexp.envs.scene import Scene, box_corners
+from urbanexp.envs.episode.scene import Scene, box_corners
+from urbanexp.envs.sensors import weather as weather_effects
 from urbanexp.envs.sensors.base import AddObservationKey
 
 NOTHING, VEHICLE, OBSTACLE, ROAD_EDGE = 0, 1, 2, 3
 
 
 def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
-    """(rays, 3) float32: hit x, y [m] in the ego frame and the hit kind (0 nothing, 1 vehicle, 2 obstacle, 3 road edge).
+    """(rays, 3) float32: hit x, y [m] in the ego frame and the hit kind
+    (0 nothing, 1 vehicle, 2 obstacle, 3 road edge).
 
     Ray i points at angle 2πi/rays from the ego heading; a ray that hits nothing reports its end point.
     """
@@ -85,7 +86,9 @@ class LidarObservation(AddObservationKey):
 
     def measure(self, scene: Scene) -> np.ndarray:
         # Fog shortens the range the LiDAR sees (the observation keeps its nominal bounds); rain drops rays.
-        scan_config = LidarConfig(self.config.rays, self.config.range * weather_effects.lidar_range_factor(scene.weather))
+        scan_config = LidarConfig(
+            self.config.rays, self.config.range * weather_effects.lidar_range_factor(scene.weather)
+        )
         scan = lidar_scan(scene, scan_config)
         dropout = weather_effects.lidar_dropout(scene.weather)
         if dropout > 0:  # dropped rays return nothing at the end of their range

@@ -17,8 +17,19 @@ from urbanexp.envs.sensors.telemetry import TELEMETRY_FIELDS
 LIDAR_SIGMA = 0.15  # [m] of range per noise level
 CAMERA_SIGMA = 6.0  # [0-255 intensity] per noise level
 # σ per noise level of each telemetry field (TELEMETRY_FIELDS order), then of every waypoint coordinate.
-TELEMETRY_SIGMA = {"speed": 0.1, "acceleration": 0.1, "heading": 0.01, "yaw_rate": 0.01, "steering": 0.005,
-                   "x": 0.5, "y": 0.5, "goal_x": 0.5, "goal_y": 0.5, "distance_to_goal": 0.5, "speed_limit": 0.0}
+TELEMETRY_SIGMA = {
+    "speed": 0.1,
+    "acceleration": 0.1,
+    "heading": 0.01,
+    "yaw_rate": 0.01,
+    "steering": 0.005,
+    "x": 0.5,
+    "y": 0.5,
+    "goal_x": 0.5,
+    "goal_y": 0.5,
+    "distance_to_goal": 0.5,
+    "speed_limit": 0.0,
+}
 WAYPOINT_SIGMA = 0.2  # [m]
 MODALITIES = ("lidar", "camera", "telemetry")
 
@@ -82,4 +93,6 @@ class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
     def _noisy_telemetry(self, telemetry: np.ndarray, level: float) -> np.ndarray:
-        return (telemetry + self.rng.normal(0.0, 1.0, telemetry.shape) * self._telemetry_sigma * level).astype(np.float32)
+        return (telemetry + self.rng.normal(0.0, 1.0, telemetry.shape) * self._telemetry_sigma * level).astype(
+            np.float32
+        )

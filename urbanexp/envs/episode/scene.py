@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbanexp.envs.config import WeatherConfig
-from urbanexp.envs.route import Route
-from urbanexp.envs.town_builder import Town
+from urbanexp.envs.towns.builder import Town
+from urbanexp.envs.towns.route import Route
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,6 @@ from urbanexp.envs.config import VehicleModelConfig
 G = 9.81  # [m/s²]
 
 
-
 def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: float) -> np.ndarray:
     """Power at the wheels [W] of the longitudinal model at ``speed`` [m/s] and ``acceleration`` [m/s²]."""
     rolling = model.mass * G * model.rolling_resistance * (speed > 0.01)
@@ -48,10 +47,23 @@ class EpisodeMetrics:
     wrong_way_time: float = 0.0
     steps: int = 0
     _in_near_miss: bool = False
-    _last_acc: float | None = None
 
-    def update(self, *, dt: float, distance: float, v0: float, v1: float, acceleration: float, yaw_rate: float,
-               min_ttc: float, crashed: bool, speeding: bool, off_road: bool, wrong_way: bool) -> bool:
+    def update(
+        self,
+        *,
+        dt: float,
+        distance: float,
+        v0: float,
+        v1: float,
+        acceleration: float,
+        jerk: float,
+        yaw_rate: float,
+        min_ttc: float,
+        crashed: bool,
+        speeding: bool,
+        off_road: bool,
+        wrong_way: bool,
+    ) -> bool:
         """Add one policy step; returns whether a new near miss began in it."""
         self.steps += 1
         self.time += dt
@@ -62,11 +74,9 @@ class EpisodeMetrics:
         new_near_miss = close and not self._in_near_miss
         self.near_misses += int(new_near_miss)
         self._in_near_miss = close
-        measured_acc = (v1 - v0) / dt
-        if self._last_acc is not None:
-            self.jerk_sum += abs(measured_acc - self._last_acc) / dt
+        if self.steps > 1:  # the first step has no previous acceleration to take jerk from
+            self.jerk_sum += jerk
             self.jerk_count += 1
-        self._last_acc = measured_acc
         self.peak_lateral = max(self.peak_lateral, abs(v1 * yaw_rate))
         self.speeding_time += dt * speeding
         self.off_road_time += dt * off_road
@@ -92,8 +102,9 @@ class EpisodeMetrics:
         }
 
 
-def min_time_to_collision(ego_pos: np.ndarray, ego_vel: np.ndarray, pos: np.ndarray, vel: np.ndarray,
-                          gap: float = 5.0) -> float:
+def min_time_to_collision(
+    ego_pos: np.ndarray, ego_vel: np.ndarray, pos: np.ndarray, vel: np.ndarray, gap: float = 5.0
+) -> float:
     """Smallest time [s] until an ego-to-vehicle distance closes to ``gap`` [m] at current velocities."""
     if len(pos) == 0:
         return np.inf

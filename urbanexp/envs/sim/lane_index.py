@@ -70,11 +70,11 @@ class IndexedRoadNetwork(RoadNetwork):
                 best_d, best_k = d, k
         return self._indexes[best_k]
 
-
     def position_heading_along_route(self, route, longitudinal: float, lateral: float, current_lane_index: LaneIndex):
         """Stock behaviour, except past a lane drop: for route steps without a lane id, stock keeps the
         current lane id after checking it against the *current* road's lane count, so a vehicle in a
         dropped lane raises IndexError on the narrower road ahead. Here the id is capped by that road's."""
+
         def head(step):
             if step[2] is not None:
                 return step

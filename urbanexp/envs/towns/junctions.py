@@ -54,8 +54,9 @@ def junction_half_size(arms: list[np.ndarray], half_road: float, offsets: list[f
     raise ValueError("no junction geometry fits these arms")
 
 
-def add_junction(builder, name: str, centre: np.ndarray, arms: dict[str, np.ndarray], priorities: dict[str, int],
-                 half_size: float) -> None:
+def add_junction(
+    builder, name: str, centre: np.ndarray, arms: dict[str, np.ndarray], priorities: dict[str, int], half_size: float
+) -> None:
     """Connector lanes for every ordered pair of arms, plus curb corners between neighbouring arms."""
     spec = builder.spec
     none = (LineType.NONE, LineType.NONE)
@@ -71,15 +72,29 @@ def add_junction(builder, name: str, centre: np.ndarray, arms: dict[str, np.ndar
                 q = centre + half_size * v + o * lateral(v)
                 arc = _tangent_arc(p, u, q, v)
                 if arc is None:  # opposite arms
-                    lane = StraightLane(p, q, width=spec.lane_width, line_types=none, priority=base,
-                                        speed_limit=spec.junction_speed_limit)
+                    lane = StraightLane(
+                        p,
+                        q,
+                        width=spec.lane_width,
+                        line_types=none,
+                        priority=base,
+                        speed_limit=spec.junction_speed_limit,
+                    )
                     kind = "straight"
                 else:
                     arc_centre, radius, start, turn = arc
                     short = turn > 0  # towards the lane side: crosses no oncoming traffic
-                    lane = CircularLane(arc_centre, radius, start, start + turn, clockwise=short, width=spec.lane_width,
-                                        line_types=none, priority=base if short else base - 1,
-                                        speed_limit=spec.junction_speed_limit)
+                    lane = CircularLane(
+                        arc_centre,
+                        radius,
+                        start,
+                        start + turn,
+                        clockwise=short,
+                        width=spec.lane_width,
+                        line_types=none,
+                        priority=base if short else base - 1,
+                        speed_limit=spec.junction_speed_limit,
+                    )
                     kind = "straight" if abs(turn) < VEER_ANGLE else ("turn_short" if short else "turn_long")
                 builder.net.add_lane(a, b, lane)
             builder.edge(a, b, kind)
@@ -89,7 +104,7 @@ def add_junction(builder, name: str, centre: np.ndarray, arms: dict[str, np.ndar
 def _curb_corners(builder, centre: np.ndarray, arms: list[np.ndarray], half_size: float) -> None:
     w = builder.spec.half_road_width
     order = sorted(arms, key=lambda a: np.arctan2(a[1], a[0]))
-    for a1, a2 in zip(order, order[1:] + order[:1]):
+    for a1, a2 in zip(order, order[1:] + order[:1], strict=False):
         m1 = centre + half_size * a1 + w * lateral(a1)  # a1's curb on the side facing a2
         m2 = centre + half_size * a2 - w * lateral(a2)
         gap = (np.arctan2(a2[1], a2[0]) - np.arctan2(a1[1], a1[0])) % (2 * np.pi)
@@ -100,7 +115,7 @@ def _curb_corners(builder, centre: np.ndarray, arms: list[np.ndarray], half_size
         arc_centre, radius, start, turn = arc
         phases = start + np.linspace(0.0, turn, 5)
         pts = arc_centre + radius * np.stack([np.cos(phases), np.sin(phases)], axis=1)
-        for p0, p1 in zip(pts[:-1], pts[1:]):
+        for p0, p1 in zip(pts[:-1], pts[1:], strict=False):
             builder.curbs.append((*p0, *p1))
 
 

@@ -1,13 +1,13 @@
-"""Weather effects, as numbers derived from (kind, severity 0-7).
+"""Weather effects on the sensors, as numbers derived from (kind, severity 0-7).
 
-Dynamics effects act in the simulation (town_env.py, traffic.py); sensor effects in the LiDAR and
-camera wrappers. Each effect is linear in severity, so severity 0 of any kind is sunny.
+Dynamics effects (rain's friction) act in the simulation (sim/weather.py); these sensor effects in the
+LiDAR and camera wrappers. Each effect is linear in severity, so severity 0 of any kind is sunny.
 
-| kind  | simulation                                   | LiDAR                              | camera                                     |
-|-------|----------------------------------------------|------------------------------------|--------------------------------------------|
-| rain  | tyre friction μ = 1 − 0.07·s scales every vehicle's acceleration and braking limits | each ray drops out with p = 0.04·s | —                                          |
-| fog   | —                                            | range × (1 − 0.1·s)                | colours fade to fog grey with distance: visibility 120 m × (1 − 0.12·s) |
-| night | —                                            | —                                  | outside the headlight cone (±30°, 35 m) brightness × (1 − 0.12·s) |
+- rain: tyre friction mu = 1 - 0.07 s scales every vehicle's acceleration and braking limits (simulation);
+  each LiDAR ray drops out with p = 0.04 s; no camera effect.
+- fog: LiDAR range x (1 - 0.1 s); camera colours fade to fog grey with distance, visibility
+  120 m x (1 - 0.12 s).
+- night: outside the headlight cone (+-30 deg, 35 m) camera brightness x (1 - 0.12 s); no LiDAR effect.
 """
 
 from __future__ import annotations
@@ -19,11 +19,6 @@ from urbanexp.envs.config import WeatherConfig
 FOG_GREY = np.array([170.0, 170.0, 175.0])
 HEADLIGHT_HALF_ANGLE = np.radians(30.0)  # [rad]
 HEADLIGHT_RANGE = 35.0  # [m]
-
-
-def friction(w: WeatherConfig) -> float:
-    """Tyre friction factor μ in (0, 1]: scales acceleration and braking limits."""
-    return 1.0 - 0.07 * w.severity if w.kind == "rain" else 1.0
 
 
 def lidar_dropout(w: WeatherConfig) -> float:

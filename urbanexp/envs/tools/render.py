@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
-from urbanexp.envs.scene import Scene, box_corners  # noqa: E402
+from urbanexp.envs.episode.scene import Scene, box_corners  # noqa: E402
 from urbanexp.envs.sensors.camera import PALETTE, WORLD_RESOLUTION, world_raster  # noqa: E402
 
 
@@ -32,8 +32,9 @@ def draw_scene(ax, scene: Scene, title: str = "") -> None:
         ax.add_patch(Polygon(corners, closed=True, color="#dc3232"))
     for corners in box_corners(o[:, 0], o[:, 1], o[:, 2], o[:, 3], o[:, 4]):
         ax.add_patch(Polygon(corners, closed=True, color="#f0a020"))
-    ego = box_corners(*(np.array([a]) for a in (*scene.ego_position, scene.ego_heading, scene.ego_length,
-                                                 scene.ego_width)))[0]
+    ego = box_corners(
+        *(np.array([a]) for a in (*scene.ego_position, scene.ego_heading, scene.ego_length, scene.ego_width))
+    )[0]
     ax.add_patch(Polygon(ego, closed=True, color="#32dc32", ec="k"))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y1, y0)

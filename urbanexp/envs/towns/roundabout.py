@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from highway_env.road.lane import CircularLane, LineType
 
-from urbanexp.envs.junctions import lateral
+from urbanexp.envs.towns.junctions import lateral
 
 ARM_ANGLES = {"E": 0.0, "S": 90.0, "W": 180.0, "N": 270.0}  # [deg] in the world frame
 ISLAND_CHORDS = 32
@@ -42,51 +42,102 @@ def build_roundabout(b):
     for name, degrees in ARM_ANGLES.items():
         arm = np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
         inward_side = lateral(-arm)  # incoming lanes lie on this side of the arm's axis
-        fits = [_fillet(centre, arm, inward_side, o, radii[to_ring[j]], spec.entry_radius) for j, o in enumerate(offsets)]
+        fits = [
+            _fillet(centre, arm, inward_side, o, radii[to_ring[j]], spec.entry_radius) for j, o in enumerate(offsets)
+        ]
         mouth = min(f[0] for f in fits)
         # Incoming: the arm road ends at the nearest mouth; lanes that meet the ring farther out stop short.
         far = centre + (mouth + spec.stub_length) * arm
         shorten = tuple((0.0, -(f[0] - mouth)) for f in fits)
         b.road(f"{name}:source", f"{name}:in", far, centre + mouth * arm, 0, extend=shorten)
         sources.append((f"{name}:source", f"{name}:in"))
-        b.road(f"{name}:out", f"{name}:sink", centre + mouth * arm, far, 0, extend=tuple((-(f[0] - mouth), 0.0) for f in fits))
+        b.road(
+            f"{name}:out",
+            f"{name}:sink",
+            centre + mouth * arm,
+            far,
+            0,
+            extend=tuple((-(f[0] - mouth), 0.0) for f in fits),
+        )
         for j, (_, arc_centre, on_ring) in enumerate(fits):
             start = _angle(centre + fits[j][0] * arm + offsets[j] * inward_side - arc_centre)
             sweep = (_angle(on_ring - arc_centre) - start) % (2 * np.pi)
-            b.net.add_lane(f"{name}:in", f"R{name}:entry", CircularLane(
-                arc_centre, spec.entry_radius, start, start + sweep, clockwise=True, width=w, line_types=none,
-                priority=1, speed_limit=spec.junction_speed_limit))
+            b.net.add_lane(
+                f"{name}:in",
+                f"R{name}:entry",
+                CircularLane(
+                    arc_centre,
+                    spec.entry_radius,
+                    start,
+                    start + sweep,
+                    clockwise=True,
+                    width=w,
+                    line_types=none,
+                    priority=1,
+                    speed_limit=spec.junction_speed_limit,
+                ),
+            )
             entry_phase[(name, to_ring[j])] = _angle(on_ring - centre)
             # The exit mirrors the entry across the arm's axis.
             mirror_centre = centre + fits[j][0] * arm + (offsets[j] + spec.entry_radius) * lateral(arm)
             ring_point = centre + radii[to_ring[j]] * (mirror_centre - centre) / np.linalg.norm(mirror_centre - centre)
             exit_start = _angle(ring_point - mirror_centre)
-            b.net.add_lane(f"R{name}:exit", f"{name}:out", CircularLane(
-                mirror_centre, spec.entry_radius, exit_start, exit_start + sweep, clockwise=True, width=w,
-                line_types=none, priority=3, speed_limit=spec.junction_speed_limit))
+            b.net.add_lane(
+                f"R{name}:exit",
+                f"{name}:out",
+                CircularLane(
+                    mirror_centre,
+                    spec.entry_radius,
+                    exit_start,
+                    exit_start + sweep,
+                    clockwise=True,
+                    width=w,
+                    line_types=none,
+                    priority=3,
+                    speed_limit=spec.junction_speed_limit,
+                ),
+            )
             exit_phase[(name, to_ring[j])] = _angle(ring_point - centre)
         b.edge(f"{name}:in", f"R{name}:entry", "turn_short")
         b.edge(f"R{name}:exit", f"{name}:out", "turn_short")
     names = list(ARM_ANGLES)
     for k, name in enumerate(names):  # ring pieces, with decreasing angle: past the arm, then on to the next
         previous = names[k - 1]
-        for a, b_node, phases in ((f"R{name}:exit", f"R{name}:entry", lambda i: (exit_phase[(name, i)], entry_phase[(name, i)])),
-                                  (f"R{name}:entry", f"R{previous}:exit",
-                                   lambda i: (entry_phase[(name, i)], exit_phase[(previous, i)]))):
+        for a, b_node, phases in (
+            (f"R{name}:exit", f"R{name}:entry", lambda i, name=name: (exit_phase[(name, i)], entry_phase[(name, i)])),
+            (
+                f"R{name}:entry",
+                f"R{previous}:exit",
+                lambda i, name=name, previous=previous: (entry_phase[(name, i)], exit_phase[(previous, i)]),
+            ),
+        ):
             for i, radius in enumerate(radii):
                 start, end = phases(i)
                 sweep = (start - end) % (2 * np.pi)
-                b.net.add_lane(a, b_node, CircularLane(centre, radius, start, start - sweep, clockwise=False, width=w,
-                                                       line_types=none, priority=3, speed_limit=spec.junction_speed_limit))
+                b.net.add_lane(
+                    a,
+                    b_node,
+                    CircularLane(
+                        centre,
+                        radius,
+                        start,
+                        start - sweep,
+                        clockwise=False,
+                        width=w,
+                        line_types=none,
+                        priority=3,
+                        speed_limit=spec.junction_speed_limit,
+                    ),
+                )
             b.edge(a, b_node, "ring")
     phases = np.linspace(0.0, 2 * np.pi, ISLAND_CHORDS + 1)
     island = centre + spec.ring_radius * np.stack([np.cos(phases), np.sin(phases)], axis=1)
-    b.curbs.extend((*p, *q) for p, q in zip(island[:-1], island[1:]))
+    b.curbs.extend((*p, *q) for p, q in zip(island[:-1], island[1:], strict=False))
     outer = spec.ring_radius + spec.ring_lanes * w
     mouth_angle = np.arcsin(min(1.0, (spec.half_road_width + spec.entry_radius) / (outer + spec.entry_radius)))
     for degrees in ARM_ANGLES.values():  # the outer curb between neighbouring arms
         arc = np.radians(degrees) + np.linspace(mouth_angle, np.pi / 2 - mouth_angle, 6)
         pts = centre + outer * np.stack([np.cos(arc), np.sin(arc)], axis=1)
-        b.curbs.extend((*p, *q) for p, q in zip(pts[:-1], pts[1:]))
+        b.curbs.extend((*p, *q) for p, q in zip(pts[:-1], pts[1:], strict=False))
     # Not a junction box: its lanes cover the drivable area, and the island must stay off the road.
     return b.town(sources)

@@ -67,19 +67,27 @@ def test_gaussian_noise_has_the_configured_sigma_and_is_seeded():
 
 
 def test_dropout_and_failure_blank_a_modality():
-    env = make_env(ScenarioSpec("town-grid", {"noise": {"dropout": {"camera": 1.0},
-                                                        "failure_rate": {"lidar": 100.0}, "failure_duration": 1.0}}))
+    env = make_env(
+        ScenarioSpec(
+            "town-grid",
+            {"noise": {"dropout": {"camera": 1.0}, "failure_rate": {"lidar": 100.0}, "failure_duration": 1.0}},
+        )
+    )
     obs, _ = env.reset(seed=0)
     obs, *_ = env.step(np.zeros(2, dtype=np.float32))
     assert not obs["camera"].any() and not obs["lidar"].any()
     assert obs["telemetry"].any()
 
 
-@pytest.mark.parametrize("params, match", [
-    (weather("hail", 2), "allowed values"), (weather("rain", 8), "severity must be 0-7"),
-    ({"noise": {"level": {"lidar": 9}}}, "level.lidar must be an integer 0-7"),
-    ({"noise": {"dropout": {"camera": 1.5}}}, "dropout.camera"),
-])
+@pytest.mark.parametrize(
+    "params, match",
+    [
+        (weather("hail", 2), "allowed values"),
+        (weather("rain", 8), "severity must be 0-7"),
+        ({"noise": {"level": {"lidar": 9}}}, "level.lidar must be an integer 0-7"),
+        ({"noise": {"dropout": {"camera": 1.5}}}, "dropout.camera"),
+    ],
+)
 def test_bad_weather_and_noise_params(params, match):
     with pytest.raises(ConfigError, match=match):
         ScenarioSpec("town-grid", params).resolve()

@@ -21,6 +21,7 @@ def straight_scene():
             env.road.vehicles.append(Vehicle(env.road, np.array([x, y]), heading=heading, speed=0.0))
         env._scene = None
         return env.scene()
+
     return place
 
 

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from urbanexp.cli import app
 from urbanexp.envs import ScenarioSpec, make_env
-from urbanexp.envs.nuscenes_stats import load_statistics, scenario_statistics
+from urbanexp.envs.tools.nuscenes_stats import load_statistics, scenario_statistics
 
 VERSION = "v1.0-fixture"
 
@@ -18,25 +18,48 @@ def write_fixture(root):
     moving at 4 and 10 m/s along x and one pedestrian at 1 m/s."""
     folder = root / VERSION
     folder.mkdir(parents=True)
-    categories = [{"token": "c-car", "name": "vehicle.car"}, {"token": "c-ped", "name": "human.pedestrian.adult"},
-                  {"token": "c-bike", "name": "vehicle.bicycle"}]
+    categories = [
+        {"token": "c-car", "name": "vehicle.car"},
+        {"token": "c-ped", "name": "human.pedestrian.adult"},
+        {"token": "c-bike", "name": "vehicle.bicycle"},
+    ]
     scenes, samples, annotations, instances = [], [], [], []
     for k, description in enumerate(["Day, busy intersection", "Night, rain, parked cars"]):
         scenes.append({"token": f"s{k}", "name": f"scene-{k}", "description": description, "log_token": "l"})
         tokens = [f"s{k}-t{i}" for i in range(3)]
         for i, tok in enumerate(tokens):
-            samples.append({"token": tok, "timestamp": 1_000_000 * k * 100 + 500_000 * i, "scene_token": f"s{k}",
-                            "prev": tokens[i - 1] if i else "", "next": tokens[i + 1] if i < 2 else ""})
+            samples.append(
+                {
+                    "token": tok,
+                    "timestamp": 1_000_000 * k * 100 + 500_000 * i,
+                    "scene_token": f"s{k}",
+                    "prev": tokens[i - 1] if i else "",
+                    "next": tokens[i + 1] if i < 2 else "",
+                }
+            )
         for name, cat, speed in (("a", "c-car", 4.0), ("b", "c-car", 10.0), ("p", "c-ped", 1.0)):
             inst = f"s{k}-{name}"
             instances.append({"token": inst, "category_token": cat})
             ann = [f"{inst}-{i}" for i in range(3)]
             for i, tok in enumerate(ann):
-                annotations.append({"token": tok, "sample_token": tokens[i], "instance_token": inst,
-                                    "translation": [speed * 0.5 * i, 3.0, 0.0], "size": [4, 2, 1.5],
-                                    "prev": ann[i - 1] if i else "", "next": ann[i + 1] if i < 2 else ""})
-    for table, rows in (("scene", scenes), ("sample", samples), ("sample_annotation", annotations),
-                        ("instance", instances), ("category", categories)):
+                annotations.append(
+                    {
+                        "token": tok,
+                        "sample_token": tokens[i],
+                        "instance_token": inst,
+                        "translation": [speed * 0.5 * i, 3.0, 0.0],
+                        "size": [4, 2, 1.5],
+                        "prev": ann[i - 1] if i else "",
+                        "next": ann[i + 1] if i < 2 else "",
+                    }
+                )
+    for table, rows in (
+        ("scene", scenes),
+        ("sample", samples),
+        ("sample_annotation", annotations),
+        ("instance", instances),
+        ("category", categories),
+    ):
         (folder / f"{table}.json").write_text(json.dumps(rows))
     return root
 
@@ -54,8 +77,18 @@ def test_importer_reads_the_fixture(tmp_path):
 
 def test_cli_writes_a_file_the_sampler_draws_from(tmp_path):
     out = tmp_path / "stats.json"
-    result = CliRunner().invoke(app, ["scenarios", "import-nuscenes", str(write_fixture(tmp_path / "data")),
-                                      "--version", VERSION, "--out", str(out)])
+    result = CliRunner().invoke(
+        app,
+        [
+            "scenarios",
+            "import-nuscenes",
+            str(write_fixture(tmp_path / "data")),
+            "--version",
+            VERSION,
+            "--out",
+            str(out),
+        ],
+    )
     assert result.exit_code == 0, result.output
     assert load_statistics(out)["agent_counts"]["vehicle"]["mean"] == 2.0
     env = make_env(ScenarioSpec("randomized-towns", {"randomize": {"statistics": str(out), "curriculum": False}}))

@@ -9,7 +9,7 @@ from collections import deque
 import numpy as np
 
 from urbanexp.envs.config import ModalityNoise, ScenarioConfig, WeatherConfig
-from urbanexp.envs.nuscenes_stats import draw_density_and_weather, load_statistics
+from urbanexp.envs.tools.nuscenes_stats import draw_density_and_weather, load_statistics
 
 
 class EpisodeSampler:
@@ -46,11 +46,20 @@ class EpisodeSampler:
         town = self._resolve(name)
         b = self.base
         config = dataclasses.replace(
-            town, traffic_density=density, weather=WeatherConfig(kind, severity),
+            town,
+            traffic_density=density,
+            weather=WeatherConfig(kind, severity),
             noise=dataclasses.replace(b.noise, level=levels) if noise_top else b.noise,
-            sensors=b.sensors, reward=b.reward, vehicle=b.vehicle, policy_frequency=b.policy_frequency,
-            simulation_frequency=b.simulation_frequency, max_acceleration=b.max_acceleration,
-            max_steering=b.max_steering, simulation_core=b.simulation_core, randomize=b.randomize)
+            sensors=b.sensors,
+            reward=b.reward,
+            vehicle=b.vehicle,
+            policy_frequency=b.policy_frequency,
+            simulation_frequency=b.simulation_frequency,
+            max_acceleration=b.max_acceleration,
+            max_steering=b.max_steering,
+            simulation_core=b.simulation_core,
+            randomize=b.randomize,
+        )
         return name, config
 
     def record(self, success: bool) -> None:
@@ -61,4 +70,3 @@ class EpisodeSampler:
         if len(self._recent) == self._recent.maxlen and np.mean(self._recent) >= self.randomize.promote_at:
             self.level += 1
             self._recent.clear()
-

@@ -1,31 +1,12 @@
-"""Static obstacles (parked cars, road works) and scripted hazards (a hard-braking lead, a cut-in)."""
+"""Placing static obstacles (parked cars, road works) and spawning scripted hazards (a hard-braking lead, a cut-in)."""
 
 from __future__ import annotations
 
 import numpy as np
-from highway_env.vehicle.objects import Obstacle
 
-from urbanexp.envs.route import Route
-from urbanexp.envs.town_builder import Town
-from urbanexp.envs.traffic import TrafficVehicle, lane_kilometres
-
-HAZARD_BRAKING = -7.0  # [m/s²] of the hard-braking lead vehicle
-HAZARD_GAP = 25.0  # [m] ahead of the ego, along its route, where the hazard vehicle starts
-HAZARD_HOLD = 2.0  # [s] the braking lead stands still before it drives on
-
-
-class ParkedCar(Obstacle):
-    """A car parked at the curb, half in the outer lane."""
-
-    LENGTH = 4.5  # [m]
-    WIDTH = 1.9  # [m]
-
-
-class RoadWorks(Obstacle):
-    """A fenced work site blocking one lane."""
-
-    LENGTH = 4.0  # [m]
-    WIDTH = 2.5  # [m]
+from urbanexp.envs.sim.vehicles import HAZARD_GAP, HazardVehicle, ParkedCar, RoadWorks
+from urbanexp.envs.towns.builder import Town, lane_kilometres
+from urbanexp.envs.towns.route import Route
 
 
 def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, keep_clear: np.ndarray) -> None:
@@ -52,45 +33,6 @@ def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, 
         cls = ParkedCar if parked else RoadWorks
         road.objects.append(cls(road, position, heading=lane.heading_at(s)))
         placed.append(position)
-
-
-class HazardVehicle(TrafficVehicle):
-    """A traffic vehicle that, ``trigger_time`` seconds into the episode, brakes hard or cuts in.
-
-    The braking lead decelerates at HAZARD_BRAKING to a standstill, waits HAZARD_HOLD seconds and then
-    drives on under IDM; the cut-in vehicle steers into the ego's lane without checking the gap.
-    """
-
-    def __init__(self, *args, **kwargs) -> None:
-        super().__init__(*args, **kwargs)
-        self.hazard = "lead_brake"
-        self.trigger_time = 3.0  # [s]
-        self.cut_into: tuple | None = None  # lane index to cut into
-        self.elapsed = 0.0  # [s]
-        self.stopped_at: float | None = None  # [s] when the braking lead came to rest
-
-    @property
-    def triggered(self) -> bool:
-        return self.elapsed >= self.trigger_time
-
-    def act(self, action=None) -> None:
-        if self.triggered and self.hazard == "cut_in" and self.cut_into is not None:
-            self.enable_lane_change = False  # MOBIL must not undo the cut-in
-            self.target_lane_index = self.cut_into
-            self.cut_into = None
-        super().act(action)
-        if self.triggered and self.hazard == "lead_brake" and not self.crashed:
-            if self.stopped_at is None and self.speed <= 0.0:
-                self.stopped_at = self.elapsed
-            if self.stopped_at is None:
-                self.action["acceleration"] = HAZARD_BRAKING
-            elif self.elapsed < self.stopped_at + HAZARD_HOLD:
-                self.action["acceleration"] = 0.0
-
-    def step(self, dt: float) -> None:
-        self.elapsed += dt
-        super().step(dt)
-        self.speed = max(self.speed, 0.0)
 
 
 def spawn_hazard(kind: str, trigger_time: float, road, town: Town, route: Route, ego) -> HazardVehicle | None:

@@ -3,31 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
-from urbanexp.envs.fast_road import TownRoad
-from urbanexp.envs.town_builder import Town
-
-
-class TrafficVehicle(IDMVehicle):
-    """IDM longitudinal and MOBIL lateral behaviour with urban gaps (class constants, so stock classes stay untouched)."""
-
-    DISTANCE_WANTED = 6.0  # [m] jam distance
-    COMFORT_ACC_MAX = 3.0  # [m/s²]
-    COMFORT_ACC_MIN = -5.0  # [m/s²]
-
-
-class EgoVehicle(Vehicle):
-    """The controlled vehicle: a kinematic bicycle that cannot reverse (no spinning in place to farm reward)."""
-
-    MIN_SPEED = 0.0  # [m/s]
-    MAX_SPEED = 20.0  # [m/s]
-
-
-def lane_kilometres(town: Town) -> float:
-    """Total lane length of the town's roads (junction boxes excluded) [km]: what densities are per."""
-    return sum(town.graph.edges[e]["length"] * town.graph.edges[e]["lanes"] for e in town.road_edges) / 1000.0
+from urbanexp.envs.sim.fast_road import TownRoad
+from urbanexp.envs.sim.vehicles import TrafficVehicle
+from urbanexp.envs.towns.builder import Town, lane_kilometres
 
 
 class TrafficManager:
@@ -47,7 +27,9 @@ class TrafficManager:
             if len(road.vehicles) - 1 >= self.target:
                 break
             a, b = edges[self.rng.choice(len(edges), p=lengths / lengths.sum())]
-            self._try_spawn(road, ego, (a, b), float(self.rng.uniform(5.0, self.town.graph.edges[a, b]["length"] - 5.0)))
+            self._try_spawn(
+                road, ego, (a, b), float(self.rng.uniform(5.0, self.town.graph.edges[a, b]["length"] - 5.0))
+            )
 
     def step(self, road: TownRoad, ego: Vehicle) -> None:
         """Remove crashed vehicles and those at a town exit, then refill at the entries."""

@@ -16,8 +16,8 @@ from highway_env.envs.intersection_env import ContinuousIntersectionEnv
 from highway_env.envs.roundabout_env import RoundaboutEnv
 from highway_env.road.regulation import RegulatedRoad
 
-from urbanexp.envs.fast_road import FastRoad, TownRoad
-from urbanexp.envs.lane_index import IndexedRoadNetwork
+from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
+from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
 
 
 def indexed(network) -> IndexedRoadNetwork:
@@ -29,8 +29,14 @@ def indexed(network) -> IndexedRoadNetwork:
 def on_fast_layer(road):
     """The same road (network, vehicles, RNG) rebuilt on the fast layer."""
     cls = TownRoad if isinstance(road, RegulatedRoad) else FastRoad
-    return cls(indexed(road.network), road.vehicles, road.objects, road.np_random, road.record_history,
-               road.neighbour_vehicles_connected_lanes)
+    return cls(
+        indexed(road.network),
+        road.vehicles,
+        road.objects,
+        road.np_random,
+        road.record_history,
+        road.neighbour_vehicles_connected_lanes,
+    )
 
 
 class FastIntersectionEnv(ContinuousIntersectionEnv):
@@ -63,8 +69,10 @@ class EquivalenceReport:
     collision_events: int = 0  # vehicle-steps crashed (stock run)
 
     def ok(self, tolerance: float = 1e-6) -> bool:
-        return (self.count_mismatches == self.yield_mismatches == self.collision_mismatches == 0
-                and max(self.max_position_error, self.max_heading_error, self.max_speed_error) <= tolerance)
+        return (
+            self.count_mismatches == self.yield_mismatches == self.collision_mismatches == 0
+            and max(self.max_position_error, self.max_heading_error, self.max_speed_error) <= tolerance
+        )
 
 
 def _state(road) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -75,7 +83,9 @@ def _state(road) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return x, yielding, crashed
 
 
-def compare(make_stock: Callable[[], gym.Env], make_fast: Callable[[], gym.Env], seed: int, steps: int) -> EquivalenceReport:
+def compare(
+    make_stock: Callable[[], gym.Env], make_fast: Callable[[], gym.Env], seed: int, steps: int
+) -> EquivalenceReport:
     """Run both envs for ``steps`` policy steps (resetting both, with the next seed, when an episode ends)."""
     stock, fast = make_stock().unwrapped, make_fast().unwrapped
     rng = np.random.default_rng(seed)

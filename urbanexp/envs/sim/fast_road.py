@@ -40,8 +40,9 @@ def _close_to_objects(road: Road, dt: float) -> np.ndarray:
     pv = np.array([v.position for v in vs]).reshape(-1, 2)
     po = np.array([o.position for o in objs]).reshape(-1, 2)
     dist = np.linalg.norm(pv[:, None, :] - po[None, :, :], axis=-1)
-    reach = (np.array([v.diagonal for v in vs])[:, None] + np.array([o.diagonal for o in objs])[None, :]) / 2 \
-        + np.array([v.speed for v in vs])[:, None] * dt
+    reach = (
+        np.array([v.diagonal for v in vs])[:, None] + np.array([o.diagonal for o in objs])[None, :]
+    ) / 2 + np.array([v.speed for v in vs])[:, None] * dt
     return dist <= reach
 
 
@@ -53,11 +54,11 @@ class FastRoad(Road):
             vehicle.step(dt)
         if len(self.vehicles) > 1:
             close = _close_pairs(self, dt)
-            for i, j in zip(*np.nonzero(close)):  # row-major: the stock (i, j) order
+            for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (i, j) order
                 self.vehicles[i].handle_collisions(self.vehicles[j], dt)
         if self.objects:
             close = _close_to_objects(self, dt)
-            for i, j in zip(*np.nonzero(close)):  # row-major: the stock (vehicle, object) order
+            for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (vehicle, object) order
                 self.vehicles[i].handle_collisions(self.objects[j], dt)
 
 
@@ -117,7 +118,8 @@ class TownRoad(RegulatedRoad, FastRoad):
         p2, h2 = self._predictions[id(v2)]
         close = np.linalg.norm(p2 - p1, axis=1) <= v1.LENGTH
         for k in np.flatnonzero(close):
-            if utils.rotated_rectangles_intersect((p1[k], 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, h1[k]),
-                                                  (p2[k], 1.5 * v2.LENGTH, 0.9 * v2.WIDTH, h2[k])):
+            if utils.rotated_rectangles_intersect(
+                (p1[k], 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, h1[k]), (p2[k], 1.5 * v2.LENGTH, 0.9 * v2.WIDTH, h2[k])
+            ):
                 return True
         return False

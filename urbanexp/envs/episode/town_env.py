@@ -18,16 +18,19 @@ from highway_env.envs.common.observation import ObservationType
 from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.config import ScenarioConfig
-from urbanexp.envs.lane_index import as_stock
-from urbanexp.envs.randomization import EpisodeSampler
-from urbanexp.envs.obstacles import place_obstacles, spawn_hazard
-from urbanexp.envs.metrics import EpisodeMetrics, min_time_to_collision
-from urbanexp.envs.route import Route, reroute, sample_route
-from urbanexp.envs.scene import Scene
-from urbanexp.envs.town_builder import Town, build_town
-from urbanexp.envs.fast_road import TownRoad
-from urbanexp.envs.traffic import EgoVehicle, TrafficManager
-from urbanexp.envs.weather import friction
+from urbanexp.envs.episode.metrics import EpisodeMetrics, min_time_to_collision
+from urbanexp.envs.episode.randomization import EpisodeSampler
+from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
+from urbanexp.envs.episode.scene import Scene
+from urbanexp.envs.sim.fast_road import TownRoad
+from urbanexp.envs.sim.lane_index import as_stock
+from urbanexp.envs.sim.obstacles import place_obstacles, spawn_hazard
+from urbanexp.envs.sim.traffic import TrafficManager
+from urbanexp.envs.sim.vehicles import EgoVehicle
+from urbanexp.envs.sim.weather import friction
+from urbanexp.envs.towns.builder import Town
+from urbanexp.envs.towns.layouts import build_town
+from urbanexp.envs.towns.route import Route, reroute, sample_route
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -43,8 +46,13 @@ class _NoObservation(ObservationType):
 class TownEnv(AbstractEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 5}
 
-    def __init__(self, scenario: ScenarioConfig | None = None, render_mode: str | None = None,
-                 name: str = "custom", sampler: EpisodeSampler | None = None) -> None:
+    def __init__(
+        self,
+        scenario: ScenarioConfig | None = None,
+        render_mode: str | None = None,
+        name: str = "custom",
+        sampler: EpisodeSampler | None = None,
+    ) -> None:
         """``scenario`` fixes the spaces and rates; with a ``sampler`` each episode draws its own town,
         traffic, weather and noise (domain randomization), else every episode uses ``scenario``."""
         self.scenario = scenario or ScenarioConfig()
@@ -52,19 +60,31 @@ class TownEnv(AbstractEnv):
         self.sampler = sampler
         self.town: Town = build_town(self.scenario.town)
         self._scene: Scene | None = None
-        super().__init__(config={
-            "simulation_frequency": self.scenario.simulation_frequency,
-            "policy_frequency": self.scenario.policy_frequency,
-            "screen_width": 600, "screen_height": 600, "scaling": 2.5, "centering_position": [0.5, 0.5],
-        }, render_mode=render_mode)
+        super().__init__(
+            config={
+                "simulation_frequency": self.scenario.simulation_frequency,
+                "policy_frequency": self.scenario.policy_frequency,
+                "screen_width": 600,
+                "screen_height": 600,
+                "scaling": 2.5,
+                "centering_position": [0.5, 0.5],
+            },
+            render_mode=render_mode,
+        )
 
     def define_spaces(self) -> None:
         sc = self.scenario
-        self.action_type = action_factory(self, {
-            "type": "ContinuousAction", "longitudinal": True, "lateral": True, "clip": True,
-            "acceleration_range": (-sc.max_acceleration, sc.max_acceleration),
-            "steering_range": (-sc.max_steering, sc.max_steering),
-        })
+        self.action_type = action_factory(
+            self,
+            {
+                "type": "ContinuousAction",
+                "longitudinal": True,
+                "lateral": True,
+                "clip": True,
+                "acceleration_range": (-sc.max_acceleration, sc.max_acceleration),
+                "steering_range": (-sc.max_steering, sc.max_steering),
+            },
+        )
         self.observation_type = _NoObservation(self)
         self.observation_space = self.observation_type.space()
         self.action_space = self.action_type.space()
@@ -83,8 +103,9 @@ class TownEnv(AbstractEnv):
             self.road = TownRoad(network=self.town.network, np_random=self.np_random)
         else:
             self.road = RegulatedRoad(network=as_stock(self.town.network), np_random=self.np_random)
-        self.route: Route = sample_route(self.town, self.np_random, sc.min_route_segments, sc.min_route_turns,
-                                         self.scenario.town.lanes_per_direction)
+        self.route: Route = sample_route(
+            self.town, self.np_random, sc.min_route_segments, sc.min_route_turns, self.scenario.town.lanes_per_direction
+        )
         start = self.route.position_at(self.route.start_s)
         ahead = self.route.position_at(self.route.start_s + 1.0)
         heading = float(np.arctan2(*(ahead - start)[::-1]))
@@ -103,7 +124,7 @@ class TownEnv(AbstractEnv):
         self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
         self.reroutes = 0
         self._last_steering = 0.0
-        self._last_acc = 0.0
+        self._last_acc: float | None = None  # [m/s²] of the previous policy step
         self._acc = self._yaw_rate = 0.0
         self._scene = None
 
@@ -138,37 +159,68 @@ class TownEnv(AbstractEnv):
                 self.reroutes += 1
         progress_delta = remaining_before - self.route.remaining(self.progress)
         dt = self.dt
+        sc = self.scenario
         self._acc = (ego.speed - v0) / dt
+        step_jerk = jerk(self._acc, self._last_acc, dt)
+        self._last_acc = self._acc
         self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
         off_road, wrong_way, limit = self._road_status(ego)
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
         crashed = bool(ego.crashed)
-        near_miss = self.metrics.update(dt=dt, distance=float(np.linalg.norm(ego.position - pos0)), v0=v0,
-                                        v1=float(ego.speed), acceleration=self._acc, yaw_rate=self._yaw_rate,
-                                        min_ttc=ttc, crashed=crashed, speeding=speeding, off_road=off_road,
-                                        wrong_way=wrong_way)
+        near_miss = self.metrics.update(
+            dt=dt,
+            distance=float(np.linalg.norm(ego.position - pos0)),
+            v0=v0,
+            v1=float(ego.speed),
+            acceleration=self._acc,
+            jerk=step_jerk,
+            yaw_rate=self._yaw_rate,
+            min_ttc=ttc,
+            crashed=crashed,
+            speeding=speeding,
+            off_road=off_road,
+            wrong_way=wrong_way,
+        )
         arrived = self.progress >= self.route.goal_s - self.scenario.goal_tolerance
         off_route = route_distance > self.scenario.off_route_distance
         terminated = bool(arrived or crashed or off_road or off_route)
         truncated = bool(not terminated and self.time >= self.scenario.duration - 1e-9)
 
         steering = float(ego.action["steering"])
-        rewards = self._reward_terms(arrived=arrived, failed=crashed or off_road or off_route, near_miss=near_miss,
-                                     d_steering=steering - self._last_steering, speed_ratio=ego.speed / limit,
-                                     wrong_way=wrong_way, progress_delta=progress_delta)
+        rewards = reward_terms(
+            sc.reward,
+            progress_delta=progress_delta,
+            progress_scale=sc.town.speed_limit * dt,
+            arrived=arrived,
+            failed=crashed or off_road or off_route,
+            near_miss=near_miss,
+            steering_change=(steering - self._last_steering) / sc.max_steering,
+            jerk=step_jerk,
+            speed_ratio=ego.speed / limit,
+            wrong_way=wrong_way,
+        )
         self._last_steering = steering
-        w = self.scenario.reward
-        reward = (w.efficiency * rewards["efficiency"] + w.safety * rewards["safety"]
-                  + w.comfort * rewards["comfort"] + w.legality * rewards["legality"])
+        reward = weighted_reward(sc.reward, rewards)
         info: dict[str, Any] = {"speed": float(ego.speed), "crashed": crashed, "rewards": rewards}
         if terminated or truncated:
-            reason = ("success" if arrived else "collision" if crashed else "off_road" if off_road
-                      else "off_route" if off_route else "time_limit")
+            reason = (
+                "success"
+                if arrived
+                else "collision"
+                if crashed
+                else "off_road"
+                if off_road
+                else "off_route"
+                if off_route
+                else "time_limit"
+            )
             done = self.route_length - self.route.remaining(self.progress)
-            info["episode_metrics"] = {**self.metrics.summary(bool(arrived), done, self.route_length),
-                                       "reroutes": float(self.reroutes)}
+            info["episode_metrics"] = {
+                **self.metrics.summary(bool(arrived), done, self.route_length),
+                "reroutes": float(self.reroutes),
+            }
             info["termination"] = reason
             info["episode_context"] = self.episode_context()
             if self.sampler is not None:
@@ -178,10 +230,17 @@ class TownEnv(AbstractEnv):
     def episode_context(self) -> dict[str, Any]:
         """What this episode was: scenario, town, weather, noise, densities, hazard (the records' context)."""
         sc = self.scenario
-        return {"scenario": self.scenario_name, "town": sc.town.label, "weather": sc.weather.kind,
-                "severity": sc.weather.severity, "noise_level": sc.noise.max_level,
-                "traffic_density": sc.traffic_density, "obstacle_density": sc.obstacle_density, "hazard": sc.hazard,
-                "curriculum_level": self.sampler.level if self.sampler is not None else -1}
+        return {
+            "scenario": self.scenario_name,
+            "town": sc.town.label,
+            "weather": sc.weather.kind,
+            "severity": sc.weather.severity,
+            "noise_level": sc.noise.max_level,
+            "traffic_density": sc.traffic_density,
+            "obstacle_density": sc.obstacle_density,
+            "hazard": sc.hazard,
+            "curriculum_level": self.sampler.level if self.sampler is not None else -1,
+        }
 
     def _road_status(self, ego) -> tuple[bool, bool, float]:
         """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.
@@ -197,18 +256,6 @@ class TownEnv(AbstractEnv):
         wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
         return off_road, bool(wrong_way), float(lane.speed_limit or self.scenario.town.speed_limit)
 
-    def _reward_terms(self, *, arrived: bool, failed: bool, near_miss: bool, d_steering: float, speed_ratio: float,
-                      wrong_way: bool, progress_delta: float) -> dict[str, float]:
-        sc = self.scenario
-        jerk = abs(self._acc - self._last_acc) / self.dt
-        self._last_acc = self._acc
-        return {
-            "efficiency": progress_delta / (sc.town.speed_limit * self.dt) + sc.reward.arrival_bonus * arrived,
-            "safety": -sc.reward.collision_penalty * failed - 1.0 * near_miss,
-            "comfort": -(abs(d_steering) / sc.max_steering + jerk / 20.0),
-            "legality": -(max(speed_ratio - 1.0, 0.0) + float(wrong_way)),
-        }
-
     def _in_junction(self, position: np.ndarray) -> bool:
         if len(self.town.junctions) == 0:
             return False
@@ -222,20 +269,33 @@ class TownEnv(AbstractEnv):
             ego = self.vehicle
             others = [v for v in self.road.vehicles if v is not ego]
             if others:
-                vehicles = np.array([[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH]
-                                     for v in others])
+                vehicles = np.array(
+                    [[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH] for v in others]
+                )
                 widths = np.array([v.WIDTH for v in others])
             else:
                 vehicles, widths = np.zeros((0, 7)), np.zeros(0)
-            obstacles = np.array([[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH]
-                                  for o in self.road.objects]).reshape(-1, 5)
+            obstacles = np.array(
+                [[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH] for o in self.road.objects]
+            ).reshape(-1, 5)
             lane = ego.lane
             self._scene = Scene(
-                town=self.town, route=self.route, ego_position=ego.position.copy(), ego_heading=float(ego.heading),
-                ego_speed=float(ego.speed), ego_length=ego.LENGTH, ego_width=ego.WIDTH, acceleration=self._acc,
-                yaw_rate=self._yaw_rate, steering=float(ego.action["steering"]),
-                speed_limit=float(lane.speed_limit or self.scenario.town.speed_limit), progress=self.progress,
-                vehicles=vehicles, vehicle_widths=widths, obstacles=obstacles, weather=self.scenario.weather,
+                town=self.town,
+                route=self.route,
+                ego_position=ego.position.copy(),
+                ego_heading=float(ego.heading),
+                ego_speed=float(ego.speed),
+                ego_length=ego.LENGTH,
+                ego_width=ego.WIDTH,
+                acceleration=self._acc,
+                yaw_rate=self._yaw_rate,
+                steering=float(ego.action["steering"]),
+                speed_limit=float(lane.speed_limit or self.scenario.town.speed_limit),
+                progress=self.progress,
+                vehicles=vehicles,
+                vehicle_widths=widths,
+                obstacles=obstacles,
+                weather=self.scenario.weather,
             )
         return self._scene
 

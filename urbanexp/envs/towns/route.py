@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from urbanexp.envs.town_builder import Town
+from urbanexp.envs.towns.builder import Town
 
 TURN_KINDS = ("turn_short", "turn_long")
 
@@ -25,7 +25,7 @@ class Route:
 
     @property
     def edges(self) -> list[tuple[str, str]]:
-        return list(zip(self.nodes[:-1], self.nodes[1:]))
+        return list(zip(self.nodes[:-1], self.nodes[1:], strict=False))
 
     @property
     def goal(self) -> np.ndarray:
@@ -42,14 +42,15 @@ class Route:
     def project(self, position: np.ndarray, hint_s: float, window: float = 30.0) -> tuple[float, float]:
         """Arc length of the route point nearest to ``position`` within ±window of ``hint_s``, and the distance [m]."""
         lo, hi = np.searchsorted(self.s, [hint_s - window, hint_s + window])
-        seg = self.points[lo:hi + 1]
+        seg = self.points[lo : hi + 1]
         d2 = np.sum((seg - position) ** 2, axis=1)
         i = int(np.argmin(d2))
         return float(self.s[lo + i]), float(np.sqrt(d2[i]))
 
 
-def sample_route(town: Town, rng: np.random.Generator, min_segments: int, min_turns: int,
-                 lanes: int, tries: int = 200) -> Route:
+def sample_route(
+    town: Town, rng: np.random.Generator, min_segments: int, min_turns: int, lanes: int, tries: int = 200
+) -> Route:
     """A random start road edge to a random destination road edge, by shortest path over the road graph."""
     edges = list(town.road_edges)
     best = None
@@ -66,7 +67,7 @@ def sample_route(town: Town, rng: np.random.Generator, min_segments: int, min_tu
             except nx.NetworkXNoPath:
                 continue
             nodes = [a[0], *tail, b[1]]
-        kinds = [town.graph.edges[e]["kind"] for e in zip(nodes[:-1], nodes[1:])]
+        kinds = [town.graph.edges[e]["kind"] for e in zip(nodes[:-1], nodes[1:], strict=False)]
         segments = sum(k == "road" for k in kinds)
         turns = sum(k in TURN_KINDS for k in kinds)
         if segments >= min_segments and turns >= min_turns and len(set(nodes)) == len(nodes):
@@ -108,13 +109,15 @@ def reroute(town: Town, route: Route, edge: tuple[str, str], position: np.ndarra
 
 def _polyline(town: Town, nodes: list[str], lane_id: int) -> tuple[np.ndarray, np.ndarray]:
     chunks = []
-    for a, b in zip(nodes[:-1], nodes[1:]):
+    for a, b in zip(nodes[:-1], nodes[1:], strict=False):
         lane_id = min(lane_id, town.graph.edges[a, b]["lanes"] - 1)  # a dropped lane merges into the next one
         lane = town.network.get_lane((a, b, lane_id))
         n = max(int(np.ceil(lane.length)), 1)
         longs = np.linspace(0.0, lane.length, n + 1)[:-1]
         chunks.append(np.array([lane.position(x, 0.0) for x in longs]))
-    last = town.network.get_lane((nodes[-2], nodes[-1], min(lane_id, town.graph.edges[nodes[-2], nodes[-1]]["lanes"] - 1)))
+    last = town.network.get_lane(
+        (nodes[-2], nodes[-1], min(lane_id, town.graph.edges[nodes[-2], nodes[-1]]["lanes"] - 1))
+    )
     chunks.append(last.position(last.length, 0.0)[None, :])
     points = np.concatenate(chunks)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])

@@ -27,8 +27,12 @@ from urbanexp.platform.errors import UrbanexpError
 
 NUSCENES_LANE_KM = 1.0  # [km] of lane a keyframe's annotations are taken to cover
 TABLES = ("scene", "sample", "sample_annotation", "instance", "category")
-GROUPS = {"vehicle.bicycle": "cyclist", "vehicle.motorcycle": "cyclist", "vehicle": "vehicle",
-          "human.pedestrian": "pedestrian"}
+GROUPS = {
+    "vehicle.bicycle": "cyclist",
+    "vehicle.motorcycle": "cyclist",
+    "vehicle": "vehicle",
+    "human.pedestrian": "pedestrian",
+}
 SPEED_BINS = np.arange(0.0, 31.0, 1.0)  # [m/s]
 
 
@@ -43,8 +47,10 @@ def _load(dataroot: Path, version: str) -> dict[str, list[dict]]:
     folder = dataroot / version
     missing = [t for t in TABLES if not (folder / f"{t}.json").is_file()]
     if missing:
-        raise UrbanexpError(f"'{folder}' is not a nuScenes-format dataroot: missing {', '.join(f'{t}.json' for t in missing)}; "
-                            "give --dataroot (the folder holding VERSION/) and --version (e.g. v1.0-mini)")
+        raise UrbanexpError(
+            f"'{folder}' is not a nuScenes-format dataroot: missing {', '.join(f'{t}.json' for t in missing)}; "
+            "give --dataroot (the folder holding VERSION/) and --version (e.g. v1.0-mini)"
+        )
     try:
         return {t: json.loads((folder / f"{t}.json").read_text()) for t in TABLES}
     except json.JSONDecodeError as exc:
@@ -71,20 +77,34 @@ def scenario_statistics(dataroot: str | Path, version: str = "v1.0-mini") -> dic
         if nxt is not None:
             dt = (timestamp[nxt["sample_token"]] - timestamp[a["sample_token"]]) / 1e6  # µs → s
             if dt > 0:
-                speeds[group].append(float(np.linalg.norm(np.subtract(nxt["translation"][:2], a["translation"][:2])) / dt))
+                speeds[group].append(
+                    float(np.linalg.norm(np.subtract(nxt["translation"][:2], a["translation"][:2])) / dt)
+                )
     groups = ("vehicle", "pedestrian", "cyclist", "other")
     counts = {g: [per_sample[s["token"]][g] for s in tables["sample"]] for g in groups}
     top = max(max(c, default=0) for c in counts.values()) + 2
     descriptions = [s.get("description", "").lower() for s in tables["scene"]]
     share = lambda word: float(np.mean([word in d for d in descriptions])) if descriptions else 0.0  # noqa: E731
     return {
-        "source": {"dataroot": str(dataroot), "version": version, "scenes": len(tables["scene"]),
-                   "samples": len(tables["sample"]), "annotations": len(annotations)},
-        "agent_counts": {g: {"mean": float(np.mean(c)) if c else 0.0, **_histogram(c, np.arange(0, top))}
-                         for g, c in counts.items()},
-        "speeds": {g: {"mean": float(np.mean(v)), "quantiles": dict(zip(("p10", "p50", "p90"),
-                                                                         np.quantile(v, [0.1, 0.5, 0.9]).tolist())),
-                       **_histogram(v, SPEED_BINS)} for g, v in speeds.items() if v},
+        "source": {
+            "dataroot": str(dataroot),
+            "version": version,
+            "scenes": len(tables["scene"]),
+            "samples": len(tables["sample"]),
+            "annotations": len(annotations),
+        },
+        "agent_counts": {
+            g: {"mean": float(np.mean(c)) if c else 0.0, **_histogram(c, np.arange(0, top))} for g, c in counts.items()
+        },
+        "speeds": {
+            g: {
+                "mean": float(np.mean(v)),
+                "quantiles": dict(zip(("p10", "p50", "p90"), np.quantile(v, [0.1, 0.5, 0.9]).tolist(), strict=False)),
+                **_histogram(v, SPEED_BINS),
+            }
+            for g, v in speeds.items()
+            if v
+        },
         "night_share": share("night"),
         "rain_share": share("rain"),
         "lane_km_per_sample": NUSCENES_LANE_KM,
@@ -101,8 +121,10 @@ def write_statistics(dataroot: str | Path, out: str | Path, version: str = "v1.0
 def load_statistics(path: str | Path) -> dict:
     path = Path(path)
     if not path.is_file():
-        raise UrbanexpError(f"scenario statistics file '{path}' does not exist; write one with "
-                            "`urbanexp scenarios import-nuscenes DATAROOT --out FILE`")
+        raise UrbanexpError(
+            f"scenario statistics file '{path}' does not exist; write one with "
+            "`urbanexp scenarios import-nuscenes DATAROOT --out FILE`"
+        )
     stats = json.loads(path.read_text())
     if "agent_counts" not in stats or "vehicle" not in stats["agent_counts"]:
         raise UrbanexpError(f"'{path}' is not a scenario statistics file (no agent_counts.vehicle)")
@@ -115,5 +137,7 @@ def draw_density_and_weather(stats: dict, rng: np.random.Generator) -> tuple[flo
     counts = np.asarray(hist["counts"], dtype=float)
     count = hist["edges"][int(rng.choice(len(counts), p=counts / counts.sum()))] if counts.sum() else 0
     u = rng.random()
-    weather = "night" if u < stats["night_share"] else "rain" if u < stats["night_share"] + stats["rain_share"] else None
+    weather = (
+        "night" if u < stats["night_share"] else "rain" if u < stats["night_share"] + stats["rain_share"] else None
+    )
     return float(count) / stats.get("lane_km_per_sample", NUSCENES_LANE_KM), weather

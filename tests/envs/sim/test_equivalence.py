@@ -6,15 +6,17 @@ from highway_env.envs.intersection_env import ContinuousIntersectionEnv
 from highway_env.envs.roundabout_env import RoundaboutEnv
 
 from urbanexp.envs import ScenarioSpec
-from urbanexp.envs.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare, indexed
-from urbanexp.envs.lane_index import as_stock
-from urbanexp.envs.town_builder import TownSpec, build_town
-from urbanexp.envs.town_env import TownEnv
+from urbanexp.envs.config import TownSpec
+from urbanexp.envs.episode.town_env import TownEnv
+from urbanexp.envs.sim.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare, indexed
+from urbanexp.envs.sim.lane_index import as_stock
+from urbanexp.envs.towns.layouts import build_town
 
 
 def town(core, **params):
-    return lambda: TownEnv(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": 3.0,
-                                                      **params}).resolve())
+    return lambda: TownEnv(
+        ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": 3.0, **params}).resolve()
+    )
 
 
 def test_town_grid_traffic_is_identical_on_both_cores():
@@ -24,8 +26,10 @@ def test_town_grid_traffic_is_identical_on_both_cores():
 
 
 def test_the_roundabout_town_is_identical_on_both_cores():
-    make = lambda core: lambda: TownEnv(ScenarioSpec("roundabout-town", {"simulation_core": core,  # noqa: E731
-                                                                         "traffic_density": 4.0}).resolve())
+    def make(core: str):
+        spec = ScenarioSpec("roundabout-town", {"simulation_core": core, "traffic_density": 4.0})
+        return lambda: TownEnv(spec.resolve())
+
     report = compare(make("stock"), make("fast"), seed=0, steps=40)
     assert report.ok(1e-6), report
 
@@ -36,8 +40,9 @@ def test_obstacles_and_hazards_are_identical_on_both_cores():
     assert report.ok(1e-6), report
 
 
-@pytest.mark.parametrize("stock, fast", [(ContinuousIntersectionEnv, FastIntersectionEnv),
-                                         (RoundaboutEnv, FastRoundaboutEnv)])
+@pytest.mark.parametrize(
+    "stock, fast", [(ContinuousIntersectionEnv, FastIntersectionEnv), (RoundaboutEnv, FastRoundaboutEnv)]
+)
 def test_stock_highway_env_networks_are_identical_on_both_cores(stock, fast):
     report = compare(stock, fast, seed=1, steps=12)
     assert report.ok(1e-6), report
@@ -55,6 +60,6 @@ def test_indexed_lane_lookup_returns_the_full_scan_answer(network):
     rng = np.random.default_rng(0)
     points = rng.uniform(-120, 260, (1500, 2))
     headings = rng.uniform(-np.pi, np.pi, 1500)
-    for p, h in zip(points, headings):
+    for p, h in zip(points, headings, strict=False):
         assert net.get_closest_lane_index(p) == stock.get_closest_lane_index(p)
         assert net.get_closest_lane_index(p, h) == stock.get_closest_lane_index(p, h)

@@ -3,7 +3,7 @@ import pytest
 
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.config import VehicleModelConfig
-from urbanexp.envs.metrics import G, battery_energy, min_time_to_collision
+from urbanexp.envs.episode.metrics import G, battery_energy, min_time_to_collision
 
 
 def run_constant(params, action=(0.0, 0.0), seed=4):
@@ -25,8 +25,10 @@ def test_constant_speed_on_a_straight_gives_path_length_v_times_t():
     assert m["peak_lateral_acceleration"] == pytest.approx(0.0, abs=1e-9)
     assert m["collisions"] == 0 and m["off_road_time"] == 0 and m["wrong_way_time"] == 0
     model = VehicleModelConfig()
-    resistive = model.mass * G * model.rolling_resistance + 0.5 * model.air_density * model.drag_coefficient \
-        * model.frontal_area * 8.0**2
+    resistive = (
+        model.mass * G * model.rolling_resistance
+        + 0.5 * model.air_density * model.drag_coefficient * model.frontal_area * 8.0**2
+    )
     expected_kj = resistive * m["path_length"] / model.drivetrain_efficiency / 1000
     assert m["energy"] == pytest.approx(expected_kj, rel=1e-6)
     assert m["route_completion"] == pytest.approx(1.0, abs=0.05)
@@ -66,6 +68,7 @@ def test_same_seed_same_episode_and_other_seeds_differ():
             _, _, te, tr, info = env.step(rng.uniform(-0.2, 0.6, 2).astype(np.float32))
             if te or tr:
                 return info["episode_metrics"], [v.position.tolist() for v in env.unwrapped.road.vehicles]
+
     first, again, other = episode(11), episode(11), episode(12)
     assert first == again
     assert first != other

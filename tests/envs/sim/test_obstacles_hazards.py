@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 
 from urbanexp.envs import ScenarioSpec, make_env
-from urbanexp.envs.obstacles import HazardVehicle, ParkedCar, RoadWorks
 from urbanexp.envs.sensors.lidar import OBSTACLE
-from urbanexp.envs.traffic import lane_kilometres
+from urbanexp.envs.sim.vehicles import HazardVehicle, ParkedCar, RoadWorks
+from urbanexp.envs.towns.builder import lane_kilometres
 
 
 def test_obstacles_follow_the_density_and_keep_clear_of_the_start():

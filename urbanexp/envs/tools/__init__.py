@@ -1,0 +1,1 @@
+"""Tools around the envs: top-down rendering and dataset (nuScenes) statistics."""

@@ -1,0 +1,1 @@
+"""Towns: layouts built into highway-env road networks and their road graph, junctions, routes."""
