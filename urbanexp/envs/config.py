@@ -97,10 +97,12 @@ class VehicleModelConfig:
 class RewardConfig:
     """Weights of the paper's Eq. 7: r = w1 r_efficiency + w2 r_safety + w3 r_comfort + w4 r_legality."""
 
-    efficiency: float = 1.0  # w1; r_efficiency = route progress / (speed limit · dt), plus the arrival bonus
+    # w1; r_efficiency = drop of the road distance to the goal (envs/towns/route.py GoalDistance, independent of
+    # the current plan), capped at the distance driven, over (speed limit · dt); plus the arrival bonus
+    efficiency: float = 1.0
     safety: float = 1.0  # w2; r_safety = -collision_penalty on collision or leaving road/route, -near-miss step
     comfort: float = 0.2  # w3; r_comfort = -(|Δ steering| / steering range + |jerk| / 20 m/s³)
-    legality: float = 0.5  # w4; r_legality = -(relative speeding + wrong-way flag)
+    legality: float = 0.5  # w4; r_legality = -(relative speeding + wrong-way flag, a U-turn counting as wrong-way)
     arrival_bonus: float = 10.0
     collision_penalty: float = 10.0
 
@@ -143,7 +145,7 @@ OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 
 @dataclass(frozen=True)
 class WeatherConfig:
-    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/sim/weather.py, urbanexp/envs/sensors/weather.py and docs/sensors.md."""
+    """Weather and its severity 0-7; effects in envs/sim/weather.py and envs/sensors/weather.py (docs/sensors.md)."""
 
     kind: Literal["sunny", "rain", "fog", "night"] = "sunny"
     severity: int = 0

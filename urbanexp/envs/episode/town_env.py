@@ -30,7 +30,7 @@ from urbanexp.envs.sim.vehicles import EgoVehicle
 from urbanexp.envs.sim.weather import friction
 from urbanexp.envs.towns.builder import Town
 from urbanexp.envs.towns.layouts import build_town
-from urbanexp.envs.towns.route import Route, reroute, sample_route
+from urbanexp.envs.towns.route import GoalDistance, Route, reroute, road_successors, sample_route
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -60,6 +60,7 @@ class TownEnv(AbstractEnv):
         self.sampler = sampler
         self.town: Town = build_town(self.scenario.town)
         self._scene: Scene | None = None
+        self._successors_of: Town | None = None  # the town ``_successors`` (road_successors) was computed for
         super().__init__(
             config={
                 "simulation_frequency": self.scenario.simulation_frequency,
@@ -123,6 +124,11 @@ class TownEnv(AbstractEnv):
         self.progress = self.route.start_s
         self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
         self.reroutes = 0
+        self.goal_distance = GoalDistance(self.town, self.route)
+        self._to_goal, lane_index = self.goal_distance(ego.position, ego.heading)  # [m] the progress potential
+        if self._successors_of is not self.town:
+            self._successors, self._successors_of = road_successors(self.town), self.town
+        self._road_edge = lane_index[:2] if self.town.graph.edges[lane_index[:2]]["kind"] == "road" else None
         self._last_steering = 0.0
         self._last_acc: float | None = None  # [m/s²] of the previous policy step
         self._acc = self._yaw_rate = 0.0
@@ -157,7 +163,13 @@ class TownEnv(AbstractEnv):
             if new_route is not None:
                 self.route, self.progress, route_distance = new_route, new_route.start_s, 0.0
                 self.reroutes += 1
-        progress_delta = remaining_before - self.route.remaining(self.progress)
+        route_progress = remaining_before - self.route.remaining(self.progress)
+        # Progress pays the drop of the plan-independent road distance to the goal, at most the distance driven.
+        moved = float(np.linalg.norm(ego.position - pos0))
+        to_goal, lane_index = self.goal_distance(ego.position, ego.heading)
+        progress_delta = float(np.clip(self._to_goal - to_goal, -moved, moved))
+        self._to_goal = to_goal
+        illegal_turn = self._entered_illegally(lane_index[:2])
         dt = self.dt
         sc = self.scenario
         self._acc = (ego.speed - v0) / dt
@@ -165,13 +177,14 @@ class TownEnv(AbstractEnv):
         self._last_acc = self._acc
         self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
         off_road, wrong_way, limit = self._road_status(ego)
+        wrong_way = wrong_way or illegal_turn
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
         crashed = bool(ego.crashed)
         near_miss = self.metrics.update(
             dt=dt,
-            distance=float(np.linalg.norm(ego.position - pos0)),
+            distance=moved,
             v0=v0,
             v1=float(ego.speed),
             acceleration=self._acc,
@@ -203,7 +216,13 @@ class TownEnv(AbstractEnv):
         )
         self._last_steering = steering
         reward = weighted_reward(sc.reward, rewards)
-        info: dict[str, Any] = {"speed": float(ego.speed), "crashed": crashed, "rewards": rewards}
+        info: dict[str, Any] = {
+            "speed": float(ego.speed),
+            "crashed": crashed,
+            "rewards": rewards,
+            "route_progress": route_progress,  # [m] along the current plan (re-planning makes it jump)
+            "illegal_turn": illegal_turn,
+        }
         if terminated or truncated:
             reason = (
                 "success"
@@ -255,6 +274,14 @@ class TownEnv(AbstractEnv):
         heading_error = abs(np.angle(np.exp(1j * (ego.heading - lane.heading_at(long)))))
         wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
         return off_road, bool(wrong_way), float(lane.speed_limit or self.scenario.town.speed_limit)
+
+    def _entered_illegally(self, edge: tuple[str, str]) -> bool:
+        """Whether the ego just entered road ``edge`` by a U-turn or against the junction's connectors."""
+        if self.town.graph.edges[edge]["kind"] != "road" or edge == self._road_edge:
+            return False
+        legal = self._road_edge is None or edge[0] in self._successors.get(self._road_edge[1], ())
+        self._road_edge = edge
+        return not legal
 
     def _in_junction(self, position: np.ndarray) -> bool:
         if len(self.town.junctions) == 0:

@@ -122,3 +122,47 @@ def _polyline(town: Town, nodes: list[str], lane_id: int) -> tuple[np.ndarray, n
     points = np.concatenate(chunks)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
     return points, s
+
+
+class GoalDistance:
+    """Road distance [m] from any pose to a route's goal, independent of which plan is current.
+
+    The distance runs along the lane the pose is on (highway-env's heading-aware closest lane), to that
+    lane's end, then along the shortest road-graph path (edge ``length``, lane 0) to the goal's road edge,
+    then along it to the goal. It is a potential of the state alone: re-planning does not change it, and
+    turning around puts the pose on a lane heading away from the goal, so a U-turn never shortens it.
+    """
+
+    def __init__(self, town: Town, route: Route) -> None:
+        self.town = town
+        self.goal_edge = (route.nodes[-2], route.nodes[-1])
+        lane = town.network.get_lane((*self.goal_edge, 0))
+        self.goal_offset = float(lane.length - (route.s[-1] - route.goal_s))  # [m] along the goal edge
+        to_goal_edge = nx.single_source_dijkstra_path_length(
+            town.graph.reverse(copy=False), self.goal_edge[0], weight="length"
+        )
+        self.from_node = {n: d + self.goal_offset for n, d in to_goal_edge.items()}  # node -> distance to the goal [m]
+        self.unreachable = 2.0 * sum(town.graph.edges[e]["length"] for e in town.graph.edges)  # [m] beyond any path
+
+    def __call__(self, position: np.ndarray, heading: float) -> tuple[float, tuple[str, str, int]]:
+        """(distance to the goal [m], the lane index it was measured from)."""
+        lane_index = self.town.network.get_closest_lane_index(position, heading)
+        lane = self.town.network.get_lane(lane_index)
+        s = float(np.clip(lane.local_coordinates(position)[0], 0.0, lane.length))
+        if lane_index[:2] == self.goal_edge and s <= self.goal_offset:
+            return self.goal_offset - s, lane_index
+        return lane.length - s + self.from_node.get(lane_index[1], self.unreachable), lane_index
+
+
+def road_successors(town: Town) -> dict[str, frozenset[str]]:
+    """For each node where a road edge ends: the start nodes of the road edges a car may legally enter next,
+    through junction connectors (every non-road edge) only. Entering any other road edge is a U-turn or a
+    wrong-way entry."""
+    connectors = nx.DiGraph([e for e in town.graph.edges if town.graph.edges[e]["kind"] != "road"])
+    ends = {b for _, b in town.road_edges}
+    starts = {a for a, _ in town.road_edges}
+    out = {}
+    for end in ends:
+        reachable = nx.descendants(connectors, end) | {end} if end in connectors else {end}
+        out[end] = frozenset(reachable & starts)
+    return out
