@@ -34,6 +34,12 @@ class PPOConfig:
     init_log_std: float = -0.5
     head_sizes: tuple[int, ...] = (256, 128, 64)
     use_graph: bool = True  # the ablation switch: False drops the GNN pathway g_t
+    normalize_returns: bool = True
+    """Scale rewards by a running standard deviation of the discounted return (as SB3's VecNormalize and CleanRL
+    do): returns here span -10 (a crash) to +100 (a long drive and the arrival bonus), and an unscaled critic's
+    loss swamps the policy gradient through the shared encoder."""
+    separate_critic: bool = False
+    """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
 
     def validate(self, where: str) -> None:
@@ -49,6 +55,9 @@ class ActorCritic(nn.Module):
     def __init__(self, observation_space, action_dim: int, config: PPOConfig) -> None:
         super().__init__()
         self.encoder = MultimodalEncoder(observation_space, use_graph=config.use_graph)
+        self.critic_encoder = (
+            MultimodalEncoder(observation_space, use_graph=config.use_graph) if config.separate_critic else None
+        )
         sizes = [self.encoder.out_features, *config.head_sizes]
         self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))
         self.critic = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], 1))
@@ -58,7 +67,43 @@ class ActorCritic(nn.Module):
 
     def forward(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
         features = self.encoder(obs)
-        return self.actor(features), self.critic(features).squeeze(-1)
+        critic_features = features if self.critic_encoder is None else self.critic_encoder(obs)
+        return self.actor(features), self.critic(critic_features).squeeze(-1)
+
+
+class ReturnScaler:
+    """Running variance of each env slot's discounted return; rewards are divided by its standard deviation."""
+
+    def __init__(self, gamma: float) -> None:
+        self.gamma = gamma
+        self.count, self.mean, self.var = 1e-4, 0.0, 1.0
+        self.returns: np.ndarray | None = None  # (N,) the running discounted return per env slot
+
+    def scale(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
+        """Time-major (T, N) rewards over the current standard deviation, after updating it with this rollout."""
+        if self.returns is None or self.returns.shape != rewards.shape[1:]:
+            self.returns = np.zeros(rewards.shape[1])
+        seen = np.empty_like(rewards)
+        for t in range(len(rewards)):
+            self.returns = self.returns * self.gamma + rewards[t]
+            seen[t] = self.returns
+            self.returns = self.returns * (1.0 - dones[t])
+        self._update(seen.ravel())
+        return rewards / np.sqrt(self.var + 1e-8)
+
+    def _update(self, x: np.ndarray) -> None:  # parallel Welford (Chan et al.)
+        n, mean, var = len(x), float(x.mean()), float(x.var())
+        total = self.count + n
+        delta = mean - self.mean
+        self.mean += delta * n / total
+        self.var = (self.var * self.count + var * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    def state(self) -> dict:
+        return {"count": self.count, "mean": self.mean, "var": self.var}
+
+    def load_state(self, state: dict) -> None:
+        self.count, self.mean, self.var = state["count"], state["mean"], state["var"]
 
 
 def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor) -> torch.Tensor:
@@ -97,6 +142,7 @@ class PPOGNNAgent(Agent):
         self.model = ActorCritic(observation_space, action_space.shape[0], config).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
+        self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
 
     @torch.no_grad()
     def act(self, observations: dict, deterministic: bool = False) -> ActResult:
@@ -120,13 +166,15 @@ class PPOGNNAgent(Agent):
     def learn(self, rollout: Rollout) -> dict[str, float]:
         cfg = self.config
         rewards = rollout.rewards.astype(np.float64).copy()
+        dones = (rollout.terminated | rollout.truncated).astype(np.float64)
+        if self.return_scaler is not None:
+            rewards = self.return_scaler.scale(rewards, dones)
         if rollout.final_observations:  # bootstrap timeouts from V(final observation)
             keys = list(rollout.final_observations)
             finals = self._values(stack_observations([rollout.final_observations[k] for k in keys]))
             for (t, n), v in zip(keys, finals, strict=False):
                 rewards[t, n] += cfg.gamma * v
         values = rollout.extras["value"].astype(np.float64)
-        dones = (rollout.terminated | rollout.truncated).astype(np.float64)
         advantages, returns = gae(
             rewards, values, dones, self._values(rollout.last_observations), cfg.gamma, cfg.gae_lambda
         )
@@ -167,8 +215,10 @@ class PPOGNNAgent(Agent):
         surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range) * adv)
         loss_objective = -surrogate.mean()
         loss_critic = 0.5 * (value - ret).pow(2).mean()
-        entropy = (0.5 + 0.5 * math.log(2 * math.pi) + self.model.log_std).sum()  # of the Gaussian before tanh
-        loss_entropy = -entropy
+        # The entropy of the squashed policy has no closed form: -log pi of a fresh reparameterized sample.
+        noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
+        fresh = mean + noise * self.model.log_std.exp()
+        loss_entropy = squashed_log_prob(mean, self.model.log_std, fresh).mean()
         loss = loss_objective + cfg.value_coef * loss_critic + cfg.entropy_coef * loss_entropy
         with torch.no_grad():
             kl = ((ratio - 1) - log_ratio).mean()
@@ -189,11 +239,16 @@ class PPOGNNAgent(Agent):
         self.model.load_state_dict(weights)
 
     def state(self) -> dict:
-        return {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
+        state = {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
+        if self.return_scaler is not None:
+            state["return_scaler"] = self.return_scaler.state()
+        return state
 
     def load_state(self, state: dict) -> None:
         self.set_weights(state["model"])
         self.optimizer.load_state_dict(state["optimizer"])
+        if self.return_scaler is not None and "return_scaler" in state:
+            self.return_scaler.load_state(state["return_scaler"])
 
 
 def _map(obs: dict, fn) -> dict:
