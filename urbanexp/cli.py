@@ -124,17 +124,39 @@ def report_command(
     out: Annotated[str, typer.Option(help="Output folder for index.html.")] = "report",
 ) -> None:
     """Build the HTML report of a suite run from what MLflow holds, and log it to that run."""
-    from urbanexp.platform.tracking import resolve_tracking_uri
     from urbanexp.reports.html import build_report
 
-    uri = resolve_tracking_uri(tracking_uri)
-    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///") :]):
-        raise _fail(UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri"))
     try:
-        page = build_report(suite, uri, out)
+        page = build_report(suite, _existing_store(tracking_uri), out)
     except UrbanexpError as error:
         raise _fail(error) from None
     console.print(f"report: {page}")
+
+
+def _existing_store(tracking_uri: str | None) -> str:
+    """The resolved tracking URI, which must name a store that exists (commands that only read)."""
+    from urbanexp.platform.tracking import resolve_tracking_uri
+
+    uri = resolve_tracking_uri(tracking_uri)
+    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///") :]):
+        raise UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri")
+    return uri
+
+
+@app.command("export-policy")
+def export_policy_command(
+    run_id: Annotated[str, typer.Argument(help="The MLflow run id of a finished training job.")],
+    out: Annotated[str, typer.Option(help="Where the ONNX file is written.")] = "policy.onnx",
+    tracking_uri: TrackingUri = None,
+) -> None:
+    """Export a trained policy's deterministic actor to ONNX, checked against torch to 1e-4."""
+    try:
+        from urbanexp.pipelines.export_policy import export_policy
+
+        path, error = export_policy(run_id, out, _existing_store(tracking_uri))
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"policy: {path} (max |onnx - torch| action difference {error:.1e} on recorded observations)")
 
 
 @app.command("suites")

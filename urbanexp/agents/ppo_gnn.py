@@ -15,6 +15,7 @@ import torch
 from torch import nn
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
+from urbanexp.agents.export import nest, observation_keys
 from urbanexp.agents.networks import MultimodalEncoder, mlp, to_tensors
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
@@ -232,6 +233,10 @@ class PPOGNNAgent(Agent):
             "clip_fraction": clip_fraction,
         }
 
+    def deterministic_actor(self) -> nn.Module:
+        """tanh(mean action) from the observation arrays in agents/export.py's key order (for ONNX export)."""
+        return DeterministicActor(self.model, self.observation_space).cpu()
+
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
 
@@ -249,6 +254,16 @@ class PPOGNNAgent(Agent):
         self.optimizer.load_state_dict(state["optimizer"])
         if self.return_scaler is not None and "return_scaler" in state:
             self.return_scaler.load_state(state["return_scaler"])
+
+
+class DeterministicActor(nn.Module):
+    def __init__(self, model: ActorCritic, observation_space) -> None:
+        super().__init__()
+        self.encoder, self.actor = model.encoder, model.actor
+        self.keys = observation_keys(observation_space)
+
+    def forward(self, *arrays: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.actor(self.encoder(nest(self.keys, arrays))))
 
 
 def _map(obs: dict, fn) -> dict:
