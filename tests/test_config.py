@@ -52,3 +52,17 @@ def test_registry_suggests_close_names():
     reg.register("ppo-gnn", object)
     with pytest.raises(UnknownNameError, match="Did you mean 'ppo-gnn'"):
         reg.get("ppo-gn")
+
+
+def test_registry_finds_a_plugin_installed_after_its_first_look(tmp_path, monkeypatch):
+    reg = Registry("agent", "urbanexp.tests.late")
+    reg.register("builtin", object)
+    assert reg.names() == ["builtin"]
+    (tmp_path / "late_plugin.py").write_text("AGENT = 'from the plugin'\n")
+    dist = tmp_path / "late_plugin-1.0.dist-info"  # what pip writes for a package with an entry point
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: late-plugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[urbanexp.tests.late]\nlate = late_plugin:AGENT\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "late" in reg and reg.get("late") == "from the plugin"
+    assert reg.names() == ["builtin", "late"] and reg.names_of(reg.get("late")) == ["late"]

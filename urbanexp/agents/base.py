@@ -2,7 +2,8 @@
 
 An agent acts on a *batch* of observations (a dict of stacked arrays, one row per env slot) and
 returns actions in the env's [-1, 1] box. Learners also ``learn`` from rollouts and expose weights;
-``save``/``load`` keep the constructor arguments beside the state, so a checkpoint rebuilds its agent.
+``save``/``load`` keep the constructor arguments and the registered name beside the state, so a
+checkpoint rebuilds its agent, whichever package registered it.
 """
 
 from __future__ import annotations
@@ -59,6 +60,9 @@ class Agent(abc.ABC):
 
     config_class: ClassVar[type]
     trainable: ClassVar[bool] = False
+    # Set on the instance by build_agent/load_agent: the name it was built under. Never a class
+    # attribute a subclass could inherit (a plugin subclassing ppo-gnn must not save as ppo-gnn).
+    registered_name: str | None = None
 
     def __init__(
         self, observation_space: gym.spaces.Dict, action_space: gym.spaces.Box, config: Any, seed: int = 0
@@ -116,7 +120,12 @@ class Agent(abc.ABC):
 
     @property
     def name(self) -> str:
-        return getattr(type(self), "registered_name", type(self).__name__)
+        """The registered name this agent was built under: what ``save`` stores and ``load_agent`` resolves."""
+        if self.registered_name is None:
+            from urbanexp.agents.registry import registered_name  # here: the registry imports this module
+
+            self.registered_name = registered_name(type(self))
+        return self.registered_name
 
 
 def stack_observations(observations: list[dict[str, Any]]) -> dict[str, Any]:

@@ -1,4 +1,8 @@
-"""The agent registry: built-ins registered in code, plugins from the entry-point group ``urbanexp.agents``."""
+"""The agent registry: built-ins registered in code, plugins from the entry-point group ``urbanexp.agents``.
+
+An agent carries the registered name it was built under, and its checkpoint stores that name, so
+``load_agent`` rebuilds the same class through this registry, plugins and subclasses of built-ins included.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,7 @@ import torch
 
 from urbanexp.agents.base import Agent, AgentSpec
 from urbanexp.platform.config import from_dict
-from urbanexp.platform.errors import ConfigError
+from urbanexp.platform.errors import ConfigError, UnknownNameError
 from urbanexp.platform.registry import Registry
 
 AGENTS: Registry[type[Agent]] = Registry("agent", "urbanexp.agents")
@@ -16,14 +20,28 @@ AGENTS: Registry[type[Agent]] = Registry("agent", "urbanexp.agents")
 
 def register_agent(name: str):
     def decorate(cls: type[Agent]) -> type[Agent]:
-        cls.registered_name = name
         return AGENTS.register(name, cls)
 
     return decorate
 
 
 def build_agent(spec: AgentSpec, observation_space, action_space, seed: int = 0) -> Agent:
-    return AGENTS.get(spec.name).from_spec(spec, observation_space, action_space, seed)
+    agent = AGENTS.get(spec.name).from_spec(spec, observation_space, action_space, seed)
+    agent.registered_name = spec.name
+    return agent
+
+
+def registered_name(cls: type[Agent]) -> str:
+    """The one name ``cls`` itself is registered under (for an agent constructed without ``build_agent``)."""
+    names = AGENTS.names_of(cls)
+    if len(names) != 1:
+        raise ConfigError(
+            f"agent class {cls.__module__}.{cls.__qualname__} is registered under "
+            f"{', '.join(repr(n) for n in names) if names else 'no name'}, so a checkpoint of it could not be "
+            "loaded; register it once (register_agent or the urbanexp.agents entry point) and build it with "
+            "build_agent(AgentSpec(name), ...)"
+        )
+    return names[0]
 
 
 def validate_agent_spec(spec: AgentSpec, where: str) -> None:
@@ -38,12 +56,18 @@ def load_agent(path: str | Path) -> Agent:
         data = torch.load(Path(path), map_location="cpu", weights_only=False)
     except (OSError, RuntimeError) as exc:
         raise ConfigError(f"cannot read agent checkpoint '{path}': {exc}") from None
-    cls = AGENTS.get(data["agent"])
+    name = data["agent"]
+    if name not in AGENTS:
+        raise UnknownNameError(
+            "agent", name, AGENTS.names(), f"The checkpoint '{path}' names it: install the plugin that registers it."
+        )
+    cls = AGENTS.get(name)
     agent = cls(
         data["observation_space"],
         data["action_space"],
         from_dict(cls.config_class, data["config"]),
         data.get("seed", 0),
     )
+    agent.registered_name = name
     agent.load_state(data["state"])
     return agent
