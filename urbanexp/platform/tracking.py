@@ -74,7 +74,10 @@ class Tracker:
         now = int(time.time() * 1000)
         buf = self._metrics.setdefault(run_id, [])
         buf.extend(Metric(k, float(v), now, int(step)) for k, v in metrics.items())
-        if len(buf) >= self.flush_every or time.monotonic() - self._flushed_at.get(run_id, 0.0) > self.flush_seconds:
+        # A run's first metrics are written at once (whatever the machine's uptime: monotonic time starts
+        # at boot), then every flush_every metrics or flush_seconds.
+        last = self._flushed_at.get(run_id)
+        if len(buf) >= self.flush_every or last is None or time.monotonic() - last > self.flush_seconds:
             self.flush(run_id)
 
     def flush(self, run_id: str) -> None:

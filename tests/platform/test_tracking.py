@@ -1,0 +1,77 @@
+"""The tracker buffers metrics and writes them in batches, on flush and at the end of a run (real sqlite store)."""
+
+import json
+
+import pytest
+
+from urbanexp.platform.tracking import PARAM_VALUE_LIMIT, Tracker
+
+
+@pytest.fixture(scope="module")
+def tracker(tmp_path_factory):
+    return Tracker(f"sqlite:///{tmp_path_factory.mktemp('mlflow') / 'store.db'}", flush_every=5)
+
+
+@pytest.fixture
+def run(tracker):
+    tracker.flush_seconds = 3600.0  # no flush on time unless a test asks for it
+    return tracker.start_run("job", {"urbanexp.job": "job"})
+
+
+def stored(tracker, run_id, keys=("a", "b")):
+    return sorted((m.key, m.step, m.value) for k in keys for m in tracker.client.get_metric_history(run_id, k))
+
+
+def test_metrics_are_buffered_until_a_batch_is_full_or_flushed(tracker, run):
+    tracker.log_metrics(run, {"a": 1.0, "b": 2.0}, step=0)
+    assert stored(tracker, run) == [("a", 0, 1.0), ("b", 0, 2.0)]  # a run's first metrics are written at once
+    tracker.log_metrics(run, {"a": 1.5, "b": 2.5}, step=1)
+    tracker.log_metrics(run, {"a": 1.5, "b": 2.5}, step=2)
+    assert len(stored(tracker, run)) == 2  # four buffered, fewer than flush_every
+    tracker.log_metrics(run, {"a": 3.0, "b": 4.0}, step=3)
+    assert len(stored(tracker, run)) == 8  # six reached flush_every: the whole buffer is written
+    tracker.log_metrics(run, {"a": 5.0}, step=4)
+    assert len(stored(tracker, run)) == 8
+    tracker.flush(run)
+    assert stored(tracker, run)[4] == ("a", 4, 5.0)
+    tracker.log_metrics(run, {"b": 6.0}, step=5)
+    tracker.end_run(run)  # ending a run writes what is left
+    assert ("b", 5, 6.0) in stored(tracker, run) and len(stored(tracker, run)) == 10
+    assert tracker.client.get_run(run).info.status == "FINISHED"
+
+
+def test_metrics_are_flushed_after_flush_seconds(tracker, run):
+    tracker.log_metrics(run, {"a": 1.0}, step=0)
+    tracker.flush_seconds = 0.0
+    tracker.log_metrics(run, {"a": 2.0}, step=1)
+    assert [s for _, s, _ in stored(tracker, run)] == [0, 1]
+
+
+def test_runs_are_buffered_apart_and_large_buffers_are_written_whole(tracker, run):
+    other = tracker.start_run("other", {})
+    tracker.flush_every = 10_000
+    try:
+        tracker.log_metrics(run, {"a": 0.0}, step=0)
+        tracker.log_metrics(other, {"a": 0.0}, step=0)
+        for step in range(1, 2501):  # more than one log_batch request holds
+            tracker.log_metrics(run, {"a": float(step)}, step=step)
+        tracker.log_metrics(other, {"b": 1.0}, step=1)
+        assert len(stored(tracker, run)) == 1 and len(stored(tracker, other)) == 1
+        tracker.flush(run)
+        assert [s for _, s, _ in stored(tracker, run)] == list(range(2501))
+        assert len(stored(tracker, other)) == 1  # flushing one run leaves the other's buffer alone
+        tracker.flush(other)
+        assert stored(tracker, other) == [("a", 0, 0.0), ("b", 1, 1.0)]
+    finally:
+        tracker.flush_every = 5
+
+
+def test_params_are_flattened_batched_and_long_values_shortened(tracker, run, tmp_path):
+    long = "x" * (PARAM_VALUE_LIMIT + 100)
+    params = {"agent": {f"p{i:03d}": i for i in range(150)}, "long": long, "sizes": [1, 2]}
+    tracker.log_params(run, params)
+    logged = tracker.client.get_run(run).data.params
+    assert len(logged) == 152 and logged["agent.p149"] == "149" and logged["sizes"] == "[1, 2]"
+    assert len(logged["long"]) == PARAM_VALUE_LIMIT and logged["long"].endswith("...")
+    config = json.loads(tracker.download(run, "config.json", tmp_path).read_text())
+    assert config["long"] == long  # the artifact keeps the whole value
