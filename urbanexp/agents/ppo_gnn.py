@@ -68,6 +68,18 @@ def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tens
     return (gauss - jacobian).sum(-1)
 
 
+def bootstrap_timeouts(rewards: np.ndarray, final_values: dict[tuple[int, int], float], gamma: float) -> np.ndarray:
+    """Rewards (T, N) with ``gamma * V(final observation)`` added where an episode was truncated at (t, n).
+
+    GAE treats every done as terminal; adding the discounted value of the observation the time limit
+    cut off makes a truncation bootstrap instead, as if the episode had gone on.
+    """
+    out = rewards.astype(np.float64).copy()
+    for (t, n), value in final_values.items():
+        out[t, n] += gamma * value
+    return out
+
+
 def gae(
     rewards: np.ndarray, values: np.ndarray, dones: np.ndarray, last_values: np.ndarray, gamma: float, lam: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -119,12 +131,12 @@ class PPOGNNAgent(Agent):
 
     def learn(self, rollout: Rollout) -> dict[str, float]:
         cfg = self.config
-        rewards = rollout.rewards.astype(np.float64).copy()
-        if rollout.final_observations:  # bootstrap timeouts from V(final observation)
+        final_values = {}
+        if rollout.final_observations:
             keys = list(rollout.final_observations)
             finals = self._values(stack_observations([rollout.final_observations[k] for k in keys]))
-            for (t, n), v in zip(keys, finals, strict=False):
-                rewards[t, n] += cfg.gamma * v
+            final_values = dict(zip(keys, finals, strict=True))
+        rewards = bootstrap_timeouts(rollout.rewards, final_values, cfg.gamma)
         values = rollout.extras["value"].astype(np.float64)
         dones = (rollout.terminated | rollout.truncated).astype(np.float64)
         advantages, returns = gae(
