@@ -1,0 +1,49 @@
+"""The percentile-bootstrap interval covers the true mean about as often as its level says."""
+
+import numpy as np
+import pytest
+
+from urbanexp.reports.stats import bootstrap_ci
+
+
+@pytest.mark.parametrize(
+    "draw, true_mean",
+    [
+        (lambda rng, n: rng.normal(3.0, 2.0, n), 3.0),
+        (lambda rng, n: rng.exponential(1.0, n), 1.0),  # skewed, like episode returns and times
+        (lambda rng, n: (rng.random(n) < 0.3).astype(float), 0.3),  # a success rate
+    ],
+    ids=["normal", "exponential", "bernoulli"],
+)
+def test_the_95_percent_interval_covers_the_true_mean_about_95_percent_of_the_time(draw, true_mean):
+    rng = np.random.default_rng(0)
+    hits, widths = [], []
+    for i in range(400):
+        sample = draw(rng, 60)
+        mean, low, high = bootstrap_ci(sample, level=0.95, resamples=1000, seed=i)
+        assert mean == pytest.approx(sample.mean()) and low <= mean <= high
+        hits.append(low <= true_mean <= high)
+        widths.append(high - low)
+    # Percentile intervals run a little narrow at n = 60 (here 0.92 to 0.95); a 90% interval covers
+    # 0.87 to 0.91 of the time, and a 99% one is some 25% wider than 2 × 1.96 standard errors.
+    assert 0.91 <= np.mean(hits) <= 0.98
+    assert np.mean(widths) == pytest.approx(2 * 1.96 * np.std(draw(rng, 100_000)) / np.sqrt(60), rel=0.1)
+
+
+def test_a_higher_level_gives_a_wider_interval_and_more_data_a_narrower_one():
+    rng = np.random.default_rng(1)
+    sample = rng.normal(0.0, 1.0, 200)
+    _, low90, high90 = bootstrap_ci(sample, level=0.9)
+    _, low99, high99 = bootstrap_ci(sample, level=0.99)
+    assert low99 < low90 and high90 < high99
+    _, low, high = bootstrap_ci(sample[:50])
+    _, low_all, high_all = bootstrap_ci(sample)
+    assert high_all - low_all < high - low
+
+
+def test_no_data_single_values_and_non_finite_entries():
+    assert all(np.isnan(v) for v in bootstrap_ci([]))
+    assert all(np.isnan(v) for v in bootstrap_ci([np.nan, np.inf]))
+    assert bootstrap_ci([2.5]) == (2.5, 2.5, 2.5)
+    assert bootstrap_ci([1.0, np.nan, 3.0])[0] == 2.0
+    assert bootstrap_ci([1.0, 2.0, 4.0], seed=3) == bootstrap_ci([1.0, 2.0, 4.0], seed=3)
