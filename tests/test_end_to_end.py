@@ -2,12 +2,14 @@
 
 import mlflow
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 from urbanexp.cli import app
 from urbanexp.platform.records import EPISODE_COLUMNS
 
 
+@pytest.mark.slow
 def test_smoke_suite_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path / 'store.db'}"

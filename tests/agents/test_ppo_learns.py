@@ -1,6 +1,7 @@
 """PPO really learns: on the short, empty, straight-road variant it clears the random policy by far."""
 
 import numpy as np
+import pytest
 import torch
 
 from urbanexp.agents import AgentSpec, build_agent
@@ -16,6 +17,7 @@ def success_rate(agent, envs, deterministic):
     return float(np.mean([e.metrics["success"] for e in episodes]))
 
 
+@pytest.mark.slow
 def test_ppo_success_after_3k_steps_is_well_above_random():
     torch.set_num_threads(1)
     envs = [make_env("straight-road") for _ in range(4)]

@@ -32,6 +32,7 @@ class StopAfter(SilentProgress):
         self.messages.append(text)
 
 
+@pytest.mark.slow
 def test_an_interrupted_training_resumes_where_it_stopped(tmp_path):
     path = tmp_path / "suite.yaml"
     path.write_text(SUITE)
