@@ -23,7 +23,6 @@ SPLIT = {"train": list(TRAINING_TOWNS), "held_out": list(HELD_OUT_TOWNS)}
 class SuiteResult:
     run_id: str
     tracking_uri: str
-    skipped: list[str]
 
 
 def run_suite(
@@ -48,7 +47,6 @@ def run_suite(
     finished = tracker.finished_job_runs(parent)
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
-    skipped: list[str] = []
     checkpoints: dict[str, Path] = {}
     workers = max(j.workers for j in suite.jobs)
     try:
@@ -60,7 +58,6 @@ def run_suite(
                 workdir = Path(tmp) / job.job_id
                 workdir.mkdir(parents=True, exist_ok=True)
                 if job.job_id in finished:
-                    skipped.append(job.name)
                     if job.kind == "train":
                         checkpoints[job.job_id] = tracker.download(
                             finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir
@@ -72,7 +69,7 @@ def run_suite(
         tracker.end_run(parent, "FAILED")
         raise
     tracker.end_run(parent)
-    return SuiteResult(parent, tracker.uri, skipped)
+    return SuiteResult(parent, tracker.uri)
 
 
 def _run_job(

@@ -78,10 +78,6 @@ class JobSpec:
         return AgentSpec(self.agent["name"], self.agent["params"])
 
     @property
-    def scenario_spec(self) -> ScenarioSpec:
-        return ScenarioSpec(self.scenario["name"], self.scenario["params"])
-
-    @property
     def iterations(self) -> int:
         return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
 

@@ -13,10 +13,6 @@ def child_seeds(seed: int, count: int, purpose: str = "") -> list[int]:
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(entropy).spawn(count)]
 
 
-def generator(seed: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed))
-
-
 def endless_seeds(seed: int) -> Iterator[int]:
     """An endless, reproducible stream of episode seeds (training draws one per episode)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed))
