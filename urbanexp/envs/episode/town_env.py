@@ -31,6 +31,7 @@ from urbanexp.envs.sim.weather import friction
 from urbanexp.envs.towns.builder import Town
 from urbanexp.envs.towns.layouts import build_town
 from urbanexp.envs.towns.route import Route, reroute, sample_route
+from urbanexp.platform.geometry import heading, wrap_angle
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -108,9 +109,9 @@ class TownEnv(AbstractEnv):
         )
         start = self.route.position_at(self.route.start_s)
         ahead = self.route.position_at(self.route.start_s + 1.0)
-        heading = float(np.arctan2(*(ahead - start)[::-1]))
-        heading += float(self.np_random.uniform(-1.0, 1.0)) * sc.initial_heading_noise
-        ego = EgoVehicle(self.road, start, heading=heading, speed=sc.initial_speed)
+        direction = heading(ahead - start)
+        direction += float(self.np_random.uniform(-1.0, 1.0)) * sc.initial_heading_noise
+        ego = EgoVehicle(self.road, start, heading=direction, speed=sc.initial_speed)
         self.road.vehicles.append(ego)
         self.controlled_vehicles = [ego]
         place_obstacles(self.town, self.road, sc.obstacle_density, self.np_random, keep_clear=start)
@@ -163,7 +164,7 @@ class TownEnv(AbstractEnv):
         self._acc = (ego.speed - v0) / dt
         step_jerk = jerk(self._acc, self._last_acc, dt)
         self._last_acc = self._acc
-        self._yaw_rate = float(np.angle(np.exp(1j * (ego.heading - h0)))) / dt
+        self._yaw_rate = float(wrap_angle(ego.heading - h0)) / dt
         off_road, wrong_way, limit = self._road_status(ego)
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
@@ -252,7 +253,7 @@ class TownEnv(AbstractEnv):
         long, lat = lane.local_coordinates(ego.position)
         in_junction = self._in_junction(ego.position)
         off_road = not (lane.on_lane(ego.position, long, lat) or in_junction)
-        heading_error = abs(np.angle(np.exp(1j * (ego.heading - lane.heading_at(long)))))
+        heading_error = abs(wrap_angle(ego.heading - lane.heading_at(long)))
         wrong_way = (not in_junction) and heading_error > WRONG_WAY_ANGLE
         return off_road, bool(wrong_way), float(lane.speed_limit or self.scenario.town.speed_limit)
 

@@ -13,6 +13,7 @@ import numpy as np
 
 from urbanexp.envs.config import NoiseConfig
 from urbanexp.envs.sensors.telemetry import TELEMETRY_FIELDS
+from urbanexp.platform.geometry import headings
 
 LIDAR_SIGMA = 0.15  # [m] of range per noise level
 CAMERA_SIGMA = 6.0  # [0-255 intensity] per noise level
@@ -84,7 +85,7 @@ class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
 
     def _noisy_lidar(self, scan: np.ndarray, level: float) -> np.ndarray:
         r = np.linalg.norm(scan[:, :2], axis=1)
-        angles = np.arctan2(scan[:, 1], scan[:, 0])
+        angles = headings(scan[:, :2])
         noisy = np.clip(r + self.rng.normal(0.0, LIDAR_SIGMA * level, len(r)), 0.0, self._lidar_range)
         return np.column_stack([noisy * np.cos(angles), noisy * np.sin(angles), scan[:, 2]]).astype(np.float32)
 

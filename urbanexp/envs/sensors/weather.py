@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from urbanexp.envs.config import WeatherConfig
+from urbanexp.platform.geometry import headings
 
 FOG_GREY = np.array([170.0, 170.0, 175.0])
 HEADLIGHT_HALF_ANGLE = np.radians(30.0)  # [rad]
@@ -49,7 +50,7 @@ def apply_camera_weather(image: np.ndarray, grid: np.ndarray, w: WeatherConfig) 
         keep = np.exp(-distance / fog_visibility(w))[..., None]
         out = keep * out + (1.0 - keep) * FOG_GREY
     else:
-        angle = np.abs(np.arctan2(grid[..., 1], grid[..., 0]))
+        angle = np.abs(headings(grid))
         lit = (angle <= HEADLIGHT_HALF_ANGLE) & (distance <= HEADLIGHT_RANGE)
         out = np.where(lit[..., None], out, out * night_dimming(w))
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)

@@ -18,6 +18,7 @@ from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
+from urbanexp.platform.geometry import wrap_angle
 
 
 def indexed(network) -> IndexedRoadNetwork:
@@ -108,7 +109,7 @@ def compare(
             break
         if len(x1):
             err = np.abs(x1 - x2)
-            err[:, 2] = np.abs(np.angle(np.exp(1j * (x1[:, 2] - x2[:, 2]))))
+            err[:, 2] = np.abs(wrap_angle(x1[:, 2] - x2[:, 2]))
             report.max_position_error = max(report.max_position_error, float(err[:, :2].max()))
             report.max_heading_error = max(report.max_heading_error, float(err[:, 2].max()))
             report.max_speed_error = max(report.max_speed_error, float(err[:, 3].max()))

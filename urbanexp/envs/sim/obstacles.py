@@ -7,6 +7,7 @@ import numpy as np
 from urbanexp.envs.sim.vehicles import HAZARD_GAP, HazardVehicle, ParkedCar, RoadWorks
 from urbanexp.envs.towns.builder import Town, lane_kilometres
 from urbanexp.envs.towns.route import Route
+from urbanexp.platform.geometry import heading
 
 
 def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, keep_clear: np.ndarray) -> None:
@@ -40,8 +41,8 @@ def spawn_hazard(kind: str, trigger_time: float, road, town: Town, route: Route,
     s = route.start_s + HAZARD_GAP
     position = route.position_at(s)
     ahead = route.position_at(s + 1.0)
-    heading = float(np.arctan2(*(ahead - position)[::-1]))
-    lane_index = road.network.get_closest_lane_index(position, heading)
+    direction = heading(ahead - position)
+    lane_index = road.network.get_closest_lane_index(position, direction)
     if kind == "cut_in":
         lanes = town.graph.edges[lane_index[:2]]["lanes"]
         if lanes < 2:

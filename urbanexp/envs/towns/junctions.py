@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from highway_env.road.lane import CircularLane, LineType, StraightLane
 
+from urbanexp.platform.geometry import ccw, heading, signed_turn
+
 VEER_ANGLE = np.radians(40.0)  # turns gentler than this count as going straight on
 
 
@@ -21,7 +23,7 @@ def lateral(u: np.ndarray) -> np.ndarray:
 
 def _tangent_arc(p: np.ndarray, u: np.ndarray, q: np.ndarray, v: np.ndarray):
     """Arc leaving p along u and reaching q along v: (centre, radius, start phase, signed sweep), or None."""
-    turn = float(np.arctan2(u[0] * v[1] - u[1] * v[0], u @ v))  # signed turn angle, + towards lateral(u)
+    turn = signed_turn(u, v)  # + towards lateral(u)
     if abs(turn) < 1e-9 or abs(abs(turn) - np.pi) < 1e-9:
         return None
     t, _ = np.linalg.solve(np.column_stack([u, -v]), q - p)  # p + t u = q - s v
@@ -29,7 +31,7 @@ def _tangent_arc(p: np.ndarray, u: np.ndarray, q: np.ndarray, v: np.ndarray):
         return None
     radius = t / np.tan(abs(turn) / 2)
     centre = p + radius * np.sign(turn) * lateral(u)
-    start = float(np.arctan2(*(p - centre)[::-1]))
+    start = heading(p - centre)
     return centre, radius, start, turn
 
 
@@ -103,11 +105,11 @@ def add_junction(
 
 def _curb_corners(builder, centre: np.ndarray, arms: list[np.ndarray], half_size: float) -> None:
     w = builder.spec.half_road_width
-    order = sorted(arms, key=lambda a: np.arctan2(a[1], a[0]))
+    order = sorted(arms, key=heading)
     for a1, a2 in zip(order, order[1:] + order[:1], strict=False):
         m1 = centre + half_size * a1 + w * lateral(a1)  # a1's curb on the side facing a2
         m2 = centre + half_size * a2 - w * lateral(a2)
-        gap = (np.arctan2(a2[1], a2[0]) - np.arctan2(a1[1], a1[0])) % (2 * np.pi)
+        gap = ccw(heading(a2) - heading(a1))
         arc = None if gap >= np.pi - 1e-9 else _tangent_arc(m1, -a1, m2, a2)
         if arc is None:  # a straight curb across the open side (e.g. the top of a T)
             builder.curbs.append((*m1, *m2))
@@ -121,7 +123,7 @@ def _curb_corners(builder, centre: np.ndarray, arms: list[np.ndarray], half_size
 
 def mouth_polygon(centre: np.ndarray, arms: list[np.ndarray], half_size: float, half_road: float) -> np.ndarray:
     """The junction area as a polygon through the arms' mouth corners, in angular order."""
-    order = sorted(arms, key=lambda a: np.arctan2(a[1], a[0]))
+    order = sorted(arms, key=heading)
     points = []
     for a in order:
         points += [centre + half_size * a - half_road * lateral(a), centre + half_size * a + half_road * lateral(a)]

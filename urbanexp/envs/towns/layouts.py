@@ -11,6 +11,7 @@ from urbanexp.envs.config import TownSpec
 from urbanexp.envs.towns.builder import Town, TownBuilder
 from urbanexp.envs.towns.junctions import lateral
 from urbanexp.envs.towns.roundabout import build_roundabout
+from urbanexp.platform.geometry import unit
 
 # Sides of a junction, as unit vectors pointing from the junction centre outwards.
 SIDES = {"E": np.array([1.0, 0.0]), "S": np.array([0.0, 1.0]), "W": np.array([-1.0, 0.0]), "N": np.array([0.0, -1.0])}
@@ -66,7 +67,7 @@ def _arms(spec: TownSpec) -> dict[str, np.ndarray]:
         angles = {"E": 0.0, "A": spec.skew_angle, "W": 180.0, "B": 180.0 + spec.skew_angle}
     else:  # five-way
         angles = {f"A{k}": 72.0 * k for k in range(5)}
-    return {name: np.array([np.cos(np.radians(a)), np.sin(np.radians(a))]) for name, a in angles.items()}
+    return {name: _unit(a) for name, a in angles.items()}
 
 
 def _build_single_junction(spec: TownSpec) -> Town:
@@ -80,7 +81,7 @@ def _build_single_junction(spec: TownSpec) -> Town:
 
 
 def _unit(degrees: float) -> np.ndarray:
-    return np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
+    return unit(np.radians(degrees))
 
 
 def _build_mixed(spec: TownSpec) -> Town:

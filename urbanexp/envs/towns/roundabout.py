@@ -13,6 +13,7 @@ import numpy as np
 from highway_env.road.lane import CircularLane, LineType
 
 from urbanexp.envs.towns.junctions import lateral
+from urbanexp.platform.geometry import ccw, heading, unit
 
 ARM_ANGLES = {"E": 0.0, "S": 90.0, "W": 180.0, "N": 270.0}  # [deg] in the world frame
 ISLAND_CHORDS = 32
@@ -27,10 +28,6 @@ def _fillet(centre: np.ndarray, arm: np.ndarray, side: np.ndarray, offset: float
     return mouth, arc_centre, on_ring
 
 
-def _angle(v: np.ndarray) -> float:
-    return float(np.arctan2(v[1], v[0]))
-
-
 def build_roundabout(b):
     spec = b.spec
     w, centre = spec.lane_width, np.zeros(2)
@@ -40,7 +37,7 @@ def build_roundabout(b):
     none = (LineType.NONE, LineType.NONE)
     entry_phase, exit_phase, sources = {}, {}, []
     for name, degrees in ARM_ANGLES.items():
-        arm = np.array([np.cos(np.radians(degrees)), np.sin(np.radians(degrees))])
+        arm = unit(np.radians(degrees))
         inward_side = lateral(-arm)  # incoming lanes lie on this side of the arm's axis
         fits = [
             _fillet(centre, arm, inward_side, o, radii[to_ring[j]], spec.entry_radius) for j, o in enumerate(offsets)
@@ -60,8 +57,8 @@ def build_roundabout(b):
             extend=tuple((-(f[0] - mouth), 0.0) for f in fits),
         )
         for j, (_, arc_centre, on_ring) in enumerate(fits):
-            start = _angle(centre + fits[j][0] * arm + offsets[j] * inward_side - arc_centre)
-            sweep = (_angle(on_ring - arc_centre) - start) % (2 * np.pi)
+            start = heading(centre + fits[j][0] * arm + offsets[j] * inward_side - arc_centre)
+            sweep = ccw(heading(on_ring - arc_centre) - start)
             b.net.add_lane(
                 f"{name}:in",
                 f"R{name}:entry",
@@ -77,11 +74,11 @@ def build_roundabout(b):
                     speed_limit=spec.junction_speed_limit,
                 ),
             )
-            entry_phase[(name, to_ring[j])] = _angle(on_ring - centre)
+            entry_phase[(name, to_ring[j])] = heading(on_ring - centre)
             # The exit mirrors the entry across the arm's axis.
             mirror_centre = centre + fits[j][0] * arm + (offsets[j] + spec.entry_radius) * lateral(arm)
             ring_point = centre + radii[to_ring[j]] * (mirror_centre - centre) / np.linalg.norm(mirror_centre - centre)
-            exit_start = _angle(ring_point - mirror_centre)
+            exit_start = heading(ring_point - mirror_centre)
             b.net.add_lane(
                 f"R{name}:exit",
                 f"{name}:out",
@@ -97,7 +94,7 @@ def build_roundabout(b):
                     speed_limit=spec.junction_speed_limit,
                 ),
             )
-            exit_phase[(name, to_ring[j])] = _angle(ring_point - centre)
+            exit_phase[(name, to_ring[j])] = heading(ring_point - centre)
         b.edge(f"{name}:in", f"R{name}:entry", "turn_short")
         b.edge(f"R{name}:exit", f"{name}:out", "turn_short")
     names = list(ARM_ANGLES)
@@ -113,7 +110,7 @@ def build_roundabout(b):
         ):
             for i, radius in enumerate(radii):
                 start, end = phases(i)
-                sweep = (start - end) % (2 * np.pi)
+                sweep = ccw(start - end)
                 b.net.add_lane(
                     a,
                     b_node,
