@@ -5,7 +5,6 @@ Mistakes in what the user asked for (UrbanexpError) become one line on stderr an
 
 from __future__ import annotations
 
-import os
 from typing import Annotated
 
 import typer
@@ -124,11 +123,12 @@ def report_command(
     out: Annotated[str, typer.Option(help="Output folder for index.html.")] = "report",
 ) -> None:
     """Build the HTML report of a suite run from what MLflow holds, and log it to that run."""
-    from urbanexp.platform.tracking import resolve_tracking_uri
+    from urbanexp.platform.tracking import resolve_tracking_uri, sqlite_path
     from urbanexp.reports.html import build_report
 
     uri = resolve_tracking_uri(tracking_uri)
-    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///") :]):
+    database = sqlite_path(uri)
+    if database is not None and not database.exists():
         raise _fail(UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri"))
     try:
         page = build_report(suite, uri, out)

@@ -27,9 +27,28 @@ TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
 )
 
 
+SQLITE_PREFIX = "sqlite:///"
+PARENT_RUN_TAG = "mlflow.parentRunId"  # MLflow's own tag for nested runs
+
+
 def resolve_tracking_uri(uri: str | None) -> str:
     """``--tracking-uri``, else ``MLFLOW_TRACKING_URI``, else an sqlite file in the working directory."""
-    return uri or os.environ.get("MLFLOW_TRACKING_URI") or f"sqlite:///{Path.cwd() / 'mlflow.db'}"
+    return uri or os.environ.get("MLFLOW_TRACKING_URI") or f"{SQLITE_PREFIX}{Path.cwd() / 'mlflow.db'}"
+
+
+def sqlite_path(uri: str) -> Path | None:
+    """The database file of an ``sqlite:///`` tracking URI; None for any other store."""
+    return Path(uri[len(SQLITE_PREFIX) :]) if uri.startswith(SQLITE_PREFIX) else None
+
+
+def child_runs(client, experiment_id: str, parent_run_id: str, newest_first: bool = False) -> list:
+    """The nested (job) runs of a suite run, up to 1000."""
+    return client.search_runs(
+        [experiment_id],
+        f"tags.`{PARENT_RUN_TAG}` = '{parent_run_id}'",
+        order_by=["attributes.start_time DESC"] if newest_first else None,
+        max_results=1000,
+    )
 
 
 class Tracker:
@@ -42,8 +61,9 @@ class Tracker:
         found = self.client.get_experiment_by_name(experiment)
         if found is None:
             location = None
-            if self.uri.startswith("sqlite:///"):  # keep artifacts beside the database, not in the cwd
-                location = (Path(self.uri[len("sqlite:///") :]).parent / "mlartifacts").resolve().as_uri()
+            database = sqlite_path(self.uri)
+            if database is not None:  # keep artifacts beside the database, not in the cwd
+                location = (database.parent / "mlartifacts").resolve().as_uri()
             self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
         else:
             self.experiment_id = found.experiment_id
@@ -55,7 +75,7 @@ class Tracker:
     def start_run(self, name: str, tags: dict[str, str], parent_run_id: str | None = None) -> str:
         tags = dict(tags)
         if parent_run_id:
-            tags["mlflow.parentRunId"] = parent_run_id
+            tags[PARENT_RUN_TAG] = parent_run_id
         run = self.client.create_run(self.experiment_id, tags=tags, run_name=name)
         return run.info.run_id
 
@@ -115,9 +135,7 @@ class Tracker:
 
     def finished_job_runs(self, parent_run_id: str) -> dict[str, str]:
         """job id -> run id of the finished nested runs of a suite run."""
-        runs = self.client.search_runs(
-            [self.experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'", max_results=1000
-        )
+        runs = child_runs(self.client, self.experiment_id, parent_run_id)
         return {
             r.data.tags[TAG_JOB_ID]: r.info.run_id
             for r in runs
@@ -126,12 +144,7 @@ class Tracker:
 
     def interrupted_job_runs(self, parent_run_id: str, marker: str) -> dict[str, str]:
         """job id -> run id of the latest unfinished nested run that logged the artifact ``marker``."""
-        runs = self.client.search_runs(
-            [self.experiment_id],
-            f"tags.`mlflow.parentRunId` = '{parent_run_id}'",
-            order_by=["attributes.start_time DESC"],
-            max_results=1000,
-        )
+        runs = child_runs(self.client, self.experiment_id, parent_run_id, newest_first=True)
         found: dict[str, str] = {}
         for r in runs:
             job_id = r.data.tags.get(TAG_JOB_ID)

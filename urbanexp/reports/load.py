@@ -10,7 +10,7 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
-from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE
+from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE, child_runs
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
@@ -54,15 +54,11 @@ def resolve_suite_run(client, suite: str):
     return runs[0]
 
 
-def child_runs(client, parent_run_id: str, experiment_id: str) -> list:
-    return client.search_runs([experiment_id], f"tags.`mlflow.parentRunId` = '{parent_run_id}'", max_results=1000)
-
-
 def load_episodes(client, suite_run) -> pd.DataFrame:
     """Every EpisodeRecord of the suite's finished evaluation runs, in one frame."""
     frames = []
     with tempfile.TemporaryDirectory() as tmp:
-        for run in child_runs(client, suite_run.info.run_id, suite_run.info.experiment_id):
+        for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
             if run.data.tags.get(TAG_KIND) != "evaluate" or run.info.status != "FINISHED":
                 continue
             path = client.download_artifacts(run.info.run_id, EPISODES_ARTIFACT, str(Path(tmp) / run.info.run_id))
