@@ -5,30 +5,19 @@ from __future__ import annotations
 import pandas as pd
 
 from urbanexp.pipelines.rollout import FinishedEpisode
-from urbanexp.platform.records import CONTEXT_COLUMNS, EPISODE_COLUMNS, METRIC_UNITS
-
-CONTEXT_FROM_ENV = (
-    "scenario",
-    "town",
-    "weather",
-    "severity",
-    "noise_level",
-    "traffic_density",
-    "obstacle_density",
-    "hazard",
-)
+from urbanexp.platform.records import CONTEXT_COLUMNS, ENV_CONTEXT_COLUMNS, EPISODE_COLUMNS, METRIC_UNITS
 
 
 def episodes_frame(episodes: list[FinishedEpisode], context: dict, seed_index: dict[int, int]) -> pd.DataFrame:
     """One row per episode with every EPISODE_COLUMNS column, typed as the schema says.
 
-    ``context`` holds the job's columns (suite, job, agent, ...); each episode's own scenario, town,
-    weather, noise and densities come from the env, so randomized episodes are recorded as they were.
+    ``context`` holds the job's columns (JOB_CONTEXT_COLUMNS); each episode's ENV_CONTEXT_COLUMNS come
+    from the env, so randomized episodes are recorded as they were.
     """
     rows = [
         {
             **context,
-            **{k: e.context[k] for k in CONTEXT_FROM_ENV},
+            **{k: e.context[k] for k in ENV_CONTEXT_COLUMNS},
             "seed": e.seed,
             "episode_index": seed_index[e.seed],
             "termination": e.termination,

@@ -12,6 +12,7 @@ from urbanexp.agents import build_agent, load_agent
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.suite import JobSpec
 from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
+from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
 
@@ -81,7 +82,7 @@ def train(
                     "charts/episodes": len(episodes),
                 }
             )
-            levels = [e.context.get("curriculum_level", -1) for e in episodes]
+            levels = [e.context.get(CURRICULUM_LEVEL, -1) for e in episodes]
             if max(levels) >= 0:
                 metrics["charts/curriculum_level"] = float(np.mean(levels))
         tracker.log_metrics(run_id, metrics, step=done)

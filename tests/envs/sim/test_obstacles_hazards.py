@@ -74,3 +74,30 @@ def test_density_levels_set_the_densities():
 
     with pytest.raises(ConfigError, match="traffic_level must be 0-9, got 10"):
         ScenarioSpec("town-grid", {"traffic_level": 10}).resolve()
+
+
+def test_a_hazard_that_does_not_fit_is_recorded_as_none():
+    one_lane = {"town": {"lanes_per_direction": 1}, "traffic_density": 0.0}
+    env = make_env(ScenarioSpec("town-grid", {**one_lane, "hazard": "cut_in"}))
+    env.reset(seed=1)
+    assert not any(isinstance(v, HazardVehicle) for v in env.unwrapped.road.vehicles)
+    assert env.unwrapped.episode_context()["hazard"] == "none"
+    env = make_env(ScenarioSpec("town-grid", {**one_lane, "hazard": "lead_brake"}))
+    env.reset(seed=1)
+    assert env.unwrapped.episode_context()["hazard"] == "lead_brake"
+
+
+def test_the_records_carry_the_placed_counts_beside_the_targets():
+    env = make_env(ScenarioSpec("town-grid", {"obstacle_density": 1.0, "traffic_density": 2.0}))
+    env.reset(seed=0)
+    base, context = env.unwrapped, env.unwrapped.episode_context()
+    assert context["lane_km"] == pytest.approx(lane_kilometres(base.town))
+    assert context["obstacles_placed"] == len(base.road.objects) == round(1.0 * context["lane_km"])
+    assert context["traffic_vehicles"] == len(base.road.vehicles) - 1 == round(2.0 * context["lane_km"])
+    # More than fits (obstacles stay 10 m apart, vehicles 12 m): the counts say what was placed.
+    env = make_env(ScenarioSpec("straight-road", {"obstacle_density": 400.0, "traffic_density": 400.0}))
+    env.reset(seed=0)
+    base, context = env.unwrapped, env.unwrapped.episode_context()
+    assert context["obstacles_placed"] == len(base.road.objects) < round(400.0 * context["lane_km"])
+    assert context["traffic_vehicles"] == len(base.road.vehicles) - 1 < round(400.0 * context["lane_km"])
+    assert context["obstacle_density"] == 400.0  # the target, beside them

@@ -28,10 +28,11 @@ from urbanexp.envs.sim.obstacles import place_obstacles, spawn_hazard
 from urbanexp.envs.sim.traffic import TrafficManager
 from urbanexp.envs.sim.vehicles import EgoVehicle
 from urbanexp.envs.sim.weather import friction
-from urbanexp.envs.towns.builder import Town
+from urbanexp.envs.towns.builder import Town, lane_kilometres
 from urbanexp.envs.towns.layouts import build_town
 from urbanexp.envs.towns.route import Route, reroute, sample_route
 from urbanexp.platform.geometry import heading, wrap_angle
+from urbanexp.platform.records import CURRICULUM_LEVEL, env_context
 
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
@@ -114,12 +115,14 @@ class TownEnv(AbstractEnv):
         ego = EgoVehicle(self.road, start, heading=direction, speed=sc.initial_speed)
         self.road.vehicles.append(ego)
         self.controlled_vehicles = [ego]
-        place_obstacles(self.town, self.road, sc.obstacle_density, self.np_random, keep_clear=start)
+        self.obstacles_placed = place_obstacles(self.town, self.road, sc.obstacle_density, self.np_random, start)
+        hazard = None
         if sc.hazard != "none":
-            spawn_hazard(sc.hazard, sc.hazard_time, self.road, self.town, self.route, ego)
+            hazard = spawn_hazard(sc.hazard, sc.hazard_time, self.road, self.town, self.route, ego)
+        self.hazard_placed = hazard.hazard if hazard is not None else "none"  # a cut-in needs a second lane
         self.friction = friction(sc.weather)
         self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random, self.friction)
-        self.traffic.populate(self.road, ego)
+        self.traffic_vehicles = self.traffic.populate(self.road, ego)
         self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
         self.progress = self.route.start_s
         self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
@@ -229,19 +232,24 @@ class TownEnv(AbstractEnv):
         return {}, float(reward), terminated, truncated, info
 
     def episode_context(self) -> dict[str, Any]:
-        """What this episode was: scenario, town, weather, noise, densities, hazard (the records' context)."""
+        """What this episode was, as run: the records' ENV_CONTEXT_COLUMNS (placed counts and the hazard
+        placed beside the targets), plus the sampler's curriculum level (-1 without a sampler)."""
         sc = self.scenario
-        return {
-            "scenario": self.scenario_name,
-            "town": sc.town.label,
-            "weather": sc.weather.kind,
-            "severity": sc.weather.severity,
-            "noise_level": sc.noise.max_level,
-            "traffic_density": sc.traffic_density,
-            "obstacle_density": sc.obstacle_density,
-            "hazard": sc.hazard,
-            "curriculum_level": self.sampler.level if self.sampler is not None else -1,
-        }
+        context = env_context(
+            scenario=self.scenario_name,
+            town=sc.town.label,
+            lane_km=lane_kilometres(self.town),
+            weather=sc.weather.kind,
+            severity=sc.weather.severity,
+            noise_level=sc.noise.max_level,
+            traffic_density=sc.traffic_density,
+            traffic_vehicles=self.traffic_vehicles,
+            obstacle_density=sc.obstacle_density,
+            obstacles_placed=self.obstacles_placed,
+            hazard=self.hazard_placed,
+            duration=sc.duration,
+        )
+        return {**context, CURRICULUM_LEVEL: self.sampler.level if self.sampler is not None else -1}
 
     def _road_status(self, ego) -> tuple[bool, bool, float]:
         """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.

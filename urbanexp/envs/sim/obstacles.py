@@ -10,8 +10,9 @@ from urbanexp.envs.towns.route import Route
 from urbanexp.platform.geometry import heading
 
 
-def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, keep_clear: np.ndarray) -> None:
-    """``density`` obstacles per km of lane on road segments (not in junctions), none near ``keep_clear``.
+def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, keep_clear: np.ndarray) -> int:
+    """Places ``density`` obstacles per km of lane on road segments (not in junctions), none near ``keep_clear``;
+    returns how many it placed, which falls short of the target when the tries run out.
 
     70% are parked cars, offset 0.8 m towards the curb in the outer lane; 30% road works centred in a
     random lane. Obstacles stay 15 m clear of segment ends and 10 m from each other.
@@ -34,10 +35,12 @@ def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, 
         cls = ParkedCar if parked else RoadWorks
         road.objects.append(cls(road, position, heading=lane.heading_at(s)))
         placed.append(position)
+    return len(placed)
 
 
 def spawn_hazard(kind: str, trigger_time: float, road, town: Town, route: Route, ego) -> HazardVehicle | None:
-    """The scripted hazard vehicle of ``kind`` (lead_brake or cut_in) ahead of the ego on its route."""
+    """The scripted hazard vehicle of ``kind`` (lead_brake or cut_in) ahead of the ego on its route, or None
+    where it does not fit (a cut-in needs a second lane beside the ego's)."""
     s = route.start_s + HAZARD_GAP
     position = route.position_at(s)
     ahead = route.position_at(s + 1.0)

@@ -20,7 +20,9 @@ class TrafficManager:
         self.target = int(round(density * lane_kilometres(town)))
         self.sinks = [n for n in town.graph.nodes if town.graph.out_degree(n) == 0]
 
-    def populate(self, road: TownRoad, ego: Vehicle) -> None:
+    def populate(self, road: TownRoad, ego: Vehicle) -> int:
+        """Spawns vehicles until ``target`` others are on the road or the tries run out; returns how many it spawned."""
+        before = len(road.vehicles)
         edges = list(self.town.road_edges)
         lengths = np.array([self.town.graph.edges[e]["length"] for e in edges])
         for _ in range(self.target * 10):
@@ -30,6 +32,7 @@ class TrafficManager:
             self._try_spawn(
                 road, ego, (a, b), float(self.rng.uniform(5.0, self.town.graph.edges[a, b]["length"] - 5.0))
             )
+        return len(road.vehicles) - before
 
     def step(self, road: TownRoad, ego: Vehicle) -> None:
         """Remove crashed vehicles and those at a town exit, then refill at the entries."""
