@@ -209,12 +209,17 @@ HELD_OUT_TOWNS = ("skewed-crossing", "five-way", "town-grid-4x4", "mixed-town", 
 class RandomizationConfig:
     """Per-episode domain randomization for training, with a curriculum (the ablation turns it off).
 
-    Each episode draws a town from ``towns``, a traffic density, a weather and sensor noise levels.
-    With the curriculum on, level k of ``levels`` unlocks the first (k+1)/levels of the towns and of
-    each range; an env moves up a level when its success rate over the last ``window`` episodes
-    reaches ``promote_at``. Without it every episode draws from the full ranges. With ``statistics``
-    (a file from ``urbanexp scenarios import-nuscenes``) the traffic density and the night and rain
-    shares are drawn from the recorded distribution instead (the density capped by the curriculum).
+    Each episode draws a town from ``towns``, a traffic density, a weather and sensor noise levels,
+    and nothing else: it starts from the suite's resolved scenario, takes the drawn town's layout and
+    registered defaults (t-junction's 40 s duration, say), and the suite's explicit params win over
+    those defaults (a suite's ``duration``, ``obstacle_density`` or ``hazard`` holds in every town).
+    Explicit params it would draw anyway (town, traffic_density, traffic_level, weather, and
+    noise.level unless ``max_noise_level`` is 0) are errors. With the curriculum on, level k of
+    ``levels`` unlocks the first (k+1)/levels of the towns and of each range; an env moves up a level
+    when its success rate over the last ``window`` episodes reaches ``promote_at``. Without it every
+    episode draws from the full ranges. With ``statistics`` (a file from ``urbanexp scenarios
+    import-nuscenes``) the traffic density and the night and rain shares are drawn from the recorded
+    distribution instead (the density capped by the curriculum).
     """
 
     enabled: bool = False

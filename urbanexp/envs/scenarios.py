@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,11 +10,11 @@ from typing import Any
 import gymnasium as gym
 
 from urbanexp.envs.config import ScenarioConfig
-from urbanexp.envs.episode.randomization import EpisodeSampler
+from urbanexp.envs.episode.randomization import EpisodeSampler, drawn_overrides, town_configs
 from urbanexp.envs.episode.town_env import TownEnv
 from urbanexp.envs.sensors import CameraObservation, GraphObservation, LidarObservation, TelemetryObservation
 from urbanexp.envs.sensors.noise import NoisyObservation
-from urbanexp.platform.config import from_dict, to_dict
+from urbanexp.platform.config import deep_merge, from_dict, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 from urbanexp.platform.registry import Registry
 
@@ -86,16 +85,6 @@ GYM_IDS = {
 }
 
 
-def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
-    out = copy.deepcopy(dict(base))
-    for key, value in override.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = deep_merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
-
-
 @dataclass(frozen=True)
 class ScenarioSpec:
     """A registered scenario name plus parameter overrides; plain data, so it pickles and hashes."""
@@ -118,7 +107,21 @@ class ScenarioSpec:
         unknown = [t for t in config.randomize.towns if t not in SCENARIOS]
         if unknown:
             raise UnknownNameError("scenario", unknown[0], SCENARIOS.names(), f"(in {where}.params.randomize.towns)")
+        if config.randomize.enabled:
+            self.town_configs(config, where)  # every drawn town must resolve with these params
         return config
+
+    def town_configs(self, config: ScenarioConfig, where: str = "scenario") -> dict[str, ScenarioConfig]:
+        """With ``randomize.enabled``: each drawn town's config before the per-episode draws (see
+        ``town_configs``); params the sampler draws anyway are errors, so none is logged but unused."""
+        drawn = drawn_overrides(self.params, config)
+        if drawn:
+            key, by = drawn[0]
+            raise ConfigError(
+                f"{where}.params.{key}: with randomize.enabled every episode draws it from {by}; "
+                f"narrow {by} instead, or set {key} only in jobs that do not randomize"
+            )
+        return town_configs(config, SCENARIOS.get, self.params, f"{where}.params")
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "params": to_dict(self.params)}
@@ -128,7 +131,7 @@ def make_env(spec: ScenarioSpec | str = "town-grid", render_mode: str | None = N
     """The scenario's TownEnv with every sensor wrapper: observation keys lidar, camera, telemetry, graph."""
     spec = ScenarioSpec(spec) if isinstance(spec, str) else spec
     config = spec.resolve()
-    sampler = EpisodeSampler(config, lambda name: ScenarioSpec(name).resolve()) if config.randomize.enabled else None
+    sampler = EpisodeSampler(config, spec.town_configs(config)) if config.randomize.enabled else None
     return wrap_sensors(TownEnv(config, render_mode=render_mode, name=spec.name, sampler=sampler), config)
 
 

@@ -12,8 +12,7 @@ import yaml
 
 from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
 from urbanexp.envs import SCENARIOS, ScenarioSpec
-from urbanexp.envs.scenarios import deep_merge
-from urbanexp.platform.config import from_dict, require, stable_id, to_dict
+from urbanexp.platform.config import deep_merge, from_dict, require, stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 
 SUITES_PACKAGE = "urbanexp.pipelines.suites"
@@ -135,6 +134,19 @@ def load_suite(name_or_path: str) -> SuiteSpec:
     return resolve_suite(from_dict(SuiteConfig, data, "suite"), source)
 
 
+def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
+    """The params a job carries and logs: what every one of its episodes runs with.
+
+    A fixed scenario is fully resolved. A randomized one keeps the suite's explicit overrides (they
+    apply to every drawn town) and its resolved ``randomize`` block; what varies per episode, from the
+    drawn town's registered defaults to the drawn traffic and weather, is in each episode's record.
+    """
+    config = scenario.resolve(where)
+    if not config.randomize.enabled:
+        return to_dict(config)
+    return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
+
+
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
@@ -147,7 +159,7 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
         scenario = ScenarioSpec(config.scenario.name, deep_merge(config.scenario.params, job.scenario))
-        resolved_scenario = to_dict(scenario.resolve(f"{where}.scenario"))
+        resolved_scenario = scenario_params(scenario, f"{where}.scenario")
         if job.kind == "train":
             require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
             require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")

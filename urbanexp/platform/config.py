@@ -6,6 +6,7 @@ annotated types, so a typo never silently falls back to a default.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import json
@@ -53,6 +54,17 @@ def to_dict(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): to_dict(v) for k, v in obj.items()}
     return obj
+
+
+def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``base`` with ``override`` laid over it, mapping by mapping (a later value replaces a leaf)."""
+    out = copy.deepcopy(dict(base))
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
 
 
 def stable_id(data: Any, length: int = 12) -> str:

@@ -70,3 +70,41 @@ def test_episode_context_reports_the_sampled_episode():
     context = info["episode_context"]
     assert context["scenario"] in TRAINING_TOWNS and context["curriculum_level"] == 0
     assert context["weather"] == env.unwrapped.scenario.weather.kind
+
+
+def test_the_suites_overrides_win_over_the_drawn_towns_defaults():
+    explicit = {"duration": 33.0, "obstacle_density": 1.0, "hazard": "lead_brake"}
+    randomize = {"enabled": True, "curriculum": False}
+    env = make_env(ScenarioSpec("town-grid", {**explicit, "randomize": randomize}))
+    plain = make_env(ScenarioSpec("town-grid", {"randomize": randomize}))
+    seen = set()
+    for seed in range(12):
+        env.reset(seed=seed)
+        plain.reset(seed=seed)
+        u, p = env.unwrapped, plain.unwrapped
+        assert u.scenario_name == p.scenario_name and u.scenario.traffic_density == p.scenario.traffic_density
+        assert (u.scenario.duration, u.scenario.obstacle_density, u.scenario.hazard) == (33.0, 1.0, "lead_brake")
+        registered = ScenarioSpec(u.scenario_name).resolve()
+        assert p.scenario.duration == registered.duration  # without an override: the town's own (t-junction's 40 s)
+        assert u.scenario.town == registered.town
+        assert u.scenario.min_route_segments == registered.min_route_segments  # not overridden: the town's
+        context = u.episode_context()
+        assert context["duration"] == 33.0 and context["hazard"] == "lead_brake" and context["obstacle_density"] == 1.0
+        seen.add(u.scenario_name)
+    assert "t-junction" in seen
+
+
+def test_params_the_sampler_would_draw_anyway_are_errors():
+    for params, key in (
+        ({"traffic_density": 1.5}, "traffic_density"),
+        ({"weather": {"kind": "rain"}}, "weather"),
+        ({"town": {"rows": 3}}, "town"),
+        ({"noise": {"level": {"lidar": 2}}}, "noise.level"),
+    ):
+        with pytest.raises(ConfigError, match=rf"scenario\.params\.{key}: with randomize\.enabled every episode draws"):
+            ScenarioSpec("randomized-towns", params).resolve()
+    # Noise levels are not drawn when the range is 0, so a fixed level is what the episodes run with.
+    spec = ScenarioSpec("randomized-towns", {"noise": {"level": {"lidar": 2}}, "randomize": {"max_noise_level": 0}})
+    env = make_env(spec)
+    env.reset(seed=0)
+    assert env.unwrapped.scenario.noise.level.lidar == 2

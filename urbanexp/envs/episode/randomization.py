@@ -5,21 +5,61 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 
-from urbanexp.envs.config import ModalityNoise, ScenarioConfig, WeatherConfig
+from urbanexp.envs.config import ModalityNoise, ScenarioConfig, TownSpec, WeatherConfig
 from urbanexp.envs.tools.nuscenes_stats import draw_density_and_weather, load_statistics
+from urbanexp.platform.config import deep_merge, from_dict, to_dict
+
+# Scenario params the sampler draws for every episode, and the randomize setting that draws each.
+DRAWN_PARAMS = {
+    "town": "randomize.towns",
+    "traffic_density": "randomize.traffic_density",
+    "traffic_level": "randomize.traffic_density",
+    "weather": "randomize.weather and randomize.max_severity",
+}
+
+
+def drawn_overrides(params: Mapping[str, Any], base: ScenarioConfig) -> list[tuple[str, str]]:
+    """The explicit ``params`` that a randomized ``base`` would draw anew each episode: (param, drawn by)."""
+    found = [(key, by) for key, by in DRAWN_PARAMS.items() if key in params]
+    noise = params.get("noise")
+    if base.randomize.max_noise_level > 0 and isinstance(noise, Mapping) and "level" in noise:
+        found.append(("noise.level", "randomize.max_noise_level"))
+    return found
+
+
+def town_configs(
+    base: ScenarioConfig, registered: Callable[[str], Mapping[str, Any]], explicit: Mapping[str, Any], where: str
+) -> dict[str, ScenarioConfig]:
+    """Each of ``base.randomize.towns`` as its episodes run it, before the per-episode draws.
+
+    Starts from the suite's resolved ``base``, lays the drawn town's registered overrides over it
+    (its town, and defaults such as t-junction's 40 s duration), then the ``explicit`` params again,
+    so what the suite set wins over the town's defaults. The town itself is the drawn town's alone.
+    """
+    out = {}
+    for name in base.randomize.towns:
+        overrides = registered(name)
+        merged = deep_merge(deep_merge(to_dict(base), overrides), explicit)
+        merged["town"] = deep_merge(to_dict(TownSpec()), overrides.get("town", {}))
+        out[name] = from_dict(ScenarioConfig, merged, f"{where} (drawing town '{name}')").with_levels()
+    return out
 
 
 class EpisodeSampler:
     """Draws each episode's (scenario name, config) from ``base.randomize``; one per env, so its curriculum
-    follows that env's own episodes. Everything that shapes observations and actions stays ``base``'s."""
+    follows that env's own episodes. ``towns`` holds each town's config (``town_configs``); the sampler
+    draws only what the ranges name (town, traffic density, weather, noise levels), and everything that
+    shapes observations and actions stays ``base``'s."""
 
-    def __init__(self, base: ScenarioConfig, resolve) -> None:
+    def __init__(self, base: ScenarioConfig, towns: Mapping[str, ScenarioConfig]) -> None:
         self.base = base
         self.randomize = base.randomize
-        self._resolve = resolve  # scenario name -> its ScenarioConfig (the registry lives above envs' core)
+        self.towns = dict(towns)
         self.level = 0 if self.randomize.curriculum else self.randomize.levels - 1
         self._recent: deque[float] = deque(maxlen=self.randomize.window)
         self.statistics = load_statistics(self.randomize.statistics) if self.randomize.statistics else None
@@ -43,13 +83,13 @@ class EpisodeSampler:
             density = min(recorded, lo + f * (hi - lo))
             dry = [k for k in r.weather if k not in ("night", "rain")] or ["sunny"]
             kind = recorded_kind or dry[int(rng.integers(len(dry)))]
-        town = self._resolve(name)
+        town = self.towns[name]
         b = self.base
         config = dataclasses.replace(
             town,
             traffic_density=density,
             weather=WeatherConfig(kind, severity),
-            noise=dataclasses.replace(b.noise, level=levels) if noise_top else b.noise,
+            noise=dataclasses.replace(town.noise, level=levels) if noise_top else town.noise,
             sensors=b.sensors,
             reward=b.reward,
             vehicle=b.vehicle,

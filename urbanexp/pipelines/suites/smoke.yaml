@@ -8,7 +8,6 @@ scenario:
   name: town-grid
   params:
     duration: 50.0
-    traffic_density: 1.0
 jobs:
   - name: train-ppo-gnn
     kind: train
@@ -19,8 +18,10 @@ jobs:
   - name: eval-ppo-gnn
     kind: evaluate
     policy_from: train-ppo-gnn
+    scenario: {traffic_density: 1.0}  # training draws its traffic; evaluation fixes it
     episodes: 2
   - name: eval-astar
     kind: evaluate
     agent: {name: astar}
+    scenario: {traffic_density: 1.0}
     episodes: 2
