@@ -5,7 +5,6 @@ Mistakes in what the user asked for (UrbanexpError) become one line on stderr an
 
 from __future__ import annotations
 
-import os
 from typing import Annotated
 
 import typer
@@ -135,10 +134,11 @@ def report_command(
 
 def _existing_store(tracking_uri: str | None) -> str:
     """The resolved tracking URI, which must name a store that exists (commands that only read)."""
-    from urbanexp.platform.tracking import resolve_tracking_uri
+    from urbanexp.platform.tracking import resolve_tracking_uri, sqlite_path
 
     uri = resolve_tracking_uri(tracking_uri)
-    if uri.startswith("sqlite:///") and not os.path.exists(uri[len("sqlite:///") :]):
+    database = sqlite_path(uri)
+    if database is not None and not database.exists():
         raise UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri")
     return uri
 
