@@ -3,7 +3,9 @@
 1. town-grid env steps/s with all sensors beside stock highway-env intersection-v1;
 2. the cost of each sensor wrapper [ms per step];
 3. rollout steps/s with 1 and 2 Ray workers;
-4. ppo-gnn training steps/s beside Stable-Baselines3 PPO (MultiInputPolicy) on the same env and budget.
+4. ppo-gnn training steps/s beside Stable-Baselines3 PPO on the same env, budget, hyperparameters and
+   network: SB3's MultiInputPolicy with ppo-gnn's encoder as its features extractor and ppo-gnn's head
+   sizes (bench/sb3_extractor.py); what still differs is printed with the result.
 
 Usage: python bench/platform_speed.py [--steps 300] [--train-steps 1024] [--json]
 """
@@ -21,9 +23,11 @@ import gymnasium as gym  # noqa: E402
 import highway_env  # noqa: E402, F401  (registers intersection-v1)
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+from sb3_extractor import DIFFERENCES, FlattenDict, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402  (bench/)
 from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
+from urbanexp.agents.ppo_gnn import PPOConfig  # noqa: E402
 from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.episode.town_env import TownEnv  # noqa: E402
 from urbanexp.envs.sensors.camera import CameraObservation  # noqa: E402
@@ -79,44 +83,32 @@ def ray_rollout(workers: int, steps: int) -> float:
         ray.shutdown()
 
 
-class FlattenGraph(gym.ObservationWrapper):
-    """SB3's MultiInputPolicy takes a flat Dict: lift graph/nodes etc. to top-level keys."""
-
-    def __init__(self, env):
-        super().__init__(env)
-        spaces = {k: v for k, v in env.observation_space.spaces.items() if k != "graph"}
-        spaces.update({f"graph_{k}": v for k, v in env.observation_space["graph"].spaces.items()})
-        self.observation_space = gym.spaces.Dict(spaces)
-
-    def observation(self, obs):
-        out = {k: v for k, v in obs.items() if k != "graph"}
-        out.update({f"graph_{k}": v for k, v in obs["graph"].items()})
-        return out
-
-
 def ppo_training(steps: int) -> tuple[float, float]:
-    """Training steps/s (collect + update) of ppo-gnn and of SB3 PPO, one env each, same budget and epochs."""
+    """Training steps/s (collect + update) of ppo-gnn and of SB3 PPO with ppo-gnn's network, one env each, on
+    the CPU, with the same budget, rollout length and PPO hyperparameters."""
     from stable_baselines3 import PPO
 
     torch.set_num_threads(1)
     n_steps = 256
+    iterations = max(1, steps // n_steps)
+    steps = iterations * n_steps  # whole rollouts on both sides: SB3 would round a partial one up
+    config = PPOConfig(device="cpu")
     env = make_env(SCENARIO)
-    agent = build_agent(AgentSpec("ppo-gnn"), env.observation_space, env.action_space, seed=0)
+    spec = AgentSpec("ppo-gnn", {"device": config.device})
+    agent = build_agent(spec, env.observation_space, env.action_space, seed=0)
     loop = RolloutLoop([env], agent, endless_seeds(0))
     start = time.perf_counter()
-    for _ in range(steps // n_steps):
+    for _ in range(iterations):
         rollout, _ = collect(loop, n_steps)
         agent.learn(rollout)
     ours = steps / (time.perf_counter() - start)
 
     sb3 = PPO(
         "MultiInputPolicy",
-        FlattenGraph(make_env(SCENARIO)),
+        FlattenDict(make_env(SCENARIO)),
         n_steps=n_steps,
-        batch_size=64,
-        n_epochs=10,
-        learning_rate=3e-4,
-        gamma=0.99,
+        policy_kwargs=sb3_policy_kwargs(config),
+        **sb3_ppo_kwargs(config),
         seed=0,
         device="cpu",
         verbose=0,
@@ -130,7 +122,9 @@ def ppo_training(steps: int) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300, help="env steps per env measurement")
-    parser.add_argument("--train-steps", type=int, default=1024, help="training budget for each PPO")
+    parser.add_argument(
+        "--train-steps", type=int, default=1024, help="training budget for each PPO (whole 256-step rollouts)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     args = parser.parse_args()
 
@@ -152,7 +146,7 @@ def main() -> None:
     results.update({"ppo_gnn_train_steps_per_s": ppo, "sb3_ppo_train_steps_per_s": sb3})
 
     if args.json:
-        print(json.dumps(results, indent=2))
+        print(json.dumps({**results, "sb3_ppo_differences": list(DIFFERENCES)}, indent=2))
         return
     print(
         f"env steps/s      town-grid (all sensors, 5 Hz)  {ours:8.1f}   intersection-v1 (stock, 1 Hz)  {stock:8.1f}"
@@ -166,9 +160,12 @@ def main() -> None:
         print(f"sensor {key:<10}{results[f'sensor_ms_{key}']:8.2f} ms/step")
     print(f"ray rollout      1 worker {one:8.1f} steps/s   2 workers {two:8.1f} steps/s   ratio {two / one:5.2f}")
     print(
-        f"ppo training     ppo-gnn {ppo:8.1f} steps/s   SB3 PPO MultiInputPolicy {sb3:8.1f} steps/s"
+        f"ppo training     ppo-gnn {ppo:8.1f} steps/s   SB3 PPO, ppo-gnn's network {sb3:8.1f} steps/s"
         f"   ratio {ppo / sb3:5.2f}"
     )
+    print("                 same network, hyperparameters and budget; still different:")
+    for line in DIFFERENCES:
+        print(f"                 - {line}")
 
 
 if __name__ == "__main__":

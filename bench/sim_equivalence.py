@@ -1,7 +1,8 @@
 """The stock/fast equivalence harness at full length: ≥300 policy steps on each road network.
 
 Usage: python bench/sim_equivalence.py [--steps 300] [--seed 0]
-Exits non-zero if any network differs beyond 1e-6 or in a yield or collision event.
+Exits non-zero if any network differs in any bit of a vehicle's position, heading or speed, in its vehicle
+count or in a yield or collision event.
 """
 
 from __future__ import annotations
@@ -34,13 +35,14 @@ def main() -> None:
     ok = True
     for name, (stock, fast) in cases.items():
         r = compare(stock, fast, args.seed, args.steps)
-        ok &= r.ok(1e-6)
+        ok &= r.identical
         print(
             f"{name:26s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
             f"max |dx| {r.max_position_error:.1e} m  |dh| {r.max_heading_error:.1e} rad  "
             f"|dv| {r.max_speed_error:.1e} m/s  "
             f"yield steps {r.yield_events}  crash steps {r.collision_events}  "
-            f"mismatches: count {r.count_mismatches} yield {r.yield_mismatches} crash {r.collision_mismatches}"
+            f"mismatches: count {r.count_mismatches} state {r.state_mismatches} "
+            f"yield {r.yield_mismatches} crash {r.collision_mismatches}"
         )
     sys.exit(0 if ok else 1)
 

@@ -9,13 +9,19 @@ import numpy as np
 
 
 def env_steps_per_s(env: gym.Env, steps: int, seed: int = 0) -> float:
-    """Env steps per second over ``steps`` steps, resetting when an episode ends."""
+    """Env steps per second over ``steps`` steps; the k-th episode ending resets with ``seed + k``.
+
+    The actions come from ``seed`` alone, so two envs timed with the same ``steps`` and ``seed`` get the
+    same action stream and the same episode seeds: on equivalent cores, the same simulated steps.
+    """
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
+    episode = 0
     start = time.perf_counter()
     for _ in range(steps):
         action = np.array([rng.uniform(0.0, 0.5), rng.uniform(-0.05, 0.05)], dtype=np.float32)
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
-            env.reset()
+            episode += 1
+            env.reset(seed=seed + episode)
     return steps / (time.perf_counter() - start)

@@ -1,4 +1,4 @@
-"""The fast road layer against highway-env's stock one: same seeds, same actions, same traffic."""
+"""The fast road layer against highway-env's stock one: same seeds, same actions, bit-for-bit the same traffic."""
 
 import numpy as np
 import pytest
@@ -21,7 +21,7 @@ def town(core, **params):
 
 def test_town_grid_traffic_is_identical_on_both_cores():
     report = compare(town("stock"), town("fast"), seed=0, steps=60)
-    assert report.ok(1e-6), report
+    assert report.identical, report
     assert report.steps == 60 and report.yield_events > 0  # regulation was exercised, not just skipped
 
 
@@ -31,13 +31,13 @@ def test_the_roundabout_town_is_identical_on_both_cores():
         return lambda: TownEnv(spec.resolve())
 
     report = compare(make("stock"), make("fast"), seed=0, steps=40)
-    assert report.ok(1e-6), report
+    assert report.identical, report
 
 
 def test_obstacles_and_hazards_are_identical_on_both_cores():
     extra = {"obstacle_density": 2.0, "hazard": "cut_in"}
     report = compare(town("stock", **extra), town("fast", **extra), seed=0, steps=40)
-    assert report.ok(1e-6), report
+    assert report.identical, report
 
 
 @pytest.mark.parametrize(
@@ -45,8 +45,24 @@ def test_obstacles_and_hazards_are_identical_on_both_cores():
 )
 def test_stock_highway_env_networks_are_identical_on_both_cores(stock, fast):
     report = compare(stock, fast, seed=1, steps=12)
-    assert report.ok(1e-6), report
+    assert report.identical, report
     assert report.vehicles_compared > 0
+
+
+class _OneUlpOff(FastIntersectionEnv):
+    """The fast intersection with one vehicle's speed moved by one ulp after each step."""
+
+    def step(self, action):
+        out = super().step(action)
+        vehicle = self.road.vehicles[-1]
+        vehicle.speed = np.nextafter(vehicle.speed, np.inf)
+        return out
+
+
+def test_the_harness_sees_a_one_ulp_difference():
+    report = compare(ContinuousIntersectionEnv, _OneUlpOff, seed=1, steps=3)
+    assert not report.identical
+    assert report.state_mismatches > 0 and 0.0 < report.max_speed_error < 1e-12
 
 
 @pytest.mark.parametrize("network", ["grid", "skewed", "five-way", "bridge", "roundabout-town", "roundabout"])

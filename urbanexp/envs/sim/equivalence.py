@@ -2,7 +2,7 @@
 
 Both runs start from the same seed on the same road network and get the same actions; after every
 policy step every vehicle's position, heading and speed are compared, and so are the sets of
-yielding and crashed vehicles.
+yielding and crashed vehicles. The claim checked is bit-for-bit equality: ``EquivalenceReport.identical``.
 """
 
 from __future__ import annotations
@@ -63,16 +63,16 @@ class EquivalenceReport:
     max_heading_error: float = 0.0  # [rad]
     max_speed_error: float = 0.0  # [m/s]
     count_mismatches: int = 0  # steps with different vehicle counts
+    state_mismatches: int = 0  # steps where any position, heading or speed differs in any bit
     yield_mismatches: int = 0  # steps with different sets of yielding vehicles
     collision_mismatches: int = 0  # steps with different sets of crashed vehicles
     yield_events: int = 0  # vehicle-steps spent yielding (stock run)
     collision_events: int = 0  # vehicle-steps crashed (stock run)
 
-    def ok(self, tolerance: float = 1e-6) -> bool:
-        return (
-            self.count_mismatches == self.yield_mismatches == self.collision_mismatches == 0
-            and max(self.max_position_error, self.max_heading_error, self.max_speed_error) <= tolerance
-        )
+    @property
+    def identical(self) -> bool:
+        """True when both runs were bit-for-bit equal: same counts, events and float state at every step."""
+        return self.count_mismatches == self.state_mismatches == self.yield_mismatches == self.collision_mismatches == 0
 
 
 def _state(road) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -112,6 +112,7 @@ def compare(
             report.max_position_error = max(report.max_position_error, float(err[:, :2].max()))
             report.max_heading_error = max(report.max_heading_error, float(err[:, 2].max()))
             report.max_speed_error = max(report.max_speed_error, float(err[:, 3].max()))
+        report.state_mismatches += int(not np.array_equal(x1, x2))
         report.vehicles_compared += len(x1)
         report.yield_mismatches += int(not np.array_equal(y1, y2))
         report.collision_mismatches += int(not np.array_equal(c1, c2))

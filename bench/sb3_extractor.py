@@ -1,0 +1,116 @@
+"""ppo-gnn's network inside Stable-Baselines3, so the training bench times the same network on both sides.
+
+SB3 takes no nested ``Dict`` observations and hands uint8 images channel-first; ``FlattenDict`` lifts the
+nested spaces (the scene graph) to ``outer/inner`` top-level keys, and ``UrbanexpExtractor`` undoes
+both before calling urbanexp's ``MultimodalEncoder``. ``sb3_policy_kwargs`` sizes SB3's heads like
+ppo-gnn's (the same hidden sizes, ReLU, initial log-std, shared encoder).
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+from urbanexp.agents.networks import MultimodalEncoder
+from urbanexp.agents.ppo_gnn import PPOConfig
+
+SEPARATOR = "/"
+
+
+class FlattenDict(gym.ObservationWrapper):
+    """Lift each nested ``Dict`` entry (``graph`` → ``graph/nodes``, ...) to a top-level key."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.observation_space = gym.spaces.Dict(self.observation(env.observation_space.spaces))
+
+    def observation(self, obs):
+        out = {}
+        for key, value in obs.items():
+            if isinstance(value, dict | gym.spaces.Dict):
+                out.update({f"{key}{SEPARATOR}{k}": v for k, v in value.items()})
+            else:
+                out[key] = value
+        return out
+
+
+def _nest(flat: dict) -> dict:
+    out: dict = {}
+    for key, value in flat.items():
+        outer, _, inner = key.partition(SEPARATOR)
+        if inner:
+            out.setdefault(outer, {})[inner] = value
+        else:
+            out[key] = value
+    return out
+
+
+def _transposed_images(space: gym.spaces.Dict) -> set[str]:
+    """The keys SB3's VecTransposeImage turned channel-first (uint8 images in [0, 255])."""
+    return {k for k, s in space.spaces.items() if is_image_space(s) and is_image_space_channels_first(s)}
+
+
+def _channels_last(space: gym.spaces.Box) -> gym.spaces.Box:
+    return gym.spaces.Box(
+        space.low.transpose(1, 2, 0), space.high.transpose(1, 2, 0), dtype=space.dtype
+    )  # (C, H, W) → (H, W, C)
+
+
+class UrbanexpExtractor(BaseFeaturesExtractor):
+    """urbanexp's ``MultimodalEncoder`` (camera CNN, LiDAR circular conv, telemetry MLP, scene-graph GNN)."""
+
+    def __init__(self, observation_space: gym.spaces.Dict, use_graph: bool = True) -> None:
+        self.images = _transposed_images(observation_space)
+        spaces = {k: _channels_last(s) if k in self.images else s for k, s in observation_space.spaces.items()}
+        nested = _nest(spaces)
+        nested = gym.spaces.Dict({k: gym.spaces.Dict(v) if isinstance(v, dict) else v for k, v in nested.items()})
+        encoder = MultimodalEncoder(nested, use_graph=use_graph)
+        super().__init__(observation_space, encoder.out_features)
+        self.encoder = encoder
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        obs = {k: v.permute(0, 2, 3, 1) if k in self.images else v for k, v in observations.items()}
+        return self.encoder(_nest(obs))
+
+
+def sb3_policy_kwargs(config: PPOConfig) -> dict:
+    """``policy_kwargs`` for SB3's ``MultiInputPolicy`` that build ppo-gnn's actor-critic."""
+    heads = list(config.head_sizes)
+    return {
+        "features_extractor_class": UrbanexpExtractor,
+        "features_extractor_kwargs": {"use_graph": config.use_graph},
+        "share_features_extractor": True,  # ppo-gnn's actor and critic read one encoder
+        "net_arch": {"pi": heads, "vf": heads},
+        "activation_fn": nn.ReLU,
+        "log_std_init": config.init_log_std,
+        "normalize_images": False,  # the camera encoder divides by 255 itself
+        "ortho_init": False,  # keep the encoder's torch-default initialisation, as in ppo-gnn
+    }
+
+
+def sb3_ppo_kwargs(config: PPOConfig) -> dict:
+    """SB3 ``PPO`` hyperparameters equal to ppo-gnn's."""
+    return {
+        "batch_size": config.minibatch_size,
+        "n_epochs": config.epochs,
+        "learning_rate": config.learning_rate,
+        "gamma": config.gamma,
+        "gae_lambda": config.gae_lambda,
+        "clip_range": config.clip_range,
+        "vf_coef": config.value_coef,
+        "ent_coef": config.entropy_coef,
+        "max_grad_norm": config.max_grad_norm,
+    }
+
+
+# What still differs between the two PPO runs of the bench, printed with its result.
+DIFFERENCES = (
+    "action distribution: ppo-gnn a tanh-squashed Gaussian with its exact log-probability, "
+    "SB3 a Gaussian clipped to the action bounds",
+    "rollout and buffer code: ppo-gnn's RolloutLoop, SB3's DummyVecEnv and DictRolloutBuffer "
+    "(which also transposes the camera to channel-first and back)",
+    "initialisation of the output layers (ppo-gnn: orthogonal actor output, gain 0.01; SB3: torch default)",
+)
