@@ -4,6 +4,7 @@ import pytest
 from typer.testing import CliRunner
 
 from urbanexp.cli import app
+from urbanexp.platform.tracking import TAG_KIND, TAG_SUITE, Tracker
 
 GOOD = """
 name: tiny
@@ -19,6 +20,10 @@ BAD = {
     "zero_budget": (GOOD.replace("episodes: 1", "episodes: 0"), "episodes must be a positive integer, got 0"),
     "negative_budget": (GOOD.replace("episodes: 1", "episodes: -1"), "got -1"),
     "malformed_yaml": ("name: tiny\njobs: [\n", "not valid YAML"),
+    "bridge_on_the_stock_core": (
+        GOOD.replace("{name: town-grid}", "{name: bridge, params: {simulation_core: stock}}"),
+        "the bridge layout cannot run with simulation_core: stock",
+    ),
 }
 
 
@@ -64,3 +69,40 @@ def test_help_lists_the_commands():
     assert result.exit_code == 0
     for command in ("run-suite", "report", "suites", "agents"):
         assert command in result.output
+
+
+def assert_one_line_error(result, message):
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    """A real MLflow store with one suite run named 'quick' and no episodes."""
+    monkeypatch.chdir(tmp_path)
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    tracker = Tracker(uri)
+    tracker.start_run("suite:quick", {TAG_SUITE: "quick", TAG_KIND: "suite"})
+    return tracker
+
+
+def test_report_of_an_unknown_run_id(store, tmp_path):
+    result = invoke(["report", "0123456789abcdef" * 2, "--tracking-uri", store.uri], tmp_path)
+    assert_one_line_error(result, "no run with id 0123456789abcdef0123456789abcdef and no suite run of that name")
+    assert "suites with runs: quick" in result.output
+
+
+def test_a_suite_name_cannot_rewrite_the_mlflow_filter(store, tmp_path):
+    name = "nothing' or tags.`urbanexp.kind` = 'suite"  # pasted unquoted, this would match the 'quick' run
+    result = invoke(["report", name, "--tracking-uri", store.uri], tmp_path)
+    assert_one_line_error(result, f"no suite run named '{name}'")
+
+
+def test_suite_names_with_quotes_are_found(store, tmp_path):
+    run_id = store.start_run("suite:it's", {TAG_SUITE: "it's", TAG_KIND: "suite"})
+    result = invoke(["report", "it's", "--tracking-uri", store.uri], tmp_path)
+    assert_one_line_error(result, f"suite run {run_id} has no finished evaluation jobs")
+    result = invoke(["report", 'it\'s "both"', "--tracking-uri", store.uri], tmp_path)
+    assert_one_line_error(result, "holds both ' and \"")

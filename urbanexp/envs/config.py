@@ -143,7 +143,8 @@ OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 
 @dataclass(frozen=True)
 class WeatherConfig:
-    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/sim/weather.py, urbanexp/envs/sensors/weather.py and docs/sensors.md."""
+    """Weather and its severity 0-7; the effects are listed in urbanexp/envs/sim/weather.py,
+    urbanexp/envs/sensors/weather.py and docs/sensors.md."""
 
     kind: Literal["sunny", "rain", "fog", "night"] = "sunny"
     severity: int = 0
@@ -315,6 +316,12 @@ class ScenarioConfig:
             self.min_route_segments >= 1 and self.min_route_turns >= 0,
             where,
             "min_route_segments must be >= 1 and min_route_turns >= 0",
+        )
+        require(
+            not (self.simulation_core == "stock" and self.town.layout == "bridge"),
+            where,
+            "the bridge layout cannot run with simulation_core: stock (highway-env's own road network raises "
+            "IndexError past the lane drop, docs/simulation.md); use simulation_core: fast",
         )
 
     def with_levels(self) -> ScenarioConfig:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from urbanexp.platform.config import flatten
+from urbanexp.platform.errors import UrbanexpError
 
 EXPERIMENT = "urbanexp"
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
@@ -25,6 +26,21 @@ TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
     "urbanexp.job_id",
     "urbanexp.kind",
 )
+
+
+def filter_literal(value: str, what: str = "value") -> str:
+    """``value`` as a string literal for an MLflow filter string.
+
+    MLflow's filter parser has no escapes: a literal ends at the next quote of its kind. So the value is
+    quoted with a kind it does not contain (a name like ``x' or ...`` can then not rewrite the filter),
+    and one holding both kinds cannot be searched for at all.
+    """
+    for quote in ("'", '"'):
+        if quote not in value:
+            return f"{quote}{value}{quote}"
+    raise UrbanexpError(
+        f"{what} {value!r} holds both ' and \"; MLflow cannot search for it: give one without one of the two quotes"
+    )
 
 
 def resolve_tracking_uri(uri: str | None) -> str:

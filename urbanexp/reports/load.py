@@ -10,7 +10,7 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
-from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE
+from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE, filter_literal
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
@@ -22,21 +22,22 @@ def client_for(tracking_uri: str):
 
 
 def resolve_suite_run(client, suite: str):
-    """The suite run with this run id, or the latest suite run of this name."""
+    """The suite run with this run id, or the latest suite run of this name (a 32-hex name that is no run id
+    is looked up as a name)."""
     experiment = client.get_experiment_by_name(EXPERIMENT)
     if experiment is None:
         raise UrbanexpError(
             f"no urbanexp runs in the tracking store at {client.tracking_uri}; "
             "run `urbanexp run-suite` first or pass --tracking-uri"
         )
-    if RUN_ID.match(suite):
-        run = client.get_run(suite)
+    run = _run_or_none(client, suite) if RUN_ID.match(suite) else None
+    if run is not None:
         if run.data.tags.get(TAG_KIND) != "suite":
             raise UrbanexpError(f"run {suite} is not a suite run; give a suite name or a suite run id")
         return run
     runs = client.search_runs(
         [experiment.experiment_id],
-        f"tags.`{TAG_SUITE}` = '{suite}' and tags.`{TAG_KIND}` = 'suite'",
+        f"tags.`{TAG_SUITE}` = {filter_literal(suite, 'suite name')} and tags.`{TAG_KIND}` = 'suite'",
         order_by=["attributes.start_time DESC"],
         max_results=1,
     )
@@ -48,10 +49,23 @@ def resolve_suite_run(client, suite: str):
             }
             - {""}
         )
-        raise UrbanexpError(
-            f"no suite run named '{suite}' in {client.tracking_uri}; suites with runs: {', '.join(names) or '(none)'}"
-        )
+        given = f"no suite run named '{suite}'"
+        if RUN_ID.match(suite):
+            given = f"no run with id {suite} and no suite run of that name"
+        raise UrbanexpError(f"{given} in {client.tracking_uri}; suites with runs: {', '.join(names) or '(none)'}")
     return runs[0]
+
+
+def _run_or_none(client, run_id: str):
+    """The run with this id, or None where the store has none (any other MLflow failure is raised)."""
+    from mlflow.exceptions import MlflowException
+
+    try:
+        return client.get_run(run_id)
+    except MlflowException as exc:
+        if exc.error_code == "RESOURCE_DOES_NOT_EXIST":
+            return None
+        raise
 
 
 def child_runs(client, parent_run_id: str, experiment_id: str) -> list:

@@ -1,6 +1,7 @@
 """The nuScenes statistics importer on a tiny nuScenes-format dataroot that the test writes."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -104,4 +105,8 @@ def test_cli_writes_a_file_the_sampler_draws_from(tmp_path):
 def test_a_folder_that_is_not_a_dataroot_is_one_clear_error(tmp_path):
     result = CliRunner().invoke(app, ["scenarios", "import-nuscenes", str(tmp_path), "--out", str(tmp_path / "x.json")])
     assert result.exit_code == 2 and "missing scene.json" in result.output
+    assert len(result.output.strip().splitlines()) == 1 and "Traceback" not in result.output
     assert not (tmp_path / "x.json").exists()
+    options = re.findall(r"--[a-z][a-z-]*", CliRunner().invoke(app, ["scenarios", "import-nuscenes", "--help"]).output)
+    named = re.findall(r"--[a-z][a-z-]*", result.output)
+    assert named and set(named) <= set(options)  # the fix it suggests uses options the command has

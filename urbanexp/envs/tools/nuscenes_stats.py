@@ -49,7 +49,8 @@ def _load(dataroot: Path, version: str) -> dict[str, list[dict]]:
     if missing:
         raise UrbanexpError(
             f"'{folder}' is not a nuScenes-format dataroot: missing {', '.join(f'{t}.json' for t in missing)}; "
-            "give --dataroot (the folder holding VERSION/) and --version (e.g. v1.0-mini)"
+            f"give the dataroot (the folder that holds {version}/) as the first argument, and --version if the "
+            "tables sit in another folder under it (e.g. v1.0-mini)"
         )
     try:
         return {t: json.loads((folder / f"{t}.json").read_text()) for t in TABLES}
