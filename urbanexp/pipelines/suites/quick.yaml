@@ -1,6 +1,6 @@
 # The default suite: the smoke suite's shape with budgets sized to finish in under 20 minutes on 2 cores.
 name: quick
-description: PPO CNN+GNN trained briefly on town-grid, then ppo-gnn and astar on 40 seeded episodes each.
+description: PPO CNN+GNN trained briefly on the randomized sampler over the training towns, then ppo-gnn and astar on 40 seeded town-grid episodes each.
 seed: 0
 workers: 2
 envs_per_worker: 2

@@ -1,6 +1,6 @@
 # The smallest end-to-end run: a short PPO training, then ppo-gnn and astar on seeded episodes.
 name: smoke
-description: Walking skeleton on town-grid with tiny budgets (a minute or two on 2 cores).
+description: Walking skeleton with tiny budgets, trained on the randomized sampler and evaluated on town-grid (a minute or two on 2 cores).
 seed: 0
 workers: 2
 envs_per_worker: 1
