@@ -323,6 +323,12 @@ class ScenarioConfig:
             where,
             "min_route_segments must be >= 1 and min_route_turns >= 0",
         )
+        require(
+            not (self.simulation_core == "stock" and self.town.layout == "bridge"),
+            where,
+            "the bridge layout cannot run with simulation_core: stock (highway-env's own road network raises "
+            "IndexError past the lane drop, docs/simulation.md); use simulation_core: fast",
+        )
 
     def with_levels(self) -> ScenarioConfig:
         """The densities that ``traffic_level`` and ``obstacle_level`` stand for, when given."""

@@ -12,7 +12,7 @@ from urbanexp.agents.export import export_onnx
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.train import CHECKPOINT
 from urbanexp.platform.errors import UrbanexpError
-from urbanexp.platform.tracking import Tracker
+from urbanexp.platform.tracking import Tracker, find_run
 
 RECORDED_STEPS = 64  # observations recorded in the run's own scenario to check the export against torch
 
@@ -23,12 +23,10 @@ def export_policy(run_id: str, out: str | Path, tracking_uri: str | None = None,
     from mlflow.exceptions import MlflowException
 
     tracker = Tracker(tracking_uri)
-    try:
-        tracker.client.get_run(run_id)
-    except MlflowException:
+    if find_run(tracker.client, run_id) is None:
         raise UrbanexpError(
             f"no run '{run_id}' in {tracker.uri}; pass the run id of a training job (MLflow UI or `urbanexp report`)"
-        ) from None
+        )
     with tempfile.TemporaryDirectory(prefix="urbanexp-export-") as tmp:
         try:
             checkpoint = tracker.download(run_id, f"checkpoint/{CHECKPOINT}", tmp)

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from urbanexp.platform.config import flatten
+from urbanexp.platform.errors import UrbanexpError
 
 EXPERIMENT = "urbanexp"
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
@@ -31,6 +32,21 @@ SQLITE_PREFIX = "sqlite:///"
 PARENT_RUN_TAG = "mlflow.parentRunId"  # MLflow's own tag for nested runs
 
 
+def filter_literal(value: str, what: str = "value") -> str:
+    """``value`` as a string literal for an MLflow filter string.
+
+    MLflow's filter parser has no escapes: a literal ends at the next quote of its kind. So the value is
+    quoted with a kind it does not contain (a name like ``x' or ...`` can then not rewrite the filter),
+    and one holding both kinds cannot be searched for at all.
+    """
+    for quote in ("'", '"'):
+        if quote not in value:
+            return f"{quote}{value}{quote}"
+    raise UrbanexpError(
+        f"{what} {value!r} holds both ' and \"; MLflow cannot search for it: give one without one of the two quotes"
+    )
+
+
 def resolve_tracking_uri(uri: str | None) -> str:
     """``--tracking-uri``, else ``MLFLOW_TRACKING_URI``, else an sqlite file in the working directory."""
     return uri or os.environ.get("MLFLOW_TRACKING_URI") or f"{SQLITE_PREFIX}{Path.cwd() / 'mlflow.db'}"
@@ -39,6 +55,18 @@ def resolve_tracking_uri(uri: str | None) -> str:
 def sqlite_path(uri: str) -> Path | None:
     """The database file of an ``sqlite:///`` tracking URI; None for any other store."""
     return Path(uri[len(SQLITE_PREFIX) :]) if uri.startswith(SQLITE_PREFIX) else None
+
+
+def find_run(client, run_id: str):
+    """The run with this id, or None where the store has none (any other MLflow failure is raised)."""
+    from mlflow.exceptions import MlflowException
+
+    try:
+        return client.get_run(run_id)
+    except MlflowException as exc:
+        if exc.error_code in ("RESOURCE_DOES_NOT_EXIST", "INVALID_PARAMETER_VALUE"):
+            return None
+        raise
 
 
 def child_runs(client, experiment_id: str, parent_run_id: str, newest_first: bool = False) -> list:
