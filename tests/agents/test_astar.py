@@ -19,7 +19,10 @@ def test_astar_finds_the_shortest_path_length():
 
 @pytest.mark.parametrize("scenario", [n for n in SCENARIOS.names() if n != "straight-road"])
 def test_astar_drives_its_routes_without_traffic(scenario):
-    envs = [make_env(ScenarioSpec(scenario, {"traffic_density": 0.0})) for _ in range(2)]
+    # A randomized scenario draws its traffic: there the range is narrowed to none instead.
+    randomized = SCENARIOS.get(scenario).get("randomize", {}).get("enabled", False)
+    empty = {"randomize": {"traffic_density": [0.0, 0.0]}} if randomized else {"traffic_density": 0.0}
+    envs = [make_env(ScenarioSpec(scenario, empty)) for _ in range(2)]
     agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
     episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
     assert [e.termination for e in episodes] == ["success"] * 4
