@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
@@ -73,6 +74,11 @@ class TownEnv(AbstractEnv):
         )
 
     def define_spaces(self) -> None:
+        """Build the action type and both spaces; AbstractEnv.__init__ calls it once, ``reset`` never does.
+
+        The sampler keeps the base scenario's action scale, so one ``ContinuousAction`` serves every
+        episode; it acts on ``self.vehicle`` (its ``controlled_vehicle`` is left unset), the new ego.
+        """
         sc = self.scenario
         self.action_type = action_factory(
             self,
@@ -129,7 +135,20 @@ class TownEnv(AbstractEnv):
         self._scene = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        obs, info = super().reset(seed=seed, options=options)
+        # AbstractEnv.reset without its two define_spaces() calls and its action_space.sample() for
+        # info["action"]: gymnasium's spaces live as long as the env, so a seeded action_space keeps its
+        # stream across episodes (highway-env would replace the space, and draw from it, at every reset).
+        gym.Env.reset(self, seed=seed, options=options)
+        if options and "config" in options:
+            self.configure(options["config"])
+        self.update_metadata()
+        self.time = self.steps = 0
+        self.done = False
+        self._reset()
+        self.road.neighbour_vehicles_connected_lanes = self.config["neighbour_vehicles_connected_lanes"]
+        self.action_type.last_action = np.zeros_like(self.action_type.last_action)
+        obs = self.observation_type.observe()
+        info = self._info(obs)
         return obs, self._reset_info(info)
 
     def _reset_info(self, info: dict) -> dict:
