@@ -60,6 +60,16 @@ def _fail(error: UrbanexpError) -> typer.Exit:
     return typer.Exit(error.exit_code)
 
 
+def _stopped(suite: str, terminated: bool) -> typer.Exit:
+    """The one-line resume hint; exit 143 after SIGTERM, 130 after Ctrl-C (128 + the signal's number)."""
+    typer.echo(
+        f"{'terminated' if terminated else 'interrupted'}: run `urbanexp run-suite {suite}` again to resume "
+        "(finished jobs are skipped, training goes on from its last checkpoint)",
+        err=True,
+    )
+    return typer.Exit(143 if terminated else 130)
+
+
 @app.command("run-suite")
 def run_suite_command(
     suite: Annotated[
@@ -83,36 +93,35 @@ def run_suite_command(
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
     from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.pipelines.suite import load_suite
+    from urbanexp.platform.execution import sigterm_as_interrupt
     from urbanexp.reports.html import build_report
 
     try:
-        spec = load_suite(suite)  # validated completely before anything is written
-        columns = [
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[unit]}"),
-            TextColumn("{task.fields[rate]}"),
-            TimeElapsedColumn(),
-        ]
-        with Progress(*columns, console=console) as bars:
-            bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
-            result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
-        page = build_report(result.run_id, result.tracking_uri, report_dir)
+        with sigterm_as_interrupt() as sigterm:  # a scheduler's SIGTERM takes Ctrl-C's way: runs KILLED, Ray stopped
+            spec = load_suite(suite)  # validated completely before anything is written
+            columns = [
+                TextColumn("{task.description}"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn("{task.fields[unit]}"),
+                TextColumn("{task.fields[rate]}"),
+                TimeElapsedColumn(),
+            ]
+            with Progress(*columns, console=console) as bars:
+                bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
+                result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
+            page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
         raise _fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
         cause = getattr(exc, "cause", None)
         if isinstance(cause, UrbanexpError):
             raise _fail(cause) from None
+        if sigterm.received:  # SIGTERM sent to the whole process group: Ray's workers died first
+            raise _stopped(suite, terminated=True) from None
         raise
     except KeyboardInterrupt:
-        typer.echo(
-            f"interrupted: run `urbanexp run-suite {suite}` again to resume (finished jobs are skipped, "
-            "training goes on from its last checkpoint)",
-            err=True,
-        )
-        raise typer.Exit(130) from None
+        raise _stopped(suite, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
     console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
 

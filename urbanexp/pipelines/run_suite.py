@@ -68,8 +68,8 @@ def run_suite(
                     progress.job_finished(job.name, "finished in an earlier run: skipped")
                     continue
                 _run_job(job, tracker, parent, progress, workdir, checkpoints, context, interrupted.get(job.job_id))
-    except BaseException:
-        tracker.end_run(parent, "FAILED")
+    except BaseException as exc:
+        tracker.end_run(parent, _stopped_status(exc))
         raise
     tracker.end_run(parent)
     return SuiteResult(parent, tracker.uri, skipped)
@@ -103,7 +103,16 @@ def _run_job(
             checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
         else:
             evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
-    except BaseException:
-        tracker.end_run(run_id, "FAILED")
+    except BaseException as exc:
+        if job.kind == "train" and isinstance(exc, KeyboardInterrupt):
+            # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
+            tracker.discard(run_id)
+        tracker.end_run(run_id, _stopped_status(exc))
         raise
     tracker.end_run(run_id)
+
+
+def _stopped_status(exc: BaseException) -> str:
+    """The MLflow RunStatus of a run cut short: KILLED when stopped on purpose (Ctrl-C, SIGTERM), else FAILED.
+    Either way a rerun resumes it."""
+    return "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"

@@ -1,8 +1,10 @@
-"""Ray start and stop: a local Ray started and stopped by the command, or an existing cluster."""
+"""Ray start and stop: a local Ray started and stopped by the command, or an existing cluster; SIGTERM as Ctrl-C."""
 
 from __future__ import annotations
 
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
@@ -10,6 +12,35 @@ from urbanexp.platform.errors import UrbanexpError
 
 # Workers build torch models and numpy arrays: one thread each, so N actors use N cores, not N².
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "SDL_VIDEODRIVER": "offscreen"}
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (a batch scheduler, a preemption): stopped like Ctrl-C, so the same cleanup runs."""
+
+
+class SigtermWatch:
+    """Whether SIGTERM arrived inside ``sigterm_as_interrupt`` (Ray may turn the stop into its own exception)."""
+
+    received = False
+
+    def _raise(self, signum, frame) -> None:
+        self.received = True
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one stop: a repeated SIGTERM must not cut the cleanup short
+        raise Terminated
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[SigtermWatch]:
+    """While inside, SIGTERM raises ``Terminated`` in the main thread; the previous handler comes back after."""
+    watch = SigtermWatch()
+    if threading.current_thread() is not threading.main_thread():  # only the main thread may set handlers
+        yield watch
+        return
+    previous = signal.signal(signal.SIGTERM, watch._raise)
+    try:
+        yield watch
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextmanager
@@ -20,6 +51,8 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     if ray.is_initialized():
         yield
         return
+    on_main_thread = threading.current_thread() is threading.main_thread()
+    sigterm = signal.getsignal(signal.SIGTERM) if on_main_thread else None
     try:
         ray.init(
             address=address,
@@ -34,6 +67,9 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
             f"cannot join the Ray cluster at --address {address!r}: {exc}. "
             "Start one with `ray start --head` or leave --address out for a local Ray."
         ) from None
+    finally:
+        if sigterm is not None:  # ray.init installs its own SIGTERM handler (sys.exit); the caller's stays in force
+            signal.signal(signal.SIGTERM, sigterm)
     try:
         yield
     finally:

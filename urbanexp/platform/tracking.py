@@ -83,6 +83,10 @@ class Tracker:
         for i in range(0, len(buf), 1000):
             self.client.log_batch(run_id, metrics=buf[i : i + 1000])
 
+    def discard(self, run_id: str) -> None:
+        """Drop the run's metrics not yet written (those a resume logs again)."""
+        self._metrics.pop(run_id, None)
+
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)
         if path.is_dir():
