@@ -25,3 +25,12 @@ def test_astar_drives_its_routes_without_traffic(scenario):
     assert [e.termination for e in episodes] == ["success"] * 4
     assert all(e.metrics["collisions"] == 0 and e.metrics["off_road_time"] == 0 for e in episodes)
     assert np.mean([e.metrics["completion_time"] for e in episodes]) > 0
+
+
+def test_astar_dead_reckons_through_telemetry_dropout():
+    # Blank telemetry reads as the origin heading east; the validity flag lets A* hold its course instead.
+    params = {"traffic_density": 0.0, "noise": {"dropout": {"telemetry": 0.2}}}
+    envs = [make_env(ScenarioSpec("town-grid", params)) for _ in range(2)]
+    agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+    episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
+    assert [e.termination for e in episodes] == ["success"] * 4

@@ -7,8 +7,8 @@ from gymnasium.utils.env_checker import check_env
 import urbanexp.envs  # noqa: F401  (registers the Gymnasium ids)
 from urbanexp.envs import GYM_IDS, SCENARIOS, ScenarioSpec, make_env
 from urbanexp.envs.config import TownSpec
-from urbanexp.envs.sensors.telemetry import TELEMETRY_FIELDS
 from urbanexp.envs.towns.layouts import build_town
+from urbanexp.platform import observations as schema
 from urbanexp.platform.errors import ConfigError
 
 
@@ -57,19 +57,34 @@ def test_observation_spaces_dtypes_and_units():
     assert env.observation_space.contains(obs)
     assert obs["camera"].dtype == np.uint8 and obs["camera"].shape == (64, 64, 3)
     assert obs["lidar"].dtype == np.float32 and obs["lidar"].shape == (64, 3)
-    assert set(np.unique(obs["lidar"][:, 2])) <= {0.0, 1.0, 2.0, 3.0}
-    assert np.all(np.linalg.norm(obs["lidar"][:, :2], axis=1) <= 50.0 + 1e-3)
+    lidar = schema.lidar_layout()
+    assert set(np.unique(obs["lidar"][:, lidar.index("kind")])) <= set(range(len(schema.LIDAR_HIT_KINDS)))
+    assert np.all(np.linalg.norm(obs["lidar"][:, lidar.indices(("x", "y"))], axis=1) <= 50.0 + 1e-3)
     tel = obs["telemetry"]
     ego = env.unwrapped.vehicle
-    names = [n for n, _ in TELEMETRY_FIELDS]
-    assert tel[names.index("speed")] == pytest.approx(ego.speed)  # m/s
-    assert tel[names.index("x")] == pytest.approx(ego.position[0], abs=1e-3)  # m, world frame
-    goal_ego = tel[names.index("goal_x") : names.index("goal_y") + 1]
+    t = schema.telemetry_layout_for(len(tel)).index
+    assert tel[t("speed")] == pytest.approx(ego.speed)  # m/s
+    assert tel[t("x")] == pytest.approx(ego.position[0], abs=1e-3)  # m, world frame
+    assert (tel[t("heading_cos")], tel[t("heading_sin")]) == pytest.approx((np.cos(ego.heading), np.sin(ego.heading)))
+    goal_ego = tel[[t("goal_x"), t("goal_y")]]
     assert np.linalg.norm(goal_ego) == pytest.approx(np.linalg.norm(info["goal"] - ego.position), rel=1e-4)
     g = obs["graph"]
+    n = schema.node_layout().index
     assert g["nodes"].shape[0] == g["adjacency"].shape[0] == g["mask"].shape[0]
-    assert g["nodes"][0, 6] == 1.0 and np.allclose(g["nodes"][0, :2], 0.0)  # node 0 is the ego at the origin
+    ego_node = g["nodes"][0]  # node 0 is the ego at the origin, with its footprint
+    assert ego_node[n("is_ego")] == 1.0 and ego_node[n("x")] == ego_node[n("y")] == 0.0
+    assert (ego_node[n("length")], ego_node[n("width")]) == (ego.LENGTH, ego.WIDTH)
     assert np.allclose(g["adjacency"], g["adjacency"].T)
+    assert obs["valid"].tolist() == [1.0] * len(schema.VALIDITY_FLAGS)  # no noise: every modality measured
+
+
+def test_reset_info_is_the_documented_planning_api():
+    env = make_env(ScenarioSpec("town-grid", {"policy_frequency": 10, "simulation_frequency": 20}))
+    _, info = env.reset(seed=0)
+    assert set(schema.RESET_INFO) <= set(info)
+    ego = env.unwrapped.vehicle
+    assert info["policy_dt"] == pytest.approx(0.1)
+    assert info["ego_size"] == {"length": ego.LENGTH, "width": ego.WIDTH}
 
 
 def test_every_registered_scenario_builds_and_steps():

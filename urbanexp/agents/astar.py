@@ -1,9 +1,11 @@
 """``astar``: A* over the town's road graph, then a rule-based tracking controller.
 
-It uses only what every agent gets: the observations (telemetry pose and speed, graph nodes for
-other vehicles) and the reset info of the documented scenario API (``road_graph``, ``goal``,
-``action_scale``). Steering is pure pursuit along the planned node polyline; speed follows IDM,
-keeping a gap to the vehicle ahead and yielding to vehicles inside the next junction.
+It uses only what every agent gets: the observations, read by name through the observation schema
+(telemetry pose and speed, graph nodes for other vehicles and their sizes), and the reset info of the
+documented planning API (``road_graph``, ``goal``, ``action_scale``, ``policy_dt``, ``ego_size``).
+Steering is pure pursuit along the planned node polyline; speed follows IDM, keeping a gap to the
+vehicle ahead and yielding to vehicles inside the next junction. While the telemetry is blanked
+(``valid`` says so) it dead-reckons from the last valid reading.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from urbanexp.agents.base import ActResult, Agent
 from urbanexp.agents.registry import register_agent
+from urbanexp.platform import observations as schema
 
 JUNCTION_KINDS = ("straight", "turn_short", "turn_long")
 CURVE_KINDS = ("turn_short", "turn_long", "ring")  # slow down through these
@@ -28,7 +31,7 @@ class AStarConfig:
     comfortable_deceleration: float = 3.0  # IDM b [m/s²]
     time_headway: float = 1.5  # IDM T [s]
     min_gap: float = 6.0  # IDM s0 [m], bumper to bumper
-    wheelbase: float = 5.0  # [m] of the ego's bicycle model
+    lateral_margin: float = 0.5  # [m] beyond the two half-widths within which a vehicle ahead is in our lane
     lookahead_min: float = 6.0  # [m]
     lookahead_time: float = 0.8  # [s]
     yield_radius: float = 14.0  # [m] around a junction's centre where other vehicles make us wait
@@ -45,6 +48,16 @@ class _Plan:
     waited: float = 0.0
 
 
+@dataclass
+class _Pose:
+    """The ego's state as the telemetry reports it [m, rad, m/s]."""
+
+    position: np.ndarray
+    heading: float
+    speed: float
+    speed_limit: float
+
+
 def astar_path(graph: nx.DiGraph, start: str, goal: str) -> list[str]:
     """A* over node positions with the straight-line distance as (admissible) heuristic."""
     pos = nx.get_node_attributes(graph, "pos")
@@ -58,27 +71,54 @@ class AStarAgent(Agent):
 
     def __init__(self, observation_space, action_space, config: AStarConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
+        # Field positions come from the schema once, here: nothing below indexes an observation by position.
+        tel = schema.telemetry_layout_for(observation_space["telemetry"].shape[0])
+        self._tel = dict(zip(tel.names, range(tel.size), strict=True))
+        node = schema.node_layout().check_size(observation_space["graph"]["nodes"].shape[-1])
+        self._node = dict(zip(node.names, range(node.size), strict=True))
+        self._telemetry_flag = schema.validity_index("telemetry")
         self._info: dict[int, dict] = {}
         self._plans: dict[int, _Plan] = {}
+        self._last: dict[int, _Pose] = {}
 
     def on_episode_start(self, slot: int, info: dict) -> None:
         self._info[slot] = info
         self._plans.pop(slot, None)
+        self._last.pop(slot, None)
 
     def act(self, observations: dict, deterministic: bool = True) -> ActResult:
         tel = observations["telemetry"]
         nodes, mask = observations["graph"]["nodes"], observations["graph"]["mask"]
+        valid = observations.get("valid")
         actions = np.zeros((len(tel), 2), dtype=np.float32)
         for slot in range(len(tel)):
-            if slot not in self._info:  # no reset info: brake and keep straight
+            telemetry_valid = valid is None or valid[slot, self._telemetry_flag] > 0
+            pose = self._pose(slot, tel[slot]) if telemetry_valid else self._dead_reckoning(slot)
+            if slot not in self._info or pose is None:  # no reset info or no reading yet: brake, keep straight
                 actions[slot] = (-1.0, 0.0)
                 continue
-            actions[slot] = self._control(slot, tel[slot], nodes[slot][mask[slot] > 0])
+            self._last[slot] = pose
+            actions[slot] = self._control(slot, pose, nodes[slot][mask[slot] > 0])
         return ActResult(actions)
 
-    def _control(self, slot: int, tel: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    def _pose(self, slot: int, tel: np.ndarray) -> _Pose:
+        i = self._tel
+        heading = float(np.arctan2(tel[i["heading_sin"]], tel[i["heading_cos"]]))
+        position = np.array([tel[i["x"]], tel[i["y"]]], dtype=np.float64)
+        return _Pose(position, heading, float(tel[i["speed"]]), float(tel[i["speed_limit"]]))
+
+    def _dead_reckoning(self, slot: int) -> _Pose | None:
+        """The last valid pose carried one policy step ahead at constant speed and heading."""
+        last = self._last.get(slot)
+        if last is None or slot not in self._info:
+            return None
+        step = last.speed * self._info[slot]["policy_dt"]
+        ahead = last.position + step * np.array([np.cos(last.heading), np.sin(last.heading)])
+        return _Pose(ahead, last.heading, last.speed, last.speed_limit)
+
+    def _control(self, slot: int, pose: _Pose, nodes: np.ndarray) -> np.ndarray:
         cfg, info = self.config, self._info[slot]
-        speed, heading, position, limit = float(tel[0]), float(tel[2]), tel[5:7].astype(np.float64), float(tel[10])
+        speed, heading, position, limit = pose.speed, pose.heading, pose.position, pose.speed_limit
         plan = self._plans.get(slot) or self._plan(slot, position, heading)
         d2 = np.sum((plan.path - position) ** 2, axis=1)
         here = float(plan.s[int(np.argmin(d2))])
@@ -88,15 +128,16 @@ class AStarAgent(Agent):
         dx, dy = target - position
         local_y = -s * dx + c * dy
         curvature = 2.0 * local_y / max(dx * dx + dy * dy, 1e-6)
-        steering = np.arctan(cfg.wheelbase * curvature)
+        # highway-env's kinematic bicycle turns about the rear axle with the vehicle length as wheelbase.
+        steering = np.arctan(info["ego_size"]["length"] * curvature)
 
         desired = min(cfg.cruise_speed, limit)
         if any(a - 10.0 <= here <= b for a, b in plan.turn_s):
             desired = min(desired, cfg.turn_speed)
-        gap, lead_speed = self._lead(nodes)
+        gap, lead_speed = self._lead(nodes, info["ego_size"])
         gap_to_stop = self._yield_gap(plan, here, nodes, position, heading)
         if gap_to_stop is not None:
-            plan.waited += 1.0 / 5.0
+            plan.waited += info["policy_dt"]
             if plan.waited < cfg.max_wait and gap_to_stop < gap:
                 gap, lead_speed = gap_to_stop, 0.0
         else:
@@ -117,14 +158,18 @@ class AStarAgent(Agent):
         wanted = cfg.min_gap + speed * cfg.time_headway + speed * (speed - lead_speed) / (2 * np.sqrt(a * b))
         return a * (free - (max(wanted, 0.0) / max(gap, 0.5)) ** 2)
 
-    def _lead(self, nodes: np.ndarray) -> tuple[float, float]:
-        """Bumper gap [m] and speed [m/s] of the nearest vehicle in the lane corridor ahead."""
-        vehicles = nodes[nodes[:, 7] > 0]
-        ahead = vehicles[(vehicles[:, 0] > 0) & (np.abs(vehicles[:, 1]) < 2.5)]
+    def _lead(self, nodes: np.ndarray, ego_size: dict[str, float]) -> tuple[float, float]:
+        """Bumper gap [m] and speed [m/s] of the nearest vehicle whose footprint overlaps our lane corridor ahead."""
+        f = self._node
+        vehicles = nodes[nodes[:, f["is_vehicle"]] > 0]
+        x, y, width = vehicles[:, f["x"]], vehicles[:, f["y"]], vehicles[:, f["width"]]
+        corridor = 0.5 * (ego_size["width"] + width) + self.config.lateral_margin
+        ahead = vehicles[(x > 0) & (np.abs(y) < corridor)]
         if len(ahead) == 0:
             return np.inf, 0.0
-        i = int(np.argmin(ahead[:, 0]))
-        return float(ahead[i, 0] - 5.0), float(ahead[i, 2])
+        lead = ahead[int(np.argmin(ahead[:, f["x"]]))]
+        gap = lead[f["x"]] - 0.5 * (ego_size["length"] + lead[f["length"]])
+        return float(gap), float(lead[f["vx"]])
 
     def _yield_gap(
         self, plan: _Plan, here: float, nodes: np.ndarray, position: np.ndarray, heading: float
@@ -138,7 +183,8 @@ class AStarAgent(Agent):
         c, s = np.cos(heading), np.sin(heading)
         rel = centre - position
         centre_ego = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
-        vehicles = nodes[nodes[:, 7] > 0, :2]
+        f = self._node
+        vehicles = nodes[nodes[:, f["is_vehicle"]] > 0][:, [f["x"], f["y"]]]
         if len(vehicles) and np.any(np.linalg.norm(vehicles - centre_ego, axis=1) < self.config.yield_radius):
             return s_in - here
         return None

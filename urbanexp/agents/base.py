@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from urbanexp.platform.config import from_dict, to_dict
+from urbanexp.platform.observations import observation_signature
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,7 @@ class Agent(abc.ABC):
                 "agent": self.name,
                 "config": to_dict(self.config),
                 "observation_space": self.observation_space,
+                "observation_schema": observation_signature(self.observation_space),
                 "action_space": self.action_space,
                 "seed": self.seed,
                 "state": self.state(),

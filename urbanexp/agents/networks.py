@@ -3,22 +3,19 @@
 The GNN is plain torch over dense padded graphs (at most a few dozen nodes): a batched matmul with
 the adjacency is faster than torch_geometric's scatter kernels at that size, and it keeps a heavy
 optional dependency (without wheels for every torch build) out of the platform.
+
+Every input is read by name and scaled as the observation schema (platform/observations.py) says,
+so the encoders size and scale themselves from the observation space at construction.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 import torch
 from torch import nn
 
-# Fixed input scales per telemetry field (see envs/sensors/telemetry.py); absolute x, y get weight 0:
-# a map-free policy should not key on where in one town it is, or it cannot transfer to another.
-TELEMETRY_SCALE = (1 / 15, 1 / 4, 1 / np.pi, 1.0, 2.0, 0.0, 0.0, 1 / 100, 1 / 100, 1 / 200, 1 / 15)
-POSITION_SCALE = 1 / 40.0  # [1/m] for waypoints and graph node positions
-VELOCITY_SCALE = 1 / 15.0  # [s/m]
-LIDAR_KINDS = 4
+from urbanexp.platform import observations as schema
 
 
 def mlp(sizes: Sequence[int], activate_last: bool = True) -> nn.Sequential:
@@ -59,7 +56,11 @@ class LidarEncoder(nn.Module):
     def __init__(self, rays: int, max_range: float, out: int = 128) -> None:
         super().__init__()
         self.max_range = max_range
-        channels = 3 + LIDAR_KINDS
+        layout = schema.lidar_layout()
+        self.xy = layout.indices(("x", "y"))
+        self.kind = layout.index("kind")
+        self.kinds = len(schema.LIDAR_HIT_KINDS)
+        channels = 3 + self.kinds
         self.conv = nn.Sequential(
             nn.Conv1d(channels, 32, 5, stride=2, padding=2, padding_mode="circular"),
             nn.ReLU(),
@@ -72,19 +73,20 @@ class LidarEncoder(nn.Module):
         self.project = nn.Sequential(nn.Linear(n, out), nn.ReLU())
 
     def forward(self, points: torch.Tensor) -> torch.Tensor:
-        xy = points[..., :2] / self.max_range
-        rng = torch.linalg.norm(points[..., :2], dim=-1, keepdim=True) / self.max_range
-        kind = nn.functional.one_hot(points[..., 2].long().clamp(0, LIDAR_KINDS - 1), LIDAR_KINDS).float()
+        xy = points[..., self.xy] / self.max_range
+        rng = torch.linalg.norm(xy, dim=-1, keepdim=True)
+        kind = nn.functional.one_hot(points[..., self.kind].long().clamp(0, self.kinds - 1), self.kinds).float()
         x = torch.cat([xy, rng, kind], dim=-1).transpose(1, 2)
         return self.project(self.conv(x))
 
 
 class TelemetryEncoder(nn.Module):
-    def __init__(self, size: int, out: int = 64) -> None:
+    """An MLP over the telemetry vector, each field multiplied by its schema scale."""
+
+    def __init__(self, layout: schema.Layout, out: int = 64) -> None:
         super().__init__()
-        scale = list(TELEMETRY_SCALE) + [POSITION_SCALE] * (size - len(TELEMETRY_SCALE))
-        self.register_buffer("scale", torch.tensor(scale[:size], dtype=torch.float32))
-        self.net = mlp([size, 64, out])
+        self.register_buffer("scale", torch.as_tensor(layout.scales))
+        self.net = mlp([layout.size, 64, out])
 
     def forward(self, telemetry: torch.Tensor) -> torch.Tensor:
         return self.net(telemetry * self.scale)
@@ -93,11 +95,10 @@ class TelemetryEncoder(nn.Module):
 class GraphEncoder(nn.Module):
     """Two GraphSAGE-mean layers over the padded scene graph; readout = ego node ‖ masked mean of nodes."""
 
-    def __init__(self, features: int, hidden: int = 64, out: int = 128) -> None:
+    def __init__(self, layout: schema.Layout, hidden: int = 64, out: int = 128) -> None:
         super().__init__()
-        scale = [POSITION_SCALE] * 2 + [VELOCITY_SCALE] * 2 + [1.0] * (features - 4)
-        self.register_buffer("scale", torch.tensor(scale, dtype=torch.float32))
-        self.embed = mlp([features, hidden])
+        self.register_buffer("scale", torch.as_tensor(layout.scales))
+        self.embed = mlp([layout.size, hidden])
         self.layers = nn.ModuleList([nn.Linear(2 * hidden, hidden) for _ in range(2)])
         self.readout = nn.Sequential(nn.Linear(2 * hidden, out), nn.ReLU())
 
@@ -112,23 +113,38 @@ class GraphEncoder(nn.Module):
 
 
 class MultimodalEncoder(nn.Module):
-    """h_t (CNN features of camera, lidar, telemetry) and g_t (GNN features of the graph), concatenated."""
+    """h_t (CNN features of camera, lidar, telemetry) and g_t (GNN features of the graph), concatenated.
+
+    With a ``valid`` observation (the schema's VALIDITY_FLAGS) a blanked modality's features are zeroed
+    and the flags are appended, so the heads can tell "no reading" from a reading of zeros.
+    """
 
     def __init__(self, observation_space, use_graph: bool = True) -> None:
         super().__init__()
         spaces = observation_space.spaces
         self.camera = CameraEncoder(spaces["camera"].shape)
         lidar = spaces["lidar"]
-        self.lidar = LidarEncoder(lidar.shape[0], float(lidar.high[0, 0]))
-        self.telemetry = TelemetryEncoder(spaces["telemetry"].shape[0])
-        self.graph = GraphEncoder(spaces["graph"]["nodes"].shape[1]) if use_graph else None
-        self.out_features = 128 + 128 + 64 + (128 if use_graph else 0)
+        x = schema.lidar_layout().check_size(lidar.shape[-1]).index("x")
+        self.lidar = LidarEncoder(lidar.shape[0], float(lidar.high[0, x]))
+        self.telemetry = TelemetryEncoder(schema.telemetry_layout_for(spaces["telemetry"].shape[0]))
+        nodes = spaces["graph"]["nodes"].shape[-1]
+        self.graph = GraphEncoder(schema.node_layout().check_size(nodes)) if use_graph else None
+        self.use_valid = "valid" in spaces
+        self.modalities = ("camera", "lidar", "telemetry")
+        self.flags = [schema.validity_index(m) for m in self.modalities]
+        flags = len(schema.VALIDITY_FLAGS) if self.use_valid else 0
+        self.out_features = 128 + 128 + 64 + (128 if use_graph else 0) + flags
 
     def forward(self, obs: dict) -> torch.Tensor:
-        parts = [self.camera(obs["camera"]), self.lidar(obs["lidar"]), self.telemetry(obs["telemetry"])]
+        parts = [getattr(self, m)(obs[m]) for m in self.modalities]
+        if self.use_valid:
+            valid = obs["valid"].float()
+            parts = [p * valid[:, i, None] for p, i in zip(parts, self.flags, strict=True)]
         if self.graph is not None:
             g = obs["graph"]
             parts.append(self.graph(g["nodes"], g["adjacency"], g["mask"]))
+        if self.use_valid:
+            parts.append(valid)
         return torch.cat(parts, dim=-1)
 
 

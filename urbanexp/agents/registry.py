@@ -9,6 +9,7 @@ import torch
 from urbanexp.agents.base import Agent, AgentSpec
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.errors import ConfigError
+from urbanexp.platform.observations import check_signature
 from urbanexp.platform.registry import Registry
 
 AGENTS: Registry[type[Agent]] = Registry("agent", "urbanexp.agents")
@@ -38,6 +39,7 @@ def load_agent(path: str | Path) -> Agent:
         data = torch.load(Path(path), map_location="cpu", weights_only=False)
     except (OSError, RuntimeError) as exc:
         raise ConfigError(f"cannot read agent checkpoint '{path}': {exc}") from None
+    check_signature(data.get("observation_schema", {}), data["observation_space"], f"agent checkpoint '{path}'")
     cls = AGENTS.get(data["agent"])
     agent = cls(
         data["observation_space"],

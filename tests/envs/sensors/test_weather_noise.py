@@ -5,6 +5,7 @@ import pytest
 
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.sensors.noise import CAMERA_SIGMA, LIDAR_SIGMA
+from urbanexp.platform import observations as schema
 from urbanexp.platform.errors import ConfigError
 
 
@@ -77,6 +78,9 @@ def test_dropout_and_failure_blank_a_modality():
     obs, *_ = env.step(np.zeros(2, dtype=np.float32))
     assert not obs["camera"].any() and not obs["lidar"].any()
     assert obs["telemetry"].any()
+    flags = dict(zip(schema.VALIDITY_FLAGS, obs["valid"], strict=True))
+    assert flags == {"lidar": 0.0, "camera": 0.0, "telemetry": 1.0}  # blank says so, not "hits at 0 m"
+    assert env.observation_space.contains(obs)
 
 
 @pytest.mark.parametrize(

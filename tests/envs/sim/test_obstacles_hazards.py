@@ -5,6 +5,7 @@ from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.sensors.lidar import OBSTACLE
 from urbanexp.envs.sim.vehicles import HazardVehicle, ParkedCar, RoadWorks
 from urbanexp.envs.towns.builder import lane_kilometres
+from urbanexp.platform import observations as schema
 
 
 def test_obstacles_follow_the_density_and_keep_clear_of_the_start():
@@ -29,7 +30,9 @@ def test_lidar_and_graph_see_an_obstacle_ahead():
     obs, *_ = env.step(np.zeros(2, dtype=np.float32))
     assert obs["lidar"][0, 2] == OBSTACLE
     nodes = obs["graph"]["nodes"][obs["graph"]["mask"] > 0]
-    assert (nodes[:, 8] == 1).sum() == 1  # one obstacle node
+    layout = schema.node_layout()
+    (obstacle,) = nodes[nodes[:, layout.index("is_obstacle")] == 1]  # one obstacle node, with its size
+    assert (obstacle[layout.index("length")], obstacle[layout.index("width")]) == (RoadWorks.LENGTH, RoadWorks.WIDTH)
 
 
 def hazard_env(kind):

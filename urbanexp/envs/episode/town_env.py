@@ -134,10 +134,12 @@ class TownEnv(AbstractEnv):
 
     def _reset_info(self, info: dict) -> dict:
         info = {k: v for k, v in info.items() if k != "action"}
-        # The documented planning API (docs/architecture.md): the road graph, the goal, the action scale.
+        # The documented planning API (platform/observations.py RESET_INFO, docs/architecture.md).
         info["road_graph"] = self.town.graph
         info["goal"] = self.route.goal.copy()
         info["action_scale"] = {"acceleration": self.scenario.max_acceleration, "steering": self.scenario.max_steering}
+        info["policy_dt"] = self.dt
+        info["ego_size"] = {"length": float(self.vehicle.LENGTH), "width": float(self.vehicle.WIDTH)}
         return info
 
     def step(self, action: np.ndarray):

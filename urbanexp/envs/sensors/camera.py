@@ -19,9 +19,11 @@ from urbanexp.envs.sensors.base import AddObservationKey
 from urbanexp.envs.sensors.weather import apply_camera_weather
 from urbanexp.envs.towns.layouts import build_town
 from urbanexp.envs.towns.route import Route
+from urbanexp.platform import observations as schema
 
 WORLD_RESOLUTION = 0.5  # [m] per cell of the static world raster
 OFF_ROAD, ROAD, MARKING = 0, 1, 2
+# Colours below are (red, green, blue), the schema's CAMERA_CHANNELS.
 PALETTE = np.array([[34, 60, 34], [90, 90, 90], [235, 235, 235]], dtype=np.uint8)
 ROUTE_COLOUR = np.array([70, 110, 220], dtype=np.uint8)
 VEHICLE_COLOUR = np.array([220, 50, 50], dtype=np.uint8)
@@ -156,12 +158,13 @@ def pixel_grid(config: CameraConfig) -> np.ndarray:
 
 
 class CameraObservation(AddObservationKey):
-    """Adds ``camera``: (size, size, 3) uint8 bird's-eye RGB raster around and ahead of the ego."""
+    """Adds ``camera``: (size, size, CAMERA_CHANNELS) uint8 bird's-eye RGB raster around and ahead of the ego."""
 
     key = "camera"
 
     def __init__(self, env: gym.Env, config: CameraConfig = CameraConfig()) -> None:
-        super().__init__(env, spaces.Box(0, 255, (config.size, config.size, 3), dtype=np.uint8), config=config)
+        shape = (config.size, config.size, len(schema.CAMERA_CHANNELS))
+        super().__init__(env, spaces.Box(0, 255, shape, dtype=np.uint8), config=config)
         self.config = config
         self._grid = pixel_grid(config)
         self._route: Route | None = None

@@ -1,4 +1,8 @@
-"""The scene graph G_t of the paper's Eq. 2: ego, nearest vehicles, obstacles and route waypoints."""
+"""The scene graph G_t of the paper's Eq. 2: ego, nearest vehicles, obstacles and route waypoints.
+
+Node features and types are the observation schema's (platform/observations.py ``node_layout``);
+each block of nodes is written by feature name.
+"""
 
 from __future__ import annotations
 
@@ -9,48 +13,85 @@ from gymnasium import spaces
 from urbanexp.envs.config import GraphConfig
 from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
-
-NODE_TYPES = ("ego", "vehicle", "obstacle", "waypoint")
-# Node features: x, y [m] and vx, vy [m/s] in the ego frame, cos/sin of heading relative to the ego, type one-hot.
-NODE_FEATURES = ("x", "y", "vx", "vy", "cos_h", "sin_h") + tuple(f"is_{t}" for t in NODE_TYPES)
+from urbanexp.platform import observations as schema
 
 
-def scene_graph(scene: Scene, config: GraphConfig, spacing: float) -> dict[str, np.ndarray]:
+def _nearest(rel: np.ndarray, radius: float, count: int) -> list[int]:
+    dist = np.linalg.norm(rel, axis=1)
+    return [i for i in np.argsort(dist) if dist[i] < radius][:count]
+
+
+def scene_graph(
+    scene: Scene, config: GraphConfig, spacing: float, layout: schema.Layout | None = None
+) -> dict[str, np.ndarray]:
     """Padded graph: ``nodes`` (N, F) float32, ``adjacency`` (N, N) float32 in {0, 1}, ``mask`` (N,) float32."""
+    layout = layout or schema.node_layout()
     n_max = 1 + config.vehicles + config.obstacles + config.waypoints
-    nodes = np.zeros((n_max, len(NODE_FEATURES)), dtype=np.float32)
-    mask = np.zeros(n_max, dtype=np.float32)
     rot = scene.rotation
-    ego_v = scene.ego_speed * np.array([np.cos(scene.ego_heading), np.sin(scene.ego_heading)])
-
-    rows = [np.array([[0.0, 0.0, *(rot @ ego_v), 1.0, 0.0]])]
-    types = [0]
+    ego_v = rot @ (scene.ego_speed * np.array([np.cos(scene.ego_heading), np.sin(scene.ego_heading)]))
+    pack = lambda kind, **columns: schema.pack_nodes(layout, kind, columns)  # noqa: E731
+    blocks = [
+        pack(
+            "ego",
+            x=0.0,
+            y=0.0,
+            vx=ego_v[0],
+            vy=ego_v[1],
+            cos_h=1.0,
+            sin_h=0.0,
+            length=scene.ego_length,
+            width=scene.ego_width,
+        )
+    ]
     v = scene.vehicles
     if len(v):
         rel = scene.to_ego(v[:, :2])
-        dist = np.linalg.norm(rel, axis=1)
-        order = [i for i in np.argsort(dist) if dist[i] < config.radius][: config.vehicles]
-        dh = v[order, 2] - scene.ego_heading
-        rows.append(np.column_stack([rel[order], v[order, 4:6] @ rot.T, np.cos(dh), np.sin(dh)]))
-        types += [1] * len(order)
+        order = _nearest(rel, config.radius, config.vehicles)
+        if order:
+            dh = v[order, 2] - scene.ego_heading
+            vel = v[order, 4:6] @ rot.T
+            blocks.append(
+                pack(
+                    "vehicle",
+                    x=rel[order, 0],
+                    y=rel[order, 1],
+                    vx=vel[:, 0],
+                    vy=vel[:, 1],
+                    cos_h=np.cos(dh),
+                    sin_h=np.sin(dh),
+                    length=v[order, 6],
+                    width=scene.vehicle_widths[order],
+                )
+            )
     o = scene.obstacles
     if len(o):
         rel = scene.to_ego(o[:, :2])
-        dist = np.linalg.norm(rel, axis=1)
-        order = [i for i in np.argsort(dist) if dist[i] < config.radius][: config.obstacles]
-        dh = o[order, 2] - scene.ego_heading
-        rows.append(np.column_stack([rel[order], np.zeros((len(order), 2)), np.cos(dh), np.sin(dh)]))
-        types += [2] * len(order)
+        order = _nearest(rel, config.radius, config.obstacles)
+        if order:
+            dh = o[order, 2] - scene.ego_heading
+            blocks.append(
+                pack(
+                    "obstacle",
+                    x=rel[order, 0],
+                    y=rel[order, 1],
+                    vx=0.0,
+                    vy=0.0,
+                    cos_h=np.cos(dh),
+                    sin_h=np.sin(dh),
+                    length=o[order, 3],
+                    width=o[order, 4],
+                )
+            )
     wp = scene.to_ego(scene.waypoints(config.waypoints, spacing))
-    rows.append(np.column_stack([wp, np.zeros((len(wp), 2)), np.ones(len(wp)), np.zeros(len(wp))]))
-    types += [3] * len(wp)
+    blocks.append(pack("waypoint", x=wp[:, 0], y=wp[:, 1], vx=0.0, vy=0.0, cos_h=1.0, sin_h=0.0, length=0.0, width=0.0))
 
-    feats = np.concatenate(rows)
+    feats = np.concatenate(blocks)
     count = len(feats)
-    nodes[:count, :6] = feats
-    nodes[np.arange(count), 6 + np.asarray(types)] = 1.0
+    nodes = np.zeros((n_max, layout.size), dtype=np.float32)
+    nodes[:count] = feats
+    mask = np.zeros(n_max, dtype=np.float32)
     mask[:count] = 1.0
-    xy = nodes[:, :2]
+    xy = nodes[:, layout.indices(("x", "y"))]
     close = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=-1) < config.edge_radius
     adjacency = (close & (mask[:, None] > 0) & (mask[None, :] > 0)).astype(np.float32)
     np.fill_diagonal(adjacency, 0.0)
@@ -63,10 +104,11 @@ class GraphObservation(AddObservationKey):
     key = "graph"
 
     def __init__(self, env: gym.Env, config: GraphConfig = GraphConfig(), spacing: float = 8.0) -> None:
+        self.layout = schema.node_layout()
         n = 1 + config.vehicles + config.obstacles + config.waypoints
         space = spaces.Dict(
             {
-                "nodes": spaces.Box(-np.inf, np.inf, (n, len(NODE_FEATURES)), dtype=np.float32),
+                "nodes": spaces.Box(-np.inf, np.inf, (n, self.layout.size), dtype=np.float32),
                 "adjacency": spaces.Box(0.0, 1.0, (n, n), dtype=np.float32),
                 "mask": spaces.Box(0.0, 1.0, (n,), dtype=np.float32),
             }
@@ -76,4 +118,4 @@ class GraphObservation(AddObservationKey):
         self.spacing = spacing
 
     def measure(self, scene: Scene) -> dict[str, np.ndarray]:
-        return scene_graph(scene, self.config, self.spacing)
+        return scene_graph(scene, self.config, self.spacing, self.layout)

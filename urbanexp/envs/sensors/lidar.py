@@ -10,13 +10,16 @@ from urbanexp.envs.config import LidarConfig
 from urbanexp.envs.episode.scene import Scene, box_corners
 from urbanexp.envs.sensors import weather as weather_effects
 from urbanexp.envs.sensors.base import AddObservationKey
+from urbanexp.platform import observations as schema
 
-NOTHING, VEHICLE, OBSTACLE, ROAD_EDGE = 0, 1, 2, 3
+NOTHING, VEHICLE, OBSTACLE, ROAD_EDGE = (
+    schema.lidar_hit_kind(k) for k in ("nothing", "vehicle", "obstacle", "road_edge")
+)  # codes of the schema's LIDAR_HIT_KINDS
 
 
 def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
-    """(rays, 3) float32: hit x, y [m] in the ego frame and the hit kind
-    (0 nothing, 1 vehicle, 2 obstacle, 3 road edge).
+    """(rays, 3) float32 in the schema's lidar layout: hit x, y [m] in the ego frame and the hit kind
+    (a code of LIDAR_HIT_KINDS: 0 nothing, 1 vehicle, 2 obstacle, 3 road edge).
 
     Ray i points at angle 2πi/rays from the ego heading; a ray that hits nothing reports its end point.
     """
@@ -40,7 +43,7 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
         t = np.where(hit, best, config.range)
         kind = np.where(hit, kinds[nearest], NOTHING)
     rel = 2.0 * np.pi * np.arange(config.rays) / config.rays
-    return np.stack([t * np.cos(rel), t * np.sin(rel), kind], axis=1).astype(np.float32)
+    return schema.lidar_layout().pack({"x": t * np.cos(rel), "y": t * np.sin(rel), "kind": kind})
 
 
 def _segments_near(scene: Scene, reach: float) -> tuple[np.ndarray, np.ndarray]:
@@ -73,14 +76,15 @@ def _obstacle_boxes(scene: Scene) -> np.ndarray:
 
 
 class LidarObservation(AddObservationKey):
-    """Adds ``lidar``: (rays, 3) hit points x, y [m] in the ego frame and hit kind."""
+    """Adds ``lidar``: (rays, 3) hit points x, y [m] in the ego frame and hit kind (the schema's lidar layout)."""
 
     key = "lidar"
 
     def __init__(self, env: gym.Env, config: LidarConfig = LidarConfig()) -> None:
-        r = config.range
-        low = np.tile(np.array([-r, -r, 0.0], dtype=np.float32), (config.rays, 1))
-        high = np.tile(np.array([r, r, 3.0], dtype=np.float32), (config.rays, 1))
+        r, layout = config.range, schema.lidar_layout()
+        low = layout.pack({"x": -r, "y": -r, "kind": 0.0})
+        high = layout.pack({"x": r, "y": r, "kind": len(schema.LIDAR_HIT_KINDS) - 1.0})
+        low, high = np.tile(low, (config.rays, 1)), np.tile(high, (config.rays, 1))
         super().__init__(env, spaces.Box(low, high, dtype=np.float32), config=config)
         self.config = config
 
@@ -95,5 +99,7 @@ class LidarObservation(AddObservationKey):
             lost = self.rng.random(len(scan)) < dropout
             angles = 2.0 * np.pi * np.flatnonzero(lost) / len(scan)
             reach = scan_config.range
-            scan[lost] = np.stack([reach * np.cos(angles), reach * np.sin(angles), np.zeros(len(angles))], axis=1)
+            scan[lost] = schema.lidar_layout().pack(
+                {"x": reach * np.cos(angles), "y": reach * np.sin(angles), "kind": NOTHING}
+            )
         return scan

@@ -1,7 +1,9 @@
 """Sensor noise (the paper's Eq. 11: o + ε, ε ~ N(0, σ²)), dropout and failures, per modality.
 
 Applied after the sensors, so training can augment and evaluation can stress with separate configs
-(a suite's evaluation job may set its own ``noise``). A blank modality is all zeros.
+(a suite's evaluation job may set its own ``noise``). A blank modality is all zeros, and the ``valid``
+observation this wrapper adds (the schema's VALIDITY_FLAGS, 1.0 or 0.0 per modality) says so: zeros
+alone would read as "every ray hits at 0 m".
 """
 
 from __future__ import annotations
@@ -10,42 +12,32 @@ import zlib
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from urbanexp.envs.config import NoiseConfig
-from urbanexp.envs.sensors.telemetry import TELEMETRY_FIELDS
+from urbanexp.platform import observations as schema
 
 LIDAR_SIGMA = 0.15  # [m] of range per noise level
-CAMERA_SIGMA = 6.0  # [0-255 intensity] per noise level
-# σ per noise level of each telemetry field (TELEMETRY_FIELDS order), then of every waypoint coordinate.
-TELEMETRY_SIGMA = {
-    "speed": 0.1,
-    "acceleration": 0.1,
-    "heading": 0.01,
-    "yaw_rate": 0.01,
-    "steering": 0.005,
-    "x": 0.5,
-    "y": 0.5,
-    "goal_x": 0.5,
-    "goal_y": 0.5,
-    "distance_to_goal": 0.5,
-    "speed_limit": 0.0,
-}
-WAYPOINT_SIGMA = 0.2  # [m]
-MODALITIES = ("lidar", "camera", "telemetry")
+CAMERA_SIGMA = 6.0  # [0-255 intensity] per noise level; telemetry's σ per field is the schema's Field.sigma
+MODALITIES = schema.VALIDITY_FLAGS  # the modalities that take noise, dropout and failures
 
 
 class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
-    """Reads the noise config of the env's current episode (``scenario.noise``) at every reset."""
+    """Adds ``valid`` (one flag per VALIDITY_FLAGS) and reads the episode's noise config (``scenario.noise``)
+    at every reset."""
 
     def __init__(self, env: gym.Env, policy_dt: float) -> None:
         gym.utils.RecordConstructorArgs.__init__(self, policy_dt=policy_dt)
         gym.ObservationWrapper.__init__(self, env)
         self.config: NoiseConfig = env.unwrapped.scenario.noise
         self.policy_dt = policy_dt
-        size = env.observation_space["telemetry"].shape[0]
-        fixed = [TELEMETRY_SIGMA[name] for name, _ in TELEMETRY_FIELDS]
-        self._telemetry_sigma = np.array(fixed + [WAYPOINT_SIGMA] * (size - len(fixed)))
-        self._lidar_range = float(env.observation_space["lidar"].high[0, 0])
+        self._telemetry_sigma = schema.telemetry_layout_for(env.observation_space["telemetry"].shape[0]).sigmas
+        flags = len(schema.VALIDITY_FLAGS)
+        self.observation_space = spaces.Dict(
+            {**env.observation_space.spaces, "valid": spaces.Box(0.0, 1.0, (flags,), dtype=np.float32)}
+        )
+        self._lidar = schema.lidar_layout().check_size(env.observation_space["lidar"].shape[-1])
+        self._lidar_range = float(env.observation_space["lidar"].high[0, self._lidar.index("x")])
         self.rng = np.random.default_rng()
         self._failed_until = dict.fromkeys(MODALITIES, -1.0)
         self._time = 0.0
@@ -64,12 +56,14 @@ class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         return super().step(action)
 
     def observation(self, obs: dict) -> dict:
+        valid = np.ones(len(MODALITIES), dtype=np.float32)
+        out = {**obs, "valid": valid}
         if not self.config.active:
-            return obs
-        out = dict(obs)
-        for m in MODALITIES:
+            return out
+        for i, m in enumerate(MODALITIES):
             if self._blank(m):
                 out[m] = np.zeros_like(obs[m])
+                valid[i] = 0.0
             elif getattr(self.config.level, m) > 0:
                 out[m] = getattr(self, f"_noisy_{m}")(obs[m], getattr(self.config.level, m))
         return out
@@ -83,10 +77,13 @@ class NoisyObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
         return failed or (dropout > 0 and self.rng.random() < dropout)
 
     def _noisy_lidar(self, scan: np.ndarray, level: float) -> np.ndarray:
-        r = np.linalg.norm(scan[:, :2], axis=1)
-        angles = np.arctan2(scan[:, 1], scan[:, 0])
+        xy = self._lidar.indices(("x", "y"))
+        r = np.linalg.norm(scan[:, xy], axis=1)
+        angles = np.arctan2(scan[:, xy[1]], scan[:, xy[0]])
         noisy = np.clip(r + self.rng.normal(0.0, LIDAR_SIGMA * level, len(r)), 0.0, self._lidar_range)
-        return np.column_stack([noisy * np.cos(angles), noisy * np.sin(angles), scan[:, 2]]).astype(np.float32)
+        out = scan.copy()
+        out[:, xy] = np.column_stack([noisy * np.cos(angles), noisy * np.sin(angles)])
+        return out
 
     def _noisy_camera(self, image: np.ndarray, level: float) -> np.ndarray:
         noisy = image + self.rng.normal(0.0, CAMERA_SIGMA * level, image.shape)
