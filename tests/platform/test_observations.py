@@ -1,9 +1,13 @@
 """The observation schema: layouts pack and find values by name, and the docs list every name."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from urbanexp.platform import observations as schema
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
 def test_pack_writes_every_field_in_schema_order():
@@ -50,3 +54,11 @@ def test_a_telemetry_size_that_does_not_fit_is_an_error():
 def test_networks_do_not_see_absolute_position():
     scales = dict(zip(schema.telemetry_layout(0).names, schema.telemetry_layout(0).scales, strict=True))
     assert scales["x"] == scales["y"] == 0.0 and scales["speed"] > 0
+
+
+def test_the_docs_name_every_field_flag_and_reset_info_key():
+    sensors, architecture = (DOCS / "sensors.md").read_text(), (DOCS / "architecture.md").read_text()
+    names = [f.name for f in schema.TELEMETRY_FIELDS + schema.NODE_FEATURES + schema.LIDAR_COLUMNS]
+    names += [f"is_{t}" for t in schema.NODE_TYPES] + list(schema.LIDAR_HIT_KINDS) + list(schema.VALIDITY_FLAGS)
+    assert [n for n in names if f"`{n}`" not in sensors] == []
+    assert [k for k in schema.RESET_INFO if f'info["{k}"]' not in architecture] == []
