@@ -93,7 +93,7 @@ class AStarAgent(Agent):
         actions = np.zeros((len(tel), 2), dtype=np.float32)
         for slot in range(len(tel)):
             telemetry_valid = valid is None or valid[slot, self._telemetry_flag] > 0
-            pose = self._pose(slot, tel[slot]) if telemetry_valid else self._dead_reckoning(slot)
+            pose = self._pose(tel[slot]) if telemetry_valid else self._dead_reckoning(slot)
             if slot not in self._info or pose is None:  # no reset info or no reading yet: brake, keep straight
                 actions[slot] = (-1.0, 0.0)
                 continue
@@ -101,7 +101,7 @@ class AStarAgent(Agent):
             actions[slot] = self._control(slot, pose, nodes[slot][mask[slot] > 0])
         return ActResult(actions)
 
-    def _pose(self, slot: int, tel: np.ndarray) -> _Pose:
+    def _pose(self, tel: np.ndarray) -> _Pose:
         i = self._tel
         heading = float(np.arctan2(tel[i["heading_sin"]], tel[i["heading_cos"]]))
         position = np.array([tel[i["x"]], tel[i["y"]]], dtype=np.float64)

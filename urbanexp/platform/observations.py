@@ -96,13 +96,16 @@ class Layout:
     fields: tuple[Field, ...]
 
     def __post_init__(self) -> None:
-        names = self.names
+        names = tuple(f.name for f in self.fields)
         if len(set(names)) != len(names):
             raise ValueError(f"{self.what} layout repeats a field name: {names}")
+        # Looked up on every step by the sensors: kept once per layout (the dataclass is frozen).
+        object.__setattr__(self, "_names", names)
+        object.__setattr__(self, "_index", {n: i for i, n in enumerate(names)})
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in self.fields)
+        return self._names
 
     @property
     def size(self) -> int:
@@ -118,8 +121,8 @@ class Layout:
 
     def index(self, name: str) -> int:
         try:
-            return self.names.index(name)
-        except ValueError:
+            return self._index[name]
+        except KeyError:
             raise KeyError(f"no {self.what} field {name!r}; fields: {', '.join(self.names)}") from None
 
     def indices(self, names: Iterable[str]) -> list[int]:
@@ -127,12 +130,18 @@ class Layout:
 
     def pack(self, values: Mapping[str, object]) -> np.ndarray:
         """float32 array (..., size): ``values`` maps every field name to a scalar or an array of rows."""
-        missing = [n for n in self.names if n not in values]
-        extra = [n for n in values if n not in self.names]
-        if missing or extra:
+        if len(values) != len(self._names) or any(n not in values for n in self._names):
+            missing = [n for n in self._names if n not in values]
+            extra = [n for n in values if n not in self._index]
             raise KeyError(f"{self.what} values do not match the schema: missing {missing}, unknown {extra}")
-        columns = np.broadcast_arrays(*(np.asarray(values[n], dtype=np.float64) for n in self.names))
-        return np.stack(columns, axis=-1).astype(np.float32)
+        columns = [values[n] for n in self._names]
+        shape = np.broadcast_shapes(*(np.shape(c) for c in columns))
+        if shape == ():
+            return np.array(columns, dtype=np.float32)
+        out = np.empty((*shape, len(columns)), dtype=np.float32)
+        for i, column in enumerate(columns):
+            out[..., i] = column
+        return out
 
     def check_size(self, size: int) -> Layout:
         if size != self.size:
