@@ -13,6 +13,7 @@ import torch
 from urbanexp.agents.base import Agent, AgentSpec
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.platform.observations import check_signature
 from urbanexp.platform.registry import Registry
 
 AGENTS: Registry[type[Agent]] = Registry("agent", "urbanexp.agents")
@@ -61,6 +62,7 @@ def load_agent(path: str | Path) -> Agent:
         raise UnknownNameError(
             "agent", name, AGENTS.names(), f"The checkpoint '{path}' names it: install the plugin that registers it."
         )
+    check_signature(data.get("observation_schema", {}), data["observation_space"], f"agent checkpoint '{path}'")
     cls = AGENTS.get(name)
     agent = cls(
         data["observation_space"],
