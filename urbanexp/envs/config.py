@@ -218,7 +218,10 @@ class RandomizationConfig:
     Explicit params it would draw anyway (town, traffic_density, traffic_level, weather, and
     noise.level unless ``max_noise_level`` is 0) are errors. With the curriculum on, level k of
     ``levels`` unlocks the first (k+1)/levels of the towns and of each range; an env moves up a level
-    when its success rate over the last ``window`` episodes reaches ``promote_at``. Without it every
+    when its success rate over the last ``window`` episodes reaches ``promote_at``, and at the latest on
+    a schedule: after ``final_level_steps`` of its own env steps it is at the last level (linearly in
+    between), so the full training distribution is reached inside the budget whatever the success
+    rate. A train job whose suite leaves it 0 sets it to half its per-env budget. Without it every
     episode draws from the full ranges. With ``statistics`` (a file from ``urbanexp scenarios
     import-nuscenes``) the traffic density and the night and rain shares are drawn from the recorded
     distribution instead (the density capped by the curriculum).
@@ -234,6 +237,7 @@ class RandomizationConfig:
     levels: int = 4
     promote_at: float = 0.6
     window: int = 20
+    final_level_steps: int = 0  # env steps of one env by which the last level is reached; 0: success alone
     statistics: str | None = None  # a scenario-statistics file (urbanexp scenarios import-nuscenes) to draw from
 
     def validate(self, where: str) -> None:
@@ -261,9 +265,9 @@ class RandomizationConfig:
             "max_severity and max_noise_level must be 0-7",
         )
         require(
-            self.levels >= 1 and self.window >= 1 and 0 < self.promote_at <= 1,
+            self.levels >= 1 and self.window >= 1 and 0 < self.promote_at <= 1 and self.final_level_steps >= 0,
             where,
-            "levels and window must be >= 1 and promote_at in (0, 1]",
+            "levels and window must be >= 1, promote_at in (0, 1] and final_level_steps >= 0",
         )
 
 

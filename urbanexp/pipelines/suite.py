@@ -143,6 +143,19 @@ def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
     return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
 
 
+CURRICULUM_SHARE = 0.5  # of a training job's budget by which its curriculum reaches the last level
+
+
+def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str) -> ScenarioSpec:
+    """A randomized training job's scenario with the curriculum's schedule filled in where the suite left it:
+    the last level (the whole training distribution) at CURRICULUM_SHARE of each env's budget."""
+    r = scenario.resolve(where).randomize
+    if not (r.enabled and r.curriculum) or r.final_level_steps:
+        return scenario
+    schedule = {"randomize": {"final_level_steps": max(1, int(CURRICULUM_SHARE * steps_per_env))}}
+    return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
+
+
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
@@ -155,6 +168,9 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
         scenario = ScenarioSpec(config.scenario.name, deep_merge(config.scenario.params, job.scenario))
+        if job.kind == "train":
+            steps_per_env = job.total_steps // (config.workers * config.envs_per_worker)
+            scenario = _scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
         resolved_scenario = scenario_params(scenario, f"{where}.scenario")
         if job.kind == "train":
             require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")

@@ -29,10 +29,10 @@ def test_the_curriculum_starts_simple_and_promotes_on_success():
     assert max(s for _, s, _, _ in first) <= 1 and max(d for *_, d, _ in first) <= 0.75 + 1e-9
     sampler = env.unwrapped.sampler
     for _ in range(sampler.randomize.window):
-        sampler.record(True)
+        sampler.record(True, 100)
     assert sampler.level == 1
     for _ in range(sampler.randomize.window):
-        sampler.record(False)
+        sampler.record(False, 100)
     assert sampler.level == 1  # failing does not promote
 
 
@@ -108,3 +108,24 @@ def test_params_the_sampler_would_draw_anyway_are_errors():
     env = make_env(spec)
     env.reset(seed=0)
     assert env.unwrapped.scenario.noise.level.lidar == 2
+
+
+def test_the_schedule_reaches_the_last_level_within_its_steps_even_without_success():
+    env = make_env(ScenarioSpec("randomized-towns", {"randomize": {"final_level_steps": 3000}}))
+    sampler = env.unwrapped.sampler
+    levels = []
+    for _ in range(30):  # episodes of 100 steps that all fail
+        sampler.record(False, 100)
+        levels.append(sampler.level)
+    last = sampler.randomize.levels - 1
+    assert levels[9] == 1 and levels[19] == 2  # linear in between: level k at k/3 of the 3000 steps
+    assert levels[-1] == last and levels.index(last) == 29  # at 3000 steps, not before
+
+
+def test_a_randomized_training_job_gets_its_schedule_at_half_its_budget():
+    from urbanexp.pipelines.suite import load_suite
+
+    suite = load_suite("smoke")
+    train = next(j for j in suite.jobs if j.kind == "train")
+    per_env = train.total_steps // (train.workers * train.envs_per_worker)
+    assert train.scenario["params"]["randomize"]["final_level_steps"] == per_env // 2

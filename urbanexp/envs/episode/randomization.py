@@ -62,6 +62,7 @@ class EpisodeSampler:
         self.towns = dict(towns)
         self.level = 0 if self.randomize.curriculum else self.randomize.levels - 1
         self._recent: deque[float] = deque(maxlen=self.randomize.window)
+        self.steps = 0  # env steps of this sampler's env so far (the schedule's clock)
         self.statistics = load_statistics(self.randomize.statistics) if self.randomize.statistics else None
 
     @property
@@ -102,11 +103,19 @@ class EpisodeSampler:
         )
         return name, config
 
-    def record(self, success: bool) -> None:
-        """An episode ended; promote when the rolling success rate over a full window passes the threshold."""
-        if not self.randomize.curriculum or self.level >= self.randomize.levels - 1:
+    def record(self, success: bool, steps: int) -> None:
+        """An episode of ``steps`` env steps ended; promote when the rolling success rate over a full window
+        passes the threshold, or when the schedule (``final_level_steps``) says so."""
+        r = self.randomize
+        self.steps += steps
+        if not r.curriculum or self.level >= r.levels - 1:
             return
         self._recent.append(float(success))
-        if len(self._recent) == self._recent.maxlen and np.mean(self._recent) >= self.randomize.promote_at:
+        if len(self._recent) == self._recent.maxlen and np.mean(self._recent) >= r.promote_at:
             self.level += 1
             self._recent.clear()
+        if r.final_level_steps > 0:
+            scheduled = min(r.levels - 1, (r.levels - 1) * self.steps // r.final_level_steps)
+            if scheduled > self.level:
+                self.level = scheduled
+                self._recent.clear()

@@ -268,7 +268,7 @@ class TownEnv(AbstractEnv):
             info["termination"] = reason
             info["episode_context"] = self.episode_context()
             if self.sampler is not None:
-                self.sampler.record(bool(arrived))
+                self.sampler.record(bool(arrived), self.metrics.steps)
         return {}, float(reward), terminated, truncated, info
 
     def episode_context(self) -> dict[str, Any]:
