@@ -50,6 +50,7 @@ class Rollout:
     extras: dict[str, np.ndarray]  # (T, N, ...) from ActResult.extras
     final_observations: dict[tuple[int, int], dict[str, Any]]  # (t, n) -> obs before a truncation reset
     last_observations: dict[str, Any]  # (N, ...) observations after the last step
+    infos: dict[str, np.ndarray] = field(default_factory=dict)  # (T, N) per-step info values the agent asked for
 
     @property
     def steps(self) -> int:
@@ -61,6 +62,8 @@ class Agent(abc.ABC):
 
     config_class: ClassVar[type]
     trainable: ClassVar[bool] = False
+    # Per-step ``info`` scalars the rollout loop records into ``Rollout.infos`` for ``learn`` (e.g. "crashed").
+    info_keys: tuple[str, ...] = ()
     # Set on the instance by build_agent/load_agent: the name it was built under. Never a class
     # attribute a subclass could inherit (a plugin subclassing ppo-gnn must not save as ppo-gnn).
     registered_name: str | None = None

@@ -116,24 +116,29 @@ class MultimodalEncoder(nn.Module):
     """h_t (CNN features of camera, lidar, telemetry) and g_t (GNN features of the graph), concatenated.
 
     With a ``valid`` observation (the schema's VALIDITY_FLAGS) a blanked modality's features are zeroed
-    and the flags are appended, so the heads can tell "no reading" from a reading of zeros.
+    and the flags are appended, so the heads can tell "no reading" from a reading of zeros. The ablation
+    switches leave a pathway out altogether: ``use_camera``/``use_lidar`` False drop that encoder (both
+    False is the paper's "no multimodal": telemetry only), ``use_graph`` False drops the GNN.
     """
 
-    def __init__(self, observation_space, use_graph: bool = True) -> None:
+    def __init__(
+        self, observation_space, use_graph: bool = True, use_camera: bool = True, use_lidar: bool = True
+    ) -> None:
         super().__init__()
         spaces = observation_space.spaces
-        self.camera = CameraEncoder(spaces["camera"].shape)
+        self.camera = CameraEncoder(spaces["camera"].shape) if use_camera else None
         lidar = spaces["lidar"]
         x = schema.lidar_layout().check_size(lidar.shape[-1]).index("x")
-        self.lidar = LidarEncoder(lidar.shape[0], float(lidar.high[0, x]))
+        self.lidar = LidarEncoder(lidar.shape[0], float(lidar.high[0, x])) if use_lidar else None
         self.telemetry = TelemetryEncoder(schema.telemetry_layout_for(spaces["telemetry"].shape[0]))
         nodes = spaces["graph"]["nodes"].shape[-1]
         self.graph = GraphEncoder(schema.node_layout().check_size(nodes)) if use_graph else None
         self.use_valid = "valid" in spaces
-        self.modalities = ("camera", "lidar", "telemetry")
+        self.modalities = tuple(m for m in ("camera", "lidar", "telemetry") if getattr(self, m) is not None)
         self.flags = [schema.validity_index(m) for m in self.modalities]
         flags = len(schema.VALIDITY_FLAGS) if self.use_valid else 0
-        self.out_features = 128 + 128 + 64 + (128 if use_graph else 0) + flags
+        sizes = {"camera": 128, "lidar": 128, "telemetry": 64}
+        self.out_features = sum(sizes[m] for m in self.modalities) + (128 if use_graph else 0) + flags
 
     def forward(self, obs: dict) -> torch.Tensor:
         parts = [getattr(self, m)(obs[m]) for m in self.modalities]

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losses, collision_within, next_positions
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
 from urbanexp.agents.networks import MultimodalEncoder, mlp, to_tensors
@@ -34,7 +35,14 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     init_log_std: float = -0.5
     head_sizes: tuple[int, ...] = (256, 128, 64)
-    use_graph: bool = True  # the ablation switch: False drops the GNN pathway g_t
+    use_graph: bool = True  # ablation: False drops the GNN pathway g_t ("no GNN")
+    use_camera: bool = True  # ablation: False drops the camera CNN
+    use_lidar: bool = True  # ablation: False drops the LiDAR encoder (with use_camera False: "no multimodal")
+    use_aux: bool = True
+    """The paper's auxiliary objectives (agents/auxiliary.py): predict a collision within ``aux_horizon`` steps
+    and the nearest vehicles' next positions, from the shared encoder; False is the "no aux" ablation."""
+    aux_coef: float = 0.1  # weight of each auxiliary loss in the total loss
+    aux_horizon: int = 10  # [policy steps] of the collision prediction (2 s at 5 Hz)
     normalize_returns: bool = True
     """Scale rewards by a running standard deviation of the discounted return (as SB3's VecNormalize and CleanRL
     do): returns here span -10 (a crash) to +100 (a long drive and the arrival bonus), and an unscaled critic's
@@ -55,10 +63,16 @@ class PPOConfig:
 class ActorCritic(nn.Module):
     def __init__(self, observation_space, action_dim: int, config: PPOConfig) -> None:
         super().__init__()
-        self.encoder = MultimodalEncoder(observation_space, use_graph=config.use_graph)
-        self.critic_encoder = (
-            MultimodalEncoder(observation_space, use_graph=config.use_graph) if config.separate_critic else None
-        )
+
+        def encoder() -> MultimodalEncoder:
+            return MultimodalEncoder(
+                observation_space, use_graph=config.use_graph, use_camera=config.use_camera, use_lidar=config.use_lidar
+            )
+
+        self.encoder = encoder()
+        self.critic_encoder = encoder() if config.separate_critic else None
+        slots = observation_space.spaces["graph"]["nodes"].shape[0] - 1
+        self.aux = AuxiliaryHeads(self.encoder.out_features, slots) if config.use_aux else None
         sizes = [self.encoder.out_features, *config.head_sizes]
         self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))
         self.critic = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], 1))
@@ -67,7 +81,10 @@ class ActorCritic(nn.Module):
         nn.init.zeros_(self.actor[-1].bias)
 
     def forward(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        features = self.encoder(obs)
+        return self.heads(self.encoder(obs), obs)
+
+    def heads(self, features: torch.Tensor, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """Mean action and value from the actor's encoder features (the critic may encode ``obs`` itself)."""
         critic_features = features if self.critic_encoder is None else self.critic_encoder(obs)
         return self.actor(features), self.critic(critic_features).squeeze(-1)
 
@@ -196,17 +213,21 @@ class PPOGNNAgent(Agent):
         total = rollout.steps
         flat = lambda a: a.reshape(total, *a.shape[2:])  # noqa: E731
         b_obs = to_tensors(_map(rollout.observations, flat), self.device)
-        b_raw = torch.as_tensor(flat(rollout.extras["raw_action"]), device=self.device)
-        b_logp = torch.as_tensor(flat(rollout.extras["log_prob"]), device=self.device)
-        b_adv = torch.as_tensor(flat(advantages), dtype=torch.float32, device=self.device)
-        b_ret = torch.as_tensor(flat(returns), dtype=torch.float32, device=self.device)
+        arrays = {
+            "raw": rollout.extras["raw_action"],
+            "logp": rollout.extras["log_prob"],
+            "adv": advantages,
+            "ret": returns,
+            **(self._aux_labels(rollout, dones) if self.model.aux is not None else {}),
+        }
+        b = {k: torch.as_tensor(flat(v), dtype=torch.float32, device=self.device) for k, v in arrays.items()}
 
         stats: dict[str, list[float]] = {}
         for _ in range(cfg.epochs):
             order = torch.randperm(total, generator=self._generator)
             for start in range(0, total, cfg.minibatch_size):
                 mb = order[start : start + cfg.minibatch_size].to(self.device)
-                terms = self._loss(index_observations(b_obs, mb), b_raw[mb], b_logp[mb], b_adv[mb], b_ret[mb])
+                terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
                 self.optimizer.zero_grad()
                 terms["loss"].backward()
                 nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
@@ -219,32 +240,49 @@ class PPOGNNAgent(Agent):
         out["charts/action_std"] = float(self.model.log_std.detach().exp().mean())
         return out
 
-    def _loss(self, obs, raw, old_logp, adv, ret) -> dict[str, torch.Tensor]:
+    @property
+    def info_keys(self) -> tuple[str, ...]:
+        return INFO_KEYS if self.config.use_aux else ()
+
+    def _aux_labels(self, rollout: Rollout, dones: np.ndarray) -> dict[str, np.ndarray]:
+        crashed = rollout.infos.get("crashed", np.zeros_like(dones))
+        targets, mask = next_positions(
+            rollout.observations["graph"]["nodes"], rollout.last_observations["graph"]["nodes"], dones
+        )
+        return {
+            "collision": collision_within(crashed, dones, self.config.aux_horizon),
+            "motion": targets,
+            "motion_mask": mask,
+        }
+
+    def _loss(self, obs: dict, mb: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The named loss terms on minibatch ``mb`` (raw actions, old log-probs, advantages, returns, aux labels)."""
         cfg = self.config
-        mean, value = self.model(obs)
-        logp = squashed_log_prob(mean, self.model.log_std, raw)
-        log_ratio = logp - old_logp
+        features = self.model.encoder(obs)
+        mean, value = self.model.heads(features, obs)
+        logp = squashed_log_prob(mean, self.model.log_std, mb["raw"])
+        log_ratio = logp - mb["logp"]
         ratio = log_ratio.exp()
+        adv = mb["adv"]
         adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(adv) > 1 else adv
         surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range) * adv)
-        loss_objective = -surrogate.mean()
-        loss_critic = 0.5 * (value - ret).pow(2).mean()
+        terms = {"loss_objective": -surrogate.mean(), "loss_critic": 0.5 * (value - mb["ret"]).pow(2).mean()}
         # The entropy of the squashed policy has no closed form: -log pi of a fresh reparameterized sample.
         noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
-        fresh = mean + noise * self.model.log_std.exp()
-        loss_entropy = squashed_log_prob(mean, self.model.log_std, fresh).mean()
-        loss = loss_objective + cfg.value_coef * loss_critic + cfg.entropy_coef * loss_entropy
+        terms["loss_entropy"] = squashed_log_prob(
+            mean, self.model.log_std, mean + noise * self.model.log_std.exp()
+        ).mean()
+        loss = (
+            terms["loss_objective"] + cfg.value_coef * terms["loss_critic"] + cfg.entropy_coef * terms["loss_entropy"]
+        )
+        if self.model.aux is not None:
+            aux = auxiliary_losses(self.model.aux, features, mb["collision"], mb["motion"], mb["motion_mask"])
+            terms.update(aux)
+            loss = loss + cfg.aux_coef * sum(aux.values())
         with torch.no_grad():
-            kl = ((ratio - 1) - log_ratio).mean()
-            clip_fraction = ((ratio - 1).abs() > cfg.clip_range).float().mean()
-        return {
-            "loss": loss,
-            "loss_objective": loss_objective,
-            "loss_critic": loss_critic,
-            "loss_entropy": loss_entropy,
-            "kl_approx": kl,
-            "clip_fraction": clip_fraction,
-        }
+            terms["kl_approx"] = ((ratio - 1) - log_ratio).mean()
+            terms["clip_fraction"] = ((ratio - 1).abs() > cfg.clip_range).float().mean()
+        return {"loss": loss, **terms}
 
     def deterministic_actor(self) -> nn.Module:
         """tanh(mean action) from the observation arrays in agents/export.py's key order (for ONNX export)."""

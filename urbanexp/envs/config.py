@@ -105,6 +105,7 @@ class RewardConfig:
     legality: float = 0.5  # w4; r_legality = -(relative speeding + wrong-way flag, a U-turn counting as wrong-way)
     arrival_bonus: float = 10.0
     collision_penalty: float = 10.0
+    shaping: bool = True  # ablation ("no shaping"): False pays only the arrival bonus and the failure penalty
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,7 @@ class Step:
     terminated: np.ndarray
     truncated: np.ndarray
     active: np.ndarray  # slots that stepped (evaluation idles slots once its seeds run out)
+    infos: dict[str, np.ndarray] = field(default_factory=dict)  # the agent's info_keys, one value per slot
     final_observations: dict[int, dict[str, Any]] = field(default_factory=dict)  # slot -> obs before a reset
     finished: list[FinishedEpisode] = field(default_factory=list)
 
@@ -69,10 +70,13 @@ class RolloutLoop:
         result = self.agent.act(batch, deterministic=deterministic)
         n = len(self.envs)
         rewards, terminated, truncated = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
-        step = Step(batch, result.actions, result.extras, rewards, terminated, truncated, active)
+        infos = {k: np.zeros(n) for k in self.agent.info_keys}
+        step = Step(batch, result.actions, result.extras, rewards, terminated, truncated, active, infos)
         for slot in np.flatnonzero(active):
             obs, reward, term, trunc, info = self.envs[slot].step(result.actions[slot])
             rewards[slot], terminated[slot], truncated[slot] = reward, term, trunc
+            for key in infos:
+                infos[key][slot] = float(info.get(key, 0.0))
             self.returns[slot] += reward
             self.obs[slot] = obs
             if term or trunc:
@@ -106,6 +110,7 @@ def collect(loop: RolloutLoop, steps: int) -> tuple[Rollout, list[FinishedEpisod
         extras={k: np.stack([s.extras[k] for s in records]) for k in records[0].extras},
         final_observations=finals,
         last_observations=stack_observations(loop.obs),
+        infos={k: np.stack([s.infos[k] for s in records]) for k in records[0].infos},
     )
     return rollout, finished
 

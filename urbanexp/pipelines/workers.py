@@ -70,4 +70,5 @@ def concat_rollouts(parts: list[Rollout]) -> Rollout:
         extras=cat([p.extras for p in parts], 1),
         final_observations=finals,
         last_observations=cat([p.last_observations for p in parts], 0),
+        infos=cat([p.infos for p in parts], 1),
     )

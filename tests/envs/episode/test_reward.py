@@ -80,3 +80,12 @@ def test_reward_terms_are_named_and_jerk_has_one_definition():
     assert terms["comfort"] == pytest.approx(-(0.5 + 5.0 / 20.0))
     assert terms["legality"] == pytest.approx(-(0.1 + 1.0))
     assert jerk(1.0, None, 0.2) == 0.0
+
+
+def test_without_shaping_only_the_outcome_is_paid():
+    env = make_env(ScenarioSpec("straight-road", {"initial_heading_noise": 0.0, "reward": {"shaping": False}}))
+    env.reset(seed=0)
+    infos = list(_drive(env, [0.5, 0.0], 200))
+    assert infos[-1]["episode_metrics"]["success"] == 1.0  # straight on to the goal
+    assert all(i["rewards"]["comfort"] == 0 and i["rewards"]["legality"] == 0 for i in infos)
+    assert [i["rewards"]["efficiency"] for i in infos] == [0.0] * (len(infos) - 1) + [10.0]

@@ -34,7 +34,15 @@ def reward_terms(
 
     ``progress_delta`` [m] along the route, over ``progress_scale`` [m] (the distance at the speed limit in
     one step); ``steering_change`` as a share of the steering range; ``speed_ratio`` speed over the limit.
+    Without ``config.shaping`` only the sparse outcome is paid: the arrival bonus and the failure penalty.
     """
+    if not config.shaping:
+        return {
+            "efficiency": config.arrival_bonus * arrived,
+            "safety": -config.collision_penalty * failed,
+            "comfort": 0.0,
+            "legality": 0.0,
+        }
     return {
         "efficiency": progress_delta / progress_scale + config.arrival_bonus * arrived,
         "safety": -config.collision_penalty * failed - 1.0 * near_miss,
