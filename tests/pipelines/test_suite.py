@@ -67,3 +67,22 @@ def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, m
 def test_unknown_suite_name_lists_the_shipped_ones():
     with pytest.raises(UnknownNameError, match="known suites: quick, smoke"):
         load_suite("quik")
+
+
+def test_train_jobs_may_take_their_own_seed_and_evaluations_keep_the_suites(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "name: seeds\nseed: 3\njobs:\n"
+        "  - {name: a, kind: train, agent: {name: ppo-gnn}, total_steps: 256, seed: 11}\n"
+        "  - {name: b, kind: train, agent: {name: ppo-gnn}, total_steps: 256}\n"
+        "  - {name: e, kind: evaluate, policy_from: a, episodes: 2}\n"
+    )
+    jobs = {j.name: j for j in load_suite(str(path)).jobs}
+    assert (jobs["a"].seed, jobs["b"].seed, jobs["e"].seed) == (11, 3, 3)
+    assert jobs["a"].job_id != jobs["b"].job_id
+    path.write_text(path.read_text().replace("episodes: 2}", "episodes: 2, seed: 5}"))
+    with pytest.raises(ConfigError, match="seed is for train jobs"):
+        load_suite(str(path))
+    path.write_text("name: seeds\nseed: -1\njobs:\n  - {name: e, kind: evaluate, agent: {name: astar}, episodes: 2}\n")
+    with pytest.raises(ConfigError, match="seed must be a non-negative integer, got -1"):
+        load_suite(str(path))

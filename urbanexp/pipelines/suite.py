@@ -37,6 +37,7 @@ class JobConfig:
     rollout_steps: int = 128  # train: steps per env slot between updates
     episodes: int = 0  # evaluate: seeded episodes
     deterministic: bool = True  # evaluate: act on the policy mean
+    seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
 
 
 @dataclass(frozen=True)
@@ -158,6 +159,7 @@ def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str
 
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
+    require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
     if config.scenario.name not in SCENARIOS:
         raise UnknownNameError("scenario", config.scenario.name, SCENARIOS.names())
@@ -176,6 +178,7 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
             require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
             require(job.agent is not None, where, "a train job needs an agent")
+            require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
             require(
                 AGENTS.get(job.agent.name).trainable,
                 where,
@@ -184,6 +187,7 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             )
         else:
             require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+            require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
             require(
                 (job.agent is None) != (job.policy_from is None),
                 where,
@@ -207,7 +211,7 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             kind=job.kind,
             agent={"name": agent.name, "params": dict(agent.params)},
             scenario={"name": scenario.name, "params": resolved_scenario},
-            seed=config.seed,
+            seed=config.seed if job.seed is None else job.seed,
             workers=config.workers,
             envs_per_worker=config.envs_per_worker,
             total_steps=job.total_steps if job.kind == "train" else 0,
