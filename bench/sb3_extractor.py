@@ -108,8 +108,7 @@ def sb3_ppo_kwargs(config: PPOConfig) -> dict:
 
 # What still differs between the two PPO runs of the bench, printed with its result.
 DIFFERENCES = (
-    "action distribution: ppo-gnn a tanh-squashed Gaussian with its exact log-probability, "
-    "SB3 a Gaussian clipped to the action bounds",
+    "return normalization and the auxiliary heads: ppo-gnn's defaults, not in SB3",
     "rollout and buffer code: ppo-gnn's RolloutLoop, SB3's DummyVecEnv and DictRolloutBuffer "
     "(which also transposes the camera to channel-first and back)",
     "initialisation of the output layers (ppo-gnn: orthogonal actor output, gain 0.01; SB3: torch default)",

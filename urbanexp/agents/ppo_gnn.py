@@ -1,8 +1,8 @@
 """``ppo-gnn``: PPO actor-critic over CNN + GNN features (the paper's Eq. 1–6).
 
-A tanh-squashed Gaussian policy keeps actions in [-1, 1] with an exact log-probability; advantages
-come from GAE; the actor follows the clipped surrogate (Eq. 6). Timeouts bootstrap from the value of
-the final observation, so a time limit is not mistaken for a terminal state.
+A Gaussian policy whose samples are clipped to [-1, 1] (or, with ``squash``, tanh-squashed with an exact
+log-probability); advantages come from GAE; the actor follows the clipped surrogate (Eq. 6). Timeouts
+bootstrap from the value of the final observation, so a time limit is not mistaken for a terminal state.
 """
 
 from __future__ import annotations
@@ -47,6 +47,12 @@ class PPOConfig:
     """Scale rewards by a running standard deviation of the discounted return (as SB3's VecNormalize and CleanRL
     do): returns here span -10 (a crash) to +100 (a long drive and the arrival bonus), and an unscaled critic's
     loss swamps the policy gradient through the shared encoder."""
+    squash: bool = False
+    """True: actions as tanh of a Gaussian (an exact log-probability inside [-1, 1]). False (the default): a
+    Gaussian whose samples are clipped to [-1, 1] (Stable-Baselines3's default), its log-probability the
+    unclipped one. Measured on the ladder's first failing rung (empty town-grid, 20k steps, 20 held-out
+    episodes): squashed 0.00 success (with or without return normalization), clipped 0.25, as SB3 PPO with
+    this network (0.20) and with its own (0.25); see bench/ladder.py."""
     separate_critic: bool = False
     """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
@@ -124,6 +130,13 @@ class ReturnScaler:
         self.count, self.mean, self.var = state["count"], state["mean"], state["var"]
 
 
+def policy_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor, squash: bool) -> torch.Tensor:
+    """log π of the raw (pre-squash, pre-clip) action under the policy's action distribution."""
+    if squash:
+        return squashed_log_prob(mean, log_std, raw)
+    return torch.distributions.Normal(mean, log_std.exp()).log_prob(raw).sum(-1)
+
+
 def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor) -> torch.Tensor:
     """log π(tanh(raw)) for a Gaussian over ``raw``: the Gaussian density with the tanh Jacobian."""
     gauss = torch.distributions.Normal(mean, log_std.exp()).log_prob(raw)
@@ -174,7 +187,7 @@ class PPOGNNAgent(Agent):
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def act(self, observations: dict, deterministic: bool = False) -> ActResult:
         obs = to_tensors(observations, self.device)
         mean, value = self.model(obs)
@@ -183,13 +196,14 @@ class PPOGNNAgent(Agent):
         else:
             noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
             raw = mean + noise * self.model.log_std.exp()
-        logp = squashed_log_prob(mean, self.model.log_std, raw)
+        logp = policy_log_prob(mean, self.model.log_std, raw, self.config.squash)
+        action = torch.tanh(raw) if self.config.squash else raw.clamp(-1.0, 1.0)
         return ActResult(
-            torch.tanh(raw).cpu().numpy(),
+            action.cpu().numpy(),
             {"raw_action": raw.cpu().numpy(), "log_prob": logp.cpu().numpy(), "value": value.cpu().numpy()},
         )
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def _values(self, observations: dict) -> np.ndarray:
         return self.model(to_tensors(observations, self.device))[1].cpu().numpy()
 
@@ -260,7 +274,7 @@ class PPOGNNAgent(Agent):
         cfg = self.config
         features = self.model.encoder(obs)
         mean, value = self.model.heads(features, obs)
-        logp = squashed_log_prob(mean, self.model.log_std, mb["raw"])
+        logp = policy_log_prob(mean, self.model.log_std, mb["raw"], cfg.squash)
         log_ratio = logp - mb["logp"]
         ratio = log_ratio.exp()
         adv = mb["adv"]
@@ -269,8 +283,8 @@ class PPOGNNAgent(Agent):
         terms = {"loss_objective": -surrogate.mean(), "loss_critic": 0.5 * (value - mb["ret"]).pow(2).mean()}
         # The entropy of the squashed policy has no closed form: -log pi of a fresh reparameterized sample.
         noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
-        terms["loss_entropy"] = squashed_log_prob(
-            mean, self.model.log_std, mean + noise * self.model.log_std.exp()
+        terms["loss_entropy"] = policy_log_prob(
+            mean, self.model.log_std, mean + noise * self.model.log_std.exp(), cfg.squash
         ).mean()
         loss = (
             terms["loss_objective"] + cfg.value_coef * terms["loss_critic"] + cfg.entropy_coef * terms["loss_entropy"]
@@ -286,7 +300,7 @@ class PPOGNNAgent(Agent):
 
     def deterministic_actor(self) -> nn.Module:
         """tanh(mean action) from the observation arrays in agents/export.py's key order (for ONNX export)."""
-        return DeterministicActor(self.model, self.observation_space).cpu()
+        return DeterministicActor(self.model, self.observation_space, self.config.squash).cpu()
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
@@ -308,13 +322,15 @@ class PPOGNNAgent(Agent):
 
 
 class DeterministicActor(nn.Module):
-    def __init__(self, model: ActorCritic, observation_space) -> None:
+    def __init__(self, model: ActorCritic, observation_space, squash: bool = True) -> None:
         super().__init__()
+        self.squash = squash
         self.encoder, self.actor = model.encoder, model.actor
         self.keys = observation_keys(observation_space)
 
     def forward(self, *arrays: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.actor(self.encoder(nest(self.keys, arrays))))
+        mean = self.actor(self.encoder(nest(self.keys, arrays)))
+        return torch.tanh(mean) if self.squash else mean.clamp(-1.0, 1.0)
 
 
 def _map(obs: dict, fn) -> dict:
