@@ -41,6 +41,19 @@ def metric_table(frame: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(cells)
 
 
+def job_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per evaluation job (so each training seed of an agent on its own): success and route completion
+    with 95% bootstrap intervals over that job's episodes."""
+    rows = {}
+    for (agent, job), episodes in frame.groupby(["agent", "job"]):
+        row = {"agent": agent, "episodes": len(episodes)}
+        for metric in ("success", "route_completion"):
+            mean, lo, hi = bootstrap_ci(episodes[metric])
+            row[metric] = f"{mean:.3g} [{lo:.3g}, {hi:.3g}]"
+        rows[job] = row
+    return pd.DataFrame.from_dict(rows, orient="index")
+
+
 def termination_table(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.groupby(["agent", "termination"]).size().unstack(fill_value=0)
 
@@ -61,6 +74,9 @@ Every number below was measured by urbanexp and read back from MLflow.</p>
 <h2>Episode metrics per agent</h2>
 <p class="note">Mean over episodes with a 95% percentile-bootstrap interval (2000 resamples).</p>
 {metric_table(frame).to_html(escape=True)}
+<h2>Per evaluation job</h2>
+<p class="note">Each evaluation job (one per training seed where a suite trains several) on its own.</p>
+{job_table(frame).to_html(escape=True)}
 <h2>How episodes ended</h2>
 {termination_table(frame).to_html(escape=True)}
 <h2>Figure 3(a): average route completion time</h2>

@@ -1,6 +1,8 @@
-# The default suite: the smoke suite's shape with budgets sized to finish in under 20 minutes on 2 cores.
+# The default suite, sized to finish in under 20 minutes on 2 cores. Training and evaluation share one
+# distribution (town-grid, traffic 1.5 vehicles per km of lane, 60 s episodes), so the evaluation judges
+# what the training saw; the randomized sampler over the training towns is exercised by `smoke`.
 name: quick
-description: PPO CNN+GNN trained briefly on the randomized sampler over the training towns, then ppo-gnn and astar on 40 seeded town-grid episodes each.
+description: ppo-gnn trained briefly on town-grid's distribution, then ppo-gnn, astar and random on the same 40 seeded town-grid episodes.
 seed: 0
 workers: 2
 envs_per_worker: 2
@@ -8,20 +10,22 @@ scenario:
   name: town-grid
   params:
     duration: 60.0
+    traffic_density: 1.5
 jobs:
   - name: train-ppo-gnn
     kind: train
     agent: {name: ppo-gnn}
-    scenario: {randomize: {enabled: true}}  # training episodes come from the randomized sampler
-    total_steps: 40960
-    rollout_steps: 128
+    total_steps: 61440
+    rollout_steps: 256
   - name: eval-ppo-gnn
     kind: evaluate
     policy_from: train-ppo-gnn
-    scenario: {traffic_density: 1.5}  # training draws its traffic; evaluation fixes it
     episodes: 40
   - name: eval-astar
     kind: evaluate
     agent: {name: astar}
-    scenario: {traffic_density: 1.5}
+    episodes: 40
+  - name: eval-random
+    kind: evaluate
+    agent: {name: random}
     episodes: 40

@@ -1,0 +1,22 @@
+# ppo-gnn's learning result on the town it is judged on, with three training seeds (about 45 minutes on
+# 2 cores): each seed trains on town-grid's distribution (traffic 1.5 vehicles per km of lane, 60 s
+# episodes) and is evaluated on the same 100 seeded episodes as astar and random. A benchmark, not a test.
+name: town-ppo
+description: ppo-gnn trained on town-grid's distribution with three training seeds, then each seed, astar and random on the same 100 seeded town-grid episodes (about 45 minutes on 2 cores).
+seed: 0
+workers: 2
+envs_per_worker: 2
+scenario:
+  name: town-grid
+  params:
+    duration: 60.0
+    traffic_density: 1.5
+jobs:
+  - {name: train-ppo-gnn-seed0, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 0}
+  - {name: train-ppo-gnn-seed1, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 1}
+  - {name: train-ppo-gnn-seed2, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 2}
+  - {name: eval-ppo-gnn-seed0, kind: evaluate, policy_from: train-ppo-gnn-seed0, episodes: 100}
+  - {name: eval-ppo-gnn-seed1, kind: evaluate, policy_from: train-ppo-gnn-seed1, episodes: 100}
+  - {name: eval-ppo-gnn-seed2, kind: evaluate, policy_from: train-ppo-gnn-seed2, episodes: 100}
+  - {name: eval-astar, kind: evaluate, agent: {name: astar}, episodes: 100}
+  - {name: eval-random, kind: evaluate, agent: {name: random}, episodes: 100}
