@@ -1,6 +1,7 @@
 # ppo-gnn's learning result on the town it is judged on, with three training seeds (about 45 minutes on
 # 2 cores): each seed trains on town-grid's distribution (traffic 1.5 vehicles per km of lane, 60 s
-# episodes) and is evaluated on the same 100 seeded episodes as astar and random. A benchmark, not a test.
+# episodes) and is evaluated on the same 100 seeded episodes as astar and random; seed 0 and astar also on
+# 50 episodes of the held-out 4x4 grid (a larger town training never saw). A benchmark, not a test.
 name: town-ppo
 description: ppo-gnn trained on town-grid's distribution with three training seeds, then each seed, astar and random on the same 100 seeded town-grid episodes (about 45 minutes on 2 cores).
 seed: 0
@@ -20,3 +21,8 @@ jobs:
   - {name: eval-ppo-gnn-seed2, kind: evaluate, policy_from: train-ppo-gnn-seed2, episodes: 100}
   - {name: eval-astar, kind: evaluate, agent: {name: astar}, episodes: 100}
   - {name: eval-random, kind: evaluate, agent: {name: random}, episodes: 100}
+  # Held out: the 4x4 grid (the town-grid-4x4 scenario's layout and time limit), never trained on.
+  - {name: eval-ppo-gnn-seed0-grid4x4, kind: evaluate, policy_from: train-ppo-gnn-seed0, episodes: 50,
+     scenario: {town: {rows: 4, cols: 4}, duration: 120.0}}
+  - {name: eval-astar-grid4x4, kind: evaluate, agent: {name: astar}, episodes: 50,
+     scenario: {town: {rows: 4, cols: 4}, duration: 120.0}}
