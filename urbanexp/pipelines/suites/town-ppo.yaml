@@ -13,9 +13,9 @@ scenario:
     duration: 60.0
     traffic_density: 1.5
 jobs:
-  - {name: train-ppo-gnn-seed0, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 0}
-  - {name: train-ppo-gnn-seed1, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 1}
-  - {name: train-ppo-gnn-seed2, kind: train, agent: {name: ppo-gnn}, total_steps: 71680, rollout_steps: 256, seed: 2}
+  - {name: train-ppo-gnn-seed0, kind: train, agent: {name: ppo-gnn}, total_steps: 61440, rollout_steps: 256, seed: 0}
+  - {name: train-ppo-gnn-seed1, kind: train, agent: {name: ppo-gnn}, total_steps: 61440, rollout_steps: 256, seed: 1}
+  - {name: train-ppo-gnn-seed2, kind: train, agent: {name: ppo-gnn}, total_steps: 61440, rollout_steps: 256, seed: 2}
   - {name: eval-ppo-gnn-seed0, kind: evaluate, policy_from: train-ppo-gnn-seed0, episodes: 100}
   - {name: eval-ppo-gnn-seed1, kind: evaluate, policy_from: train-ppo-gnn-seed1, episodes: 100}
   - {name: eval-ppo-gnn-seed2, kind: evaluate, policy_from: train-ppo-gnn-seed2, episodes: 100}
