@@ -12,7 +12,7 @@ from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
 from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
 from urbanexp.platform.config import to_dict
-from urbanexp.platform.execution import available_cpus, ray_session
+from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
@@ -101,7 +101,7 @@ def _run_job(
         else:
             evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
     except BaseException as exc:
-        if job.kind == "train" and isinstance(exc, KeyboardInterrupt):
+        if job.kind == "train" and stopped_on_purpose(exc):
             # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
             tracker.discard(run_id)
         tracker.end_run(run_id, _stopped_status(exc))
@@ -112,4 +112,4 @@ def _run_job(
 def _stopped_status(exc: BaseException) -> str:
     """The MLflow RunStatus of a run cut short: KILLED when stopped on purpose (Ctrl-C, SIGTERM), else FAILED.
     Either way a rerun resumes it."""
-    return "KILLED" if isinstance(exc, KeyboardInterrupt) else "FAILED"
+    return "KILLED" if stopped_on_purpose(exc) else "FAILED"

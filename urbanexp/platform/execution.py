@@ -22,6 +22,7 @@ class SigtermWatch:
     """Whether SIGTERM arrived inside ``sigterm_as_interrupt`` (Ray may turn the stop into its own exception)."""
 
     received = False
+    active: SigtermWatch | None = None  # the watch of the current ``sigterm_as_interrupt``, if any
 
     def _raise(self, signum, frame) -> None:
         self.received = True
@@ -37,10 +38,19 @@ def sigterm_as_interrupt() -> Iterator[SigtermWatch]:
         yield watch
         return
     previous = signal.signal(signal.SIGTERM, watch._raise)
+    SigtermWatch.active = watch
     try:
         yield watch
     finally:
+        SigtermWatch.active = None
         signal.signal(signal.SIGTERM, previous)
+
+
+def stopped_on_purpose(exc: BaseException) -> bool:
+    """Whether ``exc`` ends a run that was stopped on purpose: Ctrl-C, or SIGTERM, also when the signal went to
+    the whole process group and Ray's workers died first, so that the stop arrives as a Ray error."""
+    watch = SigtermWatch.active
+    return isinstance(exc, KeyboardInterrupt) or (watch is not None and watch.received)
 
 
 @contextmanager
