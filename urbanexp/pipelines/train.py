@@ -21,12 +21,14 @@ PROGRESS = "progress.json"
 CHECKPOINT_SHARE = 0.1  # a checkpoint every tenth of the iterations
 
 
-def remote_workers(job: JobSpec, purpose: str, count: int | None = None):
+def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_done: int = 0):
+    """``count`` (default ``job.workers``) rollout actors; ``steps_done`` of training already run, when resuming."""
     import ray
 
     actor = ray.remote(num_cpus=1)(RolloutWorker)
     seeds = child_seeds(job.seed, count or job.workers, purpose)
-    return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s) for s in seeds]
+    per_env = steps_done // (job.workers * job.envs_per_worker)
+    return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s, per_env) for s in seeds]
 
 
 def train(
@@ -44,7 +46,7 @@ def train(
     if resume is not None:
         state = json.loads((resume / PROGRESS).read_text())
         start_iteration, done = state["iteration"] + 1, state["steps"]
-    workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}")
+    workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
     observation_space, action_space = ray.get(workers[0].spaces.remote())
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:

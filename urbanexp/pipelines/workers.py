@@ -16,11 +16,18 @@ from urbanexp.platform.seeding import child_seeds, endless_seeds
 class RolloutWorker:
     """Builds ``num_envs`` envs and one agent where it runs (specs travel, objects do not)."""
 
-    def __init__(self, scenario: dict[str, Any], agent: dict[str, Any], num_envs: int, seed: int) -> None:
+    def __init__(
+        self, scenario: dict[str, Any], agent: dict[str, Any], num_envs: int, seed: int, env_steps_done: int = 0
+    ) -> None:
+        """``env_steps_done``: each env's steps before an interruption, so a curriculum resumes its schedule."""
         import torch
 
         torch.set_num_threads(1)
         self.envs = [make_env(ScenarioSpec(**scenario)) for _ in range(num_envs)]
+        for env in self.envs:
+            sampler = getattr(env.unwrapped, "sampler", None)
+            if sampler is not None and env_steps_done:
+                sampler.resume(env_steps_done)
         self.agent = build_agent(
             AgentSpec(**agent),
             self.envs[0].observation_space,

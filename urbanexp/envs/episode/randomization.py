@@ -114,7 +114,17 @@ class EpisodeSampler:
         if len(self._recent) == self._recent.maxlen and np.mean(self._recent) >= r.promote_at:
             self.level += 1
             self._recent.clear()
-        if r.final_level_steps > 0:
+        self._follow_schedule()
+
+    def resume(self, steps: int) -> None:
+        """Go on after ``steps`` env steps of an interrupted training: at least the level the schedule gives then
+        (the success-promoted part of the level is not kept across an interruption)."""
+        self.steps = steps
+        self._follow_schedule()
+
+    def _follow_schedule(self) -> None:
+        r = self.randomize
+        if r.curriculum and r.final_level_steps > 0:
             scheduled = min(r.levels - 1, (r.levels - 1) * self.steps // r.final_level_steps)
             if scheduled > self.level:
                 self.level = scheduled
