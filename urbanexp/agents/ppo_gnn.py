@@ -299,7 +299,8 @@ class PPOGNNAgent(Agent):
         return {"loss": loss, **terms}
 
     def deterministic_actor(self) -> nn.Module:
-        """tanh(mean action) from the observation arrays in agents/export.py's key order (for ONNX export)."""
+        """The mean action, clipped (or tanh-squashed with ``squash``), from the observation arrays in
+        agents/export.py's key order (for ONNX export)."""
         return DeterministicActor(self.model, self.observation_space, self.config.squash).cpu()
 
     def get_weights(self) -> dict:
@@ -322,7 +323,7 @@ class PPOGNNAgent(Agent):
 
 
 class DeterministicActor(nn.Module):
-    def __init__(self, model: ActorCritic, observation_space, squash: bool = True) -> None:
+    def __init__(self, model: ActorCritic, observation_space, squash: bool) -> None:
         super().__init__()
         self.squash = squash
         self.encoder, self.actor = model.encoder, model.actor

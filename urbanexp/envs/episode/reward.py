@@ -32,8 +32,10 @@ def reward_terms(
 ) -> dict[str, float]:
     """The four unweighted terms of one step.
 
-    ``progress_delta`` [m] along the route, over ``progress_scale`` [m] (the distance at the speed limit in
-    one step); ``steering_change`` as a share of the steering range; ``speed_ratio`` speed over the limit.
+    ``progress_delta`` [m]: how much the road distance to the goal shrank (towns/route.py ``GoalDistance``, a
+    potential independent of the current plan), capped at the distance driven, over ``progress_scale`` [m]
+    (the distance at the speed limit in one step); ``steering_change`` as a share of the steering range;
+    ``speed_ratio`` speed over the limit.
     Without ``config.shaping`` only the sparse outcome is paid: the arrival bonus and the failure penalty.
     """
     if not config.shaping:
