@@ -25,7 +25,13 @@ import torch  # noqa: E402
 
 from urbanexp.agents import AgentSpec, build_agent, load_agent  # noqa: E402
 from urbanexp.agents.base import stack_observations  # noqa: E402
-from urbanexp.agents.export import actor_module, export_onnx, flat_arrays, observation_keys  # noqa: E402
+from urbanexp.agents.export import (  # noqa: E402
+    actor_module,
+    export_onnx,
+    flat_arrays,
+    observation_keys,
+    session_inputs,
+)
 from urbanexp.envs import make_env  # noqa: E402
 
 
@@ -86,7 +92,7 @@ def main() -> None:
             return module(*xs)
 
     torch_ms = per_call_ms(torch_call, tensors, args.repeats)
-    onnx_ms = per_call_ms(lambda xs: session.run(["action"], dict(zip(keys, xs, strict=True))), singles, args.repeats)
+    onnx_ms = per_call_ms(lambda xs: session.run(["action"], session_inputs(session, keys, xs)), singles, args.repeats)
     result = {"torch_ms": torch_ms, "onnx_ms": onnx_ms, "ratio": torch_ms / onnx_ms, "max_abs_error": error}
     if args.json:
         print(json.dumps(result))

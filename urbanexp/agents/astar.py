@@ -18,6 +18,7 @@ import numpy as np
 from urbanexp.agents.base import ActResult, Agent
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform import observations as schema
+from urbanexp.platform.geometry import headings
 
 JUNCTION_KINDS = ("straight", "turn_short", "turn_long")
 CURVE_KINDS = ("turn_short", "turn_long", "ring")  # slow down through these
@@ -103,7 +104,7 @@ class AStarAgent(Agent):
 
     def _pose(self, tel: np.ndarray) -> _Pose:
         i = self._tel
-        heading = float(np.arctan2(tel[i["heading_sin"]], tel[i["heading_cos"]]))
+        heading = float(headings(np.array([tel[i["heading_cos"]], tel[i["heading_sin"]]])))
         position = np.array([tel[i["x"]], tel[i["y"]]], dtype=np.float64)
         return _Pose(position, heading, float(tel[i["speed"]]), float(tel[i["speed_limit"]]))
 

@@ -55,7 +55,9 @@ def next_positions(nodes: np.ndarray, last_nodes: np.ndarray, dones: np.ndarray)
     layout = schema.node_layout()
     xy = layout.indices(("x", "y"))
     is_vehicle = layout.index("is_vehicle")
-    nodes, following = nodes[:, :, 1:], np.concatenate([nodes[1:], last_nodes[None]], axis=0)[:, :, 1:]
+    others = [i for i in range(nodes.shape[2]) if i != schema.EGO_NODE]
+    following = np.concatenate([nodes[1:], last_nodes[None]], axis=0)[:, :, others]
+    nodes = nodes[:, :, others]
     scale = np.array([layout.scales[i] for i in xy], dtype=np.float32)
     targets = following[..., xy] * scale
     mask = (nodes[..., is_vehicle] > 0.5) & (following[..., is_vehicle] > 0.5) & (dones[..., None] < 0.5)

@@ -3,7 +3,8 @@
 An agent that can be exported implements ``deterministic_actor()``: a torch module that takes the
 observation's arrays as positional tensors, in the order of ``observation_keys(space)`` (nested keys
 joined with "/", e.g. ``graph/nodes``), and returns the actions in [-1, 1]. The ONNX inputs carry those
-names, with a dynamic batch axis.
+names, with a dynamic batch axis; inputs the actor never reads (an ablated pathway) are left out of the
+graph, so feed it with ``session_inputs``.
 """
 
 from __future__ import annotations
@@ -60,6 +61,12 @@ def nest(keys: list[str], tensors) -> dict[str, Any]:
     return out
 
 
+def session_inputs(session, keys: list[str], arrays: list[np.ndarray]) -> dict[str, np.ndarray]:
+    """The feed for an onnxruntime session: the arrays of the inputs its graph kept."""
+    kept = {i.name for i in session.get_inputs()}
+    return {k: a for k, a in zip(keys, arrays, strict=True) if k in kept}
+
+
 def actor_module(agent) -> nn.Module:
     make = getattr(agent, "deterministic_actor", None)
     if make is None:
@@ -93,7 +100,7 @@ def export_onnx(agent, path: str | Path, observations: dict[str, Any]) -> float:
         )
         expected = module(*(torch.as_tensor(a) for a in arrays)).numpy()
     session = onnxruntime.InferenceSession(buffer.getvalue(), providers=["CPUExecutionProvider"])
-    got = session.run(["action"], dict(zip(keys, arrays, strict=True)))[0]
+    got = session.run(["action"], session_inputs(session, keys, arrays))[0]
     error = float(np.max(np.abs(got - expected)))
     if not error <= TOLERANCE:
         raise ExportError(f"the ONNX policy differs from torch by {error:.2e} (> {TOLERANCE:.0e}); nothing written")

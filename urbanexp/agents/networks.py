@@ -32,6 +32,7 @@ class CameraEncoder(nn.Module):
 
     def __init__(self, shape: tuple[int, int, int], out: int = 128) -> None:
         super().__init__()
+        self.out = out  # width of the features it returns
         self.conv = nn.Sequential(
             nn.Conv2d(shape[2], 16, 5, stride=2, padding=2),
             nn.ReLU(),
@@ -55,6 +56,7 @@ class LidarEncoder(nn.Module):
 
     def __init__(self, rays: int, max_range: float, out: int = 128) -> None:
         super().__init__()
+        self.out = out  # width of the features it returns
         self.max_range = max_range
         layout = schema.lidar_layout()
         self.xy = layout.indices(("x", "y"))
@@ -85,6 +87,7 @@ class TelemetryEncoder(nn.Module):
 
     def __init__(self, layout: schema.Layout, out: int = 64) -> None:
         super().__init__()
+        self.out = out  # width of the features it returns
         self.register_buffer("scale", torch.as_tensor(layout.scales))
         self.net = mlp([layout.size, 64, out])
 
@@ -97,6 +100,7 @@ class GraphEncoder(nn.Module):
 
     def __init__(self, layout: schema.Layout, hidden: int = 64, out: int = 128) -> None:
         super().__init__()
+        self.out = out  # width of the features it returns
         self.register_buffer("scale", torch.as_tensor(layout.scales))
         self.embed = mlp([layout.size, hidden])
         self.layers = nn.ModuleList([nn.Linear(2 * hidden, hidden) for _ in range(2)])
@@ -109,7 +113,7 @@ class GraphEncoder(nn.Module):
             neighbours = adjacency @ h / degree
             h = torch.relu(layer(torch.cat([h, neighbours], dim=-1))) * mask[..., None]
         pooled = h.sum(1) / mask.sum(1, keepdim=True).clamp(min=1.0)
-        return self.readout(torch.cat([h[:, 0], pooled], dim=-1))
+        return self.readout(torch.cat([h[:, schema.EGO_NODE], pooled], dim=-1))
 
 
 class MultimodalEncoder(nn.Module):
@@ -137,8 +141,8 @@ class MultimodalEncoder(nn.Module):
         self.modalities = tuple(m for m in ("camera", "lidar", "telemetry") if getattr(self, m) is not None)
         self.flags = [schema.validity_index(m) for m in self.modalities]
         flags = len(schema.VALIDITY_FLAGS) if self.use_valid else 0
-        sizes = {"camera": 128, "lidar": 128, "telemetry": 64}
-        self.out_features = sum(sizes[m] for m in self.modalities) + (128 if use_graph else 0) + flags
+        widths = [getattr(self, m).out for m in self.modalities] + ([self.graph.out] if use_graph else [])
+        self.out_features = sum(widths) + flags
 
     def forward(self, obs: dict) -> torch.Tensor:
         parts = [getattr(self, m)(obs[m]) for m in self.modalities]

@@ -29,7 +29,10 @@ class PPOConfig:
     gae_lambda: float = 0.95
     clip_range: float = 0.2
     epochs: int = 10
-    minibatch_size: int = 64
+    """Passes over each rollout. Measured on the ladder's empty town-grid rung at 20k steps: 10 epochs of 64
+    reached 5/20 held-out successes at 135 steps/s, 4 epochs of 256 (rollouts of 256) 0/20 at 212 steps/s;
+    the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256."""
+    minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
     value_coef: float = 0.5
     entropy_coef: float = 0.0
     max_grad_norm: float = 0.5
@@ -77,7 +80,7 @@ class ActorCritic(nn.Module):
 
         self.encoder = encoder()
         self.critic_encoder = encoder() if config.separate_critic else None
-        slots = observation_space.spaces["graph"]["nodes"].shape[0] - 1
+        slots = observation_space.spaces["graph"]["nodes"].shape[0] - 1  # every node but the ego (EGO_NODE)
         self.aux = AuxiliaryHeads(self.encoder.out_features, slots) if config.use_aux else None
         sizes = [self.encoder.out_features, *config.head_sizes]
         self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))

@@ -154,4 +154,3 @@ def _coerce_scalar(tp: Any, value: Any, where: str) -> Any:
     if not ok:
         raise ConfigError(f"{where}: expected {_SCALARS[tp]}, got {value!r}")
     return float(value) if tp is float else value
-    return value

@@ -63,6 +63,7 @@ WAYPOINT_FIELDS: tuple[Field, ...] = (
 )
 
 NODE_TYPES: tuple[str, ...] = ("ego", "vehicle", "obstacle", "waypoint")
+EGO_NODE = 0  # the graph's first node is always the ego; the other node types follow in NODE_TYPES order
 NODE_FEATURES: tuple[Field, ...] = (
     Field("x", "m", "position x in the ego frame", POSITION_SCALE),
     Field("y", "m", "position y in the ego frame", POSITION_SCALE),

@@ -72,7 +72,9 @@ def render_html(frame: pd.DataFrame, suite_run, tracking_uri: str) -> str:
 scenarios: {html.escape(scenarios)}; {len(frame)} evaluated episodes; built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}.
 Every number below was measured by urbanexp and read back from MLflow.</p>
 <h2>Episode metrics per agent</h2>
-<p class="note">Mean over episodes with a 95% percentile-bootstrap interval (2000 resamples).</p>
+<p class="note">Mean over episodes with a 95% percentile-bootstrap interval (2000 resamples). An agent's
+column pools all of its evaluation jobs: for several training seeds, their episodes together, so the
+interval is over episodes, not over seeds (the per-job table below has each seed on its own).</p>
 {metric_table(frame).to_html(escape=True)}
 <h2>Per evaluation job</h2>
 <p class="note">Each evaluation job (one per training seed where a suite trains several) on its own.</p>
