@@ -26,13 +26,13 @@ class AuxiliaryHeads(nn.Module):
     def __init__(self, features: int, slots: int) -> None:
         """``slots``: the graph's node slots after the ego's."""
         super().__init__()
-        self.vehicles = vehicles = slots
+        self.slots = slots
         self.collision = nn.Sequential(mlp([features, 64]), nn.Linear(64, 1))
-        self.motion = nn.Sequential(mlp([features, 128]), nn.Linear(128, 2 * vehicles))
+        self.motion = nn.Sequential(mlp([features, 128]), nn.Linear(128, 2 * slots))
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(collision logits (B,), next vehicle positions (B, vehicles, 2), scaled)."""
-        return self.collision(features).squeeze(-1), self.motion(features).view(-1, self.vehicles, 2)
+        """(collision logits (B,), next positions (B, slots, 2), scaled)."""
+        return self.collision(features).squeeze(-1), self.motion(features).view(-1, self.slots, 2)
 
 
 def collision_within(crashed: np.ndarray, dones: np.ndarray, horizon: int) -> np.ndarray:
