@@ -123,9 +123,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--agent-params", default="{}", help="PPOConfig overrides as JSON")
     parser.add_argument("--learner", default="ppo-gnn", choices=("ppo-gnn", "sb3", "sb3-ours"))
+    parser.add_argument("--threads", type=int, default=0, help="torch threads (default: every core)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    torch.set_num_threads(max(1, os.cpu_count() or 1))
+    torch.set_num_threads(args.threads or max(1, os.cpu_count() or 1))
     for rung in args.rungs.split(","):
         params = json.loads(args.agent_params)
         result = climb(rung, args.steps, args.envs, args.rollout, args.episodes, params, args.seed, args.learner)
