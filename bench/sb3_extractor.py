@@ -106,10 +106,12 @@ def sb3_ppo_kwargs(config: PPOConfig) -> dict:
     }
 
 
-# What still differs between the two PPO runs of the bench, printed with its result.
+# What still differs between the two PPO runs of the bench, printed with its result. The update itself does not:
+# tests/agents/test_ppo_vs_sb3.py gives both the same weights and rollout and gets the same parameters back.
 DIFFERENCES = (
     "return normalization and the auxiliary heads: ppo-gnn's defaults, not in SB3",
+    "the critic's loss: ppo-gnn value_coef x 1/2 MSE (CleanRL's form), SB3 vf_coef x MSE, with the same coefficient",
     "rollout and buffer code: ppo-gnn's RolloutLoop, SB3's DummyVecEnv and DictRolloutBuffer "
     "(which also transposes the camera to channel-first and back)",
-    "initialisation of the output layers (ppo-gnn: orthogonal actor output, gain 0.01; SB3: torch default)",
+    "initialisation of the actor's output layer (ppo-gnn: PPOConfig.actor_output_gain; SB3 here: torch default)",
 )

@@ -85,7 +85,7 @@ def test_the_auxiliary_losses_fall_on_a_fixed_batch():
 
     optimizer = torch.optim.Adam(agent.model.parameters(), lr=1e-3)
     history = []
-    for _ in range(30):
+    for _ in range(60):
         losses = auxiliary_losses(
             agent.model.aux, agent.model.encoder(flat_obs), flat["collision"], flat["motion"], flat["motion_mask"]
         )

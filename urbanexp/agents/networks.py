@@ -28,17 +28,23 @@ def mlp(sizes: Sequence[int], activate_last: bool = True) -> nn.Sequential:
 
 
 class CameraEncoder(nn.Module):
-    """Three conv blocks over the (H, W, 3) uint8 camera; sizes its projection with one dry forward pass."""
+    """Three conv blocks over the (H, W, 3) uint8 camera; sizes its projection with one dry forward pass.
+
+    The Nature-DQN layout (Mnih et al., 2015: an 8x8 stride-4 convolution first, then 4x4 stride 2 and 3x3
+    stride 1), at half its channel widths. Measured (bench/train_speed.py, docs/learning.md): its forward and
+    backward pass costs about a third of the 5x5 stride-2 stack it replaced, which was nine tenths of the
+    whole encoder's update time.
+    """
 
     def __init__(self, shape: tuple[int, int, int], out: int = 128) -> None:
         super().__init__()
         self.out = out  # width of the features it returns
         self.conv = nn.Sequential(
-            nn.Conv2d(shape[2], 16, 5, stride=2, padding=2),
+            nn.Conv2d(shape[2], 16, 8, stride=4, padding=2),
             nn.ReLU(),
-            nn.Conv2d(16, 32, 3, stride=2, padding=1),
+            nn.Conv2d(16, 32, 4, stride=2, padding=1),
             nn.ReLU(),
-            nn.Conv2d(32, 32, 3, stride=2, padding=1),
+            nn.Conv2d(32, 32, 3, stride=1, padding=1),
             nn.ReLU(),
             nn.Flatten(),
         )

@@ -37,6 +37,9 @@ class PPOConfig:
     entropy_coef: float = 0.0
     max_grad_norm: float = 0.5
     init_log_std: float = -0.5
+    actor_output_gain: float = 0.01
+    """Orthogonal-init gain of the actor's output layer (CleanRL's 0.01: every initial mean near 0); 0 keeps
+    torch's default initialisation, as SB3 PPO with ``ortho_init=False`` (bench/sb3_extractor.py) does."""
     head_sizes: tuple[int, ...] = (256, 128, 64)
     use_graph: bool = True  # ablation: False drops the GNN pathway g_t ("no GNN")
     use_camera: bool = True  # ablation: False drops the camera CNN
@@ -86,8 +89,9 @@ class ActorCritic(nn.Module):
         self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))
         self.critic = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], 1))
         self.log_std = nn.Parameter(torch.full((action_dim,), config.init_log_std))
-        nn.init.orthogonal_(self.actor[-1].weight, 0.01)
-        nn.init.zeros_(self.actor[-1].bias)
+        if config.actor_output_gain > 0:
+            nn.init.orthogonal_(self.actor[-1].weight, config.actor_output_gain)
+            nn.init.zeros_(self.actor[-1].bias)
 
     def forward(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
         return self.heads(self.encoder(obs), obs)
