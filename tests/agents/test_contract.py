@@ -65,5 +65,5 @@ def test_learn_returns_finite_named_diagnostics(name, envs):
 def test_unknown_agent_lists_the_known_ones(envs):
     from urbanexp.platform.errors import UnknownNameError
 
-    with pytest.raises(UnknownNameError, match="astar, ppo-gnn, random"):
+    with pytest.raises(UnknownNameError, match="astar, .*ppo-gnn, random"):
         build_agent(AgentSpec("ppo"), envs[0].observation_space, envs[0].action_space)

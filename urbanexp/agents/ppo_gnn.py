@@ -70,10 +70,14 @@ class PPOConfig:
 
 
 class ActorCritic(nn.Module):
-    def __init__(self, observation_space, action_dim: int, config: PPOConfig) -> None:
+    def __init__(self, observation_space, action_dim: int, config: PPOConfig, make_encoder=None) -> None:
+        """``make_encoder``: a no-argument factory of the encoder (a module with ``out_features``) that
+        replaces the multimodal one (agents built on ppo-gnn's learner, e.g. sota-drl)."""
         super().__init__()
 
-        def encoder() -> MultimodalEncoder:
+        def encoder() -> nn.Module:
+            if make_encoder is not None:
+                return make_encoder()
             return MultimodalEncoder(
                 observation_space, use_graph=config.use_graph, use_camera=config.use_camera, use_lidar=config.use_lidar
             )
@@ -185,10 +189,14 @@ class PPOGNNAgent(Agent):
         torch.manual_seed(seed)
         use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
         self.device = torch.device("cuda" if use_cuda else "cpu")
-        self.model = ActorCritic(observation_space, action_space.shape[0], config).to(self.device)
+        self.model = self.build_model(observation_space, action_space.shape[0], config).to(self.device)
         self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
+
+    def build_model(self, observation_space, action_dim: int, config: PPOConfig) -> ActorCritic:
+        """The actor-critic; a subclass with another encoder overrides this."""
+        return ActorCritic(observation_space, action_dim, config)
 
     @torch.inference_mode()
     def act(self, observations: dict, deterministic: bool = False) -> ActResult:
@@ -210,7 +218,9 @@ class PPOGNNAgent(Agent):
     def _values(self, observations: dict) -> np.ndarray:
         return self.model(to_tensors(observations, self.device))[1].cpu().numpy()
 
-    def learn(self, rollout: Rollout) -> dict[str, float]:
+    def advantages(self, rollout: Rollout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(advantages, returns, values, dones), each (T, N), of a rollout: GAE over the (scaled) rewards,
+        timeouts bootstrapped from V(final observation). Updates the return scaler with the rollout."""
         cfg = self.config
         dones = (rollout.terminated | rollout.truncated).astype(np.float64)
         final_values = {}
@@ -226,7 +236,11 @@ class PPOGNNAgent(Agent):
         advantages, returns = gae(
             rewards, values, dones, self._values(rollout.last_observations), cfg.gamma, cfg.gae_lambda
         )
+        return advantages, returns, values, dones
 
+    def learn(self, rollout: Rollout) -> dict[str, float]:
+        cfg = self.config
+        advantages, returns, values, dones = self.advantages(rollout)
         total = rollout.steps
         flat = lambda a: a.reshape(total, *a.shape[2:])  # noqa: E731
         b_obs = to_tensors(_map(rollout.observations, flat), self.device)
@@ -283,7 +297,9 @@ class PPOGNNAgent(Agent):
         adv = mb["adv"]
         adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(adv) > 1 else adv
         surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip_range, 1 + cfg.clip_range) * adv)
-        terms = {"loss_objective": -surrogate.mean(), "loss_critic": 0.5 * (value - mb["ret"]).pow(2).mean()}
+        # Replayed samples (agents/adaptation.py) carry importance weights; rollout samples weigh 1.
+        weighted = (lambda x: (x * mb["weight"]).mean()) if "weight" in mb else (lambda x: x.mean())  # noqa: E731
+        terms = {"loss_objective": -weighted(surrogate), "loss_critic": 0.5 * weighted((value - mb["ret"]).pow(2))}
         # The entropy of the squashed policy has no closed form: -log pi of a fresh reparameterized sample.
         noise = torch.randn(mean.shape, generator=self._generator).to(self.device)
         terms["loss_entropy"] = policy_log_prob(
