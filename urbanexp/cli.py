@@ -168,6 +168,50 @@ def export_policy_command(
     console.print(f"policy: {path} (max |onnx - torch| action difference {error:.1e} on recorded observations)")
 
 
+@app.command("adapt")
+def adapt_command(
+    run_id: Annotated[str, typer.Argument(help="The MLflow run id of a finished ppo-gnn or sota-drl training job.")],
+    scenario: Annotated[
+        list[str], typer.Option("--scenario", help="A held-out town to adapt to (repeat for several).")
+    ],
+    episodes: Annotated[int, typer.Option(help="Seeded episodes per town before and after fine-tuning.")] = 20,
+    budget: Annotated[int, typer.Option(help="New-town env steps at most, per town.")] = 20_000,
+    threshold: Annotated[float, typer.Option(help="Window success share below which fine-tuning runs.")] = 0.7,
+    window: Annotated[int, typer.Option(help="Episodes of the sliding success window.")] = 10,
+    workers: Annotated[int, typer.Option(help="Ray rollout actors.")] = 2,
+    envs_per_worker: Annotated[int, typer.Option(help="Envs per rollout actor.")] = 1,
+    seed: Annotated[int, typer.Option(help="Seed of the episodes and the replay draws.")] = 0,
+    tracking_uri: TrackingUri = None,
+) -> None:
+    """Take a trained policy to held-out towns: monitor its success, fine-tune from a prioritized replay
+    buffer when it drops (Eq. 12), and log success before and after with 95% intervals."""
+    from urbanexp.pipelines.adapt import adapt_run
+
+    settings = {"budget": budget, "threshold": threshold, "window": window}
+    try:
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), console=console) as bars:
+            results = adapt_run(
+                run_id,
+                scenario,
+                settings,
+                episodes,
+                workers,
+                envs_per_worker,
+                seed,
+                _existing_store(tracking_uri),
+                progress=RichProgress(bars),
+            )
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    for town, child, s in results:
+        console.print(
+            f"{town}: success {s['adapt/success_before']:.2f} [{s['adapt/success_before_low']:.2f}, "
+            f"{s['adapt/success_before_high']:.2f}] -> {s['adapt/success_after']:.2f} "
+            f"[{s['adapt/success_after_low']:.2f}, {s['adapt/success_after_high']:.2f}] after "
+            f"{s['adapt/new_town_steps']:.0f} new-town steps (run {child})"
+        )
+
+
 @app.command("suites")
 def suites_command() -> None:
     """List the shipped suites."""

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
+from urbanexp.pipelines.adapt import adapt
 from urbanexp.pipelines.evaluate import evaluate
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
@@ -98,6 +99,8 @@ def _run_job(
     try:
         if job.kind == "train":
             checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
+        elif job.kind == "adapt":
+            adapt(job, tracker, run_id, progress, workdir, checkpoints[job.depends_on], context)
         else:
             evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
     except BaseException as exc:

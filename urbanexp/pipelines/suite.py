@@ -11,6 +11,7 @@ from typing import Any, Literal
 import yaml
 
 from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
+from urbanexp.agents.adaptation import AdaptConfig, fine_tunable
 from urbanexp.envs import SCENARIOS, ScenarioSpec
 from urbanexp.platform.config import deep_merge, from_dict, require, stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
@@ -29,15 +30,16 @@ class JobConfig:
     """One job as written in a suite file."""
 
     name: str
-    kind: Literal["train", "evaluate"]
+    kind: Literal["train", "evaluate", "adapt"]
     agent: NamedParams | None = None
-    policy_from: str | None = None  # evaluate: the train job whose final checkpoint is evaluated
+    policy_from: str | None = None  # evaluate, adapt: the train job whose final checkpoint is evaluated/adapted
     scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
     total_steps: int = 0  # train: env steps over all workers
     rollout_steps: int = 128  # train: steps per env slot between updates
-    episodes: int = 0  # evaluate: seeded episodes
+    episodes: int = 0  # evaluate: seeded episodes; adapt: seeded episodes before and after fine-tuning
     deterministic: bool = True  # evaluate: act on the policy mean
     seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
+    adapt: dict[str, Any] = field(default_factory=dict)  # adapt: AdaptConfig overrides (agents/adaptation.py)
 
 
 @dataclass(frozen=True)
@@ -68,10 +70,13 @@ class JobSpec:
     deterministic: bool = True
     policy_from: str | None = None
     depends_on: str | None = None  # job id of policy_from
+    adapt: dict[str, Any] = field(default_factory=dict)  # adapt: the resolved AdaptConfig
 
     @property
     def job_id(self) -> str:
-        return stable_id({k: v for k, v in to_dict(self).items() if k != "name"})
+        # An empty ``adapt`` is left out, so the ids of train and evaluate jobs are what they were before it.
+        fields = {k: v for k, v in to_dict(self).items() if k != "name" and not (k == "adapt" and not v)}
+        return stable_id(fields)
 
     @property
     def agent_spec(self) -> AgentSpec:
@@ -191,8 +196,13 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             require(
                 (job.agent is None) != (job.policy_from is None),
                 where,
-                "an evaluate job needs exactly one of 'agent' or 'policy_from'",
+                f"an {job.kind} job needs exactly one of 'agent' or 'policy_from'",
             )
+        require(job.kind == "adapt" or not job.adapt, where, "'adapt' settings are for jobs of kind adapt")
+        adapt_config: dict[str, Any] = {}
+        if job.kind == "adapt":
+            require(job.policy_from is not None, where, "an adapt job takes its policy from a train job: policy_from")
+            adapt_config = to_dict(from_dict(AdaptConfig, job.adapt, f"{where}.adapt"))
         agent = job.agent
         depends_on = None
         if job.policy_from is not None:
@@ -205,6 +215,12 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             )
             agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
             depends_on = upstream.job_id
+            require(
+                job.kind != "adapt" or fine_tunable(AGENTS.get(agent.name)),
+                where,
+                f"policy_from '{job.policy_from}' trains '{agent.name}', which cannot be fine-tuned with the PPO loss; "
+                "adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
+            )
         validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
         jobs[job.name] = JobSpec(
             name=job.name,
@@ -216,9 +232,10 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             envs_per_worker=config.envs_per_worker,
             total_steps=job.total_steps if job.kind == "train" else 0,
             rollout_steps=job.rollout_steps if job.kind == "train" else 0,
-            episodes=job.episodes if job.kind == "evaluate" else 0,
+            episodes=job.episodes if job.kind in ("evaluate", "adapt") else 0,
             deterministic=job.deterministic,
             policy_from=job.policy_from,
             depends_on=depends_on,
+            adapt=adapt_config,
         )
     return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)
