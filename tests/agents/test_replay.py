@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from urbanexp.agents.adaptation import AdaptConfig, PrioritizedReplay, failed_steps, priority
+from urbanexp.agents.adaptation import AdaptConfig, PrioritizedReplay, failed_steps, fine_tune, priority, replay_items
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.errors import ConfigError
 
@@ -68,3 +68,51 @@ def test_failed_episodes_mark_their_steps_and_weigh_more():
 def test_bad_settings_are_rejected():
     with pytest.raises(ConfigError, match="threshold in"):
         from_dict(AdaptConfig, {"threshold": 1.5}, "adapt")
+
+
+@pytest.fixture(scope="module")
+def tuned():
+    """A ppo-gnn agent, a buffer filled from a short rollout, and the buffer's priorities before tuning."""
+    from urbanexp.agents import AgentSpec, build_agent
+    from urbanexp.envs import make_env
+    from urbanexp.pipelines.rollout import RolloutLoop, collect
+
+    envs = [make_env("straight-road") for _ in range(2)]
+    agent = build_agent(AgentSpec("ppo-gnn"), envs[0].observation_space, envs[0].action_space, seed=0)
+    rollout, _ = collect(RolloutLoop(envs, agent, iter(range(10))), 8)
+    config = AdaptConfig(updates=2, minibatch_size=8)
+    items, priorities = replay_items(agent, rollout, np.zeros((8, 2), dtype=bool), config)
+    buffer = PrioritizedReplay(64, config.alpha)
+    buffer.add(items, priorities)
+    return agent, buffer, config, priorities
+
+
+def test_replayed_transitions_carry_the_gae_advantage_as_priority(tuned):
+    _, buffer, config, priorities = tuned
+    assert len(buffer) == 16 and np.allclose(priorities, np.abs(buffer.items(np.arange(16))["adv"]) + config.epsilon)
+
+
+def test_the_weighted_loss_scales_each_sample_by_its_importance_weight(tuned):
+    import torch
+
+    from urbanexp.agents.networks import to_tensors
+
+    agent, buffer, _, _ = tuned
+    rows = buffer.items(np.arange(16))
+    obs = to_tensors(rows.pop("obs"), agent.device)
+    mb = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in rows.items()}
+    plain = agent._loss(obs, mb)
+    for weight, factor in ((1.0, 1.0), (0.5, 0.5)):
+        weighted = agent._loss(obs, {**mb, "weight": torch.full((16,), weight)})
+        for term in ("loss_objective", "loss_critic"):
+            assert torch.isclose(weighted[term], factor * plain[term], rtol=1e-5, atol=1e-7)
+
+
+def test_fine_tuning_updates_the_weights_and_refreshes_the_drawn_priorities(tuned):
+    agent, buffer, config, priorities = tuned
+    before = {k: v.clone() for k, v in agent.get_weights().items()}
+    stats = fine_tune(agent, buffer, config, np.random.default_rng(0))
+    assert {"adapt/loss_objective", "adapt/loss_critic", "adapt/importance_weight"} <= set(stats)
+    assert all(np.isfinite(v) for v in stats.values())
+    assert any((agent.get_weights()[k] != v).any() for k, v in before.items())
+    assert not np.allclose(buffer.priorities[:16], priorities)
