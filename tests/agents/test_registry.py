@@ -45,7 +45,7 @@ def test_a_checkpoint_stores_the_registered_name_and_loads_the_same_class(cls, r
     register("test-plugin", cls)
     agent = build_agent(AgentSpec("test-plugin"), env.observation_space, env.action_space, seed=1)
     path = agent.save(tmp_path / "agent.pt")
-    assert torch.load(path, weights_only=False)["agent"] == "test-plugin"
+    assert torch.load(path, weights_only=True)["agent"] == "test-plugin"
     loaded = load_agent(path)
     assert type(loaded) is cls and loaded.name == "test-plugin"
     obs, _ = env.reset(seed=3)

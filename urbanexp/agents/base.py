@@ -15,8 +15,8 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-import torch
 
+from urbanexp.agents import checkpoint
 from urbanexp.platform.config import from_dict, to_dict
 from urbanexp.platform.observations import observation_signature
 
@@ -107,21 +107,22 @@ class Agent(abc.ABC):
         self.set_weights(state)
 
     def save(self, path: str | Path) -> Path:
+        """Write the checkpoint: tensors and plain data only (``checkpoint.write`` refuses anything else), the
+        spaces as plain descriptions, so ``load_agent`` reads it with ``torch.load(weights_only=True)``."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        torch.save(
+        return checkpoint.write(
+            path,
             {
                 "agent": self.name,
                 "config": to_dict(self.config),
-                "observation_space": self.observation_space,
+                "observation_space": checkpoint.space_to_data(self.observation_space),
                 "observation_schema": observation_signature(self.observation_space),
-                "action_space": self.action_space,
+                "action_space": checkpoint.space_to_data(self.action_space),
                 "seed": self.seed,
                 "state": self.state(),
             },
-            path,
         )
-        return path
 
     @property
     def name(self) -> str:

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
+from urbanexp.agents import checkpoint
 from urbanexp.agents.base import Agent, AgentSpec
 from urbanexp.platform.config import from_dict
-from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.platform.errors import ConfigError, StoreError, UnknownNameError
 from urbanexp.platform.observations import check_signature
 from urbanexp.platform.registry import Registry
 
@@ -53,23 +52,20 @@ def validate_agent_spec(spec: AgentSpec, where: str) -> None:
 
 def load_agent(path: str | Path) -> Agent:
     """Rebuild an agent from a checkpoint written by ``Agent.save``."""
-    try:
-        data = torch.load(Path(path), map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError) as exc:
-        raise ConfigError(f"cannot read agent checkpoint '{path}': {exc}") from None
+    data = checkpoint.read(path)  # weights_only: a crafted file cannot run code here
     name = data["agent"]
     if name not in AGENTS:
         raise UnknownNameError(
             "agent", name, AGENTS.names(), f"The checkpoint '{path}' names it: install the plugin that registers it."
         )
-    check_signature(data.get("observation_schema", {}), data["observation_space"], f"agent checkpoint '{path}'")
+    try:
+        observation_space = checkpoint.space_from_data(data["observation_space"])
+        action_space = checkpoint.space_from_data(data["action_space"])
+    except (KeyError, TypeError, AttributeError, ValueError) as exc:
+        raise StoreError(f"agent checkpoint '{path}' is damaged: its spaces do not rebuild ({exc})") from None
+    check_signature(data.get("observation_schema", {}), observation_space, f"agent checkpoint '{path}'")
     cls = AGENTS.get(name)
-    agent = cls(
-        data["observation_space"],
-        data["action_space"],
-        from_dict(cls.config_class, data["config"]),
-        data.get("seed", 0),
-    )
+    agent = cls(observation_space, action_space, from_dict(cls.config_class, data["config"]), data.get("seed", 0))
     agent.registered_name = name
     agent.load_state(data["state"])
     return agent

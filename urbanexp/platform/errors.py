@@ -1,4 +1,4 @@
-"""The error family that the CLI turns into one readable line and exit code 2."""
+"""The error family that the CLI turns into one readable line: exit 2 for a user mistake, 1 for the environment."""
 
 from __future__ import annotations
 
@@ -27,3 +27,10 @@ class UnknownNameError(UrbanexpError):
         super().__init__(message + (f" {hint}" if hint else ""))
         self.name = name
         self.known = known
+
+
+class StoreError(UrbanexpError):
+    """The tracking store, its artifacts or a file read from it cannot be reached or read: a failure of the
+    environment the command runs in, not of what the user asked for, so the CLI exits 1."""
+
+    exit_code = 1

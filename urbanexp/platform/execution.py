@@ -6,12 +6,16 @@ import os
 import signal
 import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 from urbanexp.platform.errors import UrbanexpError
 
 # Workers build torch models and numpy arrays: one thread each, so N actors use N cores, not N².
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "SDL_VIDEODRIVER": "offscreen"}
+
+
+# A local Ray listens on loopback only: its ports accept tasks (code) from whoever can reach them.
+LOOPBACK = "127.0.0.1"
 
 
 class Terminated(KeyboardInterrupt):
@@ -54,6 +58,24 @@ def stopped_on_purpose(exc: BaseException) -> bool:
 
 
 @contextmanager
+def loopback_only() -> Iterator[None]:
+    """While inside, a Ray started here takes 127.0.0.1 as its node address, so its servers listen on loopback.
+
+    Ray turns a loopback ``_node_ip_address`` into the machine's address (other nodes must reach it), except
+    where clusters are off, as on macOS; that switch is read once at import (RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER),
+    so it is set on the module for this start only: a later ``--address`` join gets a reachable address again.
+    """
+    from ray._private import ray_constants
+
+    before = ray_constants.ENABLE_RAY_CLUSTER
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        yield
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = before
+
+
+@contextmanager
 def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[None]:
     """Join ``address`` (an existing cluster) or start a local Ray with ``num_cpus``; shut down what we started."""
     import ray
@@ -64,14 +86,16 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
     on_main_thread = threading.current_thread() is threading.main_thread()
     sigterm = signal.getsignal(signal.SIGTERM) if on_main_thread else None
     try:
-        ray.init(
-            address=address,
-            num_cpus=None if address else num_cpus,
-            include_dashboard=False,
-            runtime_env={"env_vars": WORKER_ENV},
-            logging_level="ERROR",
-            log_to_driver=True,
-        )
+        with nullcontext() if address else loopback_only():
+            ray.init(
+                address=address,
+                num_cpus=None if address else num_cpus,
+                include_dashboard=False,
+                runtime_env={"env_vars": WORKER_ENV},
+                **({} if address else {"_node_ip_address": LOOPBACK}),
+                logging_level="ERROR",
+                log_to_driver=True,
+            )
     except ConnectionError as exc:
         raise UrbanexpError(
             f"cannot join the Ray cluster at --address {address!r}: {exc}. "

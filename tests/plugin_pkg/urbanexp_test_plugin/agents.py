@@ -53,7 +53,8 @@ class MeanLearner(Agent):
         self.mean = np.asarray(weights["mean"], dtype=np.float32).copy()
 
     def state(self) -> dict:
-        return {**self.get_weights(), "updates": self.updates}
+        # A checkpoint holds tensors and plain data only (read with weights_only=True): the array as a list.
+        return {"mean": self.mean.tolist(), "updates": self.updates}
 
     def load_state(self, state: dict) -> None:
         self.set_weights(state)
