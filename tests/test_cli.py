@@ -17,7 +17,7 @@ BAD = {
     "unknown_agent": (GOOD.replace("{name: astar}", "{name: a-star}"), "unknown agent 'a-star'"),
     "unknown_scenario": (GOOD.replace("{name: town-grid}", "{name: city}"), "unknown scenario 'city'"),
     "unknown_key": (GOOD.replace("episodes: 1", "episodes: 1, epsiodes: 2"), "unknown config key"),
-    "zero_budget": (GOOD.replace("episodes: 1", "episodes: 0"), "episodes must be a positive integer, got 0"),
+    "zero_budget": (GOOD.replace("episodes: 1", "episodes: 0"), "episodes must be an integer 1-1,000,000, got 0"),
     "negative_budget": (GOOD.replace("episodes: 1", "episodes: -1"), "got -1"),
     "malformed_yaml": ("name: tiny\njobs: [\n", "not valid YAML"),
     "bridge_on_the_stock_core": (

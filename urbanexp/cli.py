@@ -93,11 +93,16 @@ def run_suite_command(
     from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.pipelines.suite import load_suite
     from urbanexp.platform.execution import sigterm_as_interrupt
+    from urbanexp.platform.preflight import check_output_dir, check_tracking_uri
+    from urbanexp.platform.tracking import resolve_tracking_uri
     from urbanexp.reports.html import build_report
 
     try:
         with sigterm_as_interrupt() as sigterm:  # a scheduler's SIGTERM takes Ctrl-C's way: runs KILLED, Ray stopped
             spec = load_suite(suite)  # validated completely before anything is written
+            # the store and the report folder too: a bad one must not cost the whole suite's run
+            tracking_uri = check_tracking_uri(resolve_tracking_uri(tracking_uri))
+            check_output_dir(report_dir, "--report-dir")
             columns = [
                 TextColumn("{task.description}"),
                 BarColumn(),
@@ -122,7 +127,14 @@ def run_suite_command(
     except KeyboardInterrupt:
         raise _stopped(suite, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
-    console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
+    console.print(f"report: {page}  (MLflow UI: {_ui_hint(result.tracking_uri)})")
+
+
+def _ui_hint(tracking_uri: str) -> str:
+    """How to see the store in MLflow's UI: a tracking server serves it at its own URL; a database needs `mlflow ui`."""
+    if tracking_uri.startswith(("http://", "https://")):
+        return f"open {tracking_uri}"
+    return f"mlflow ui --backend-store-uri {tracking_uri}"
 
 
 @app.command("report")
@@ -132,24 +144,24 @@ def report_command(
     out: Annotated[str, typer.Option(help="Output folder for index.html.")] = "report",
 ) -> None:
     """Build the HTML report of a suite run from what MLflow holds, and log it to that run."""
+    from urbanexp.platform.preflight import check_output_dir
     from urbanexp.reports.html import build_report
 
     try:
-        page = build_report(suite, _existing_store(tracking_uri), out)
+        uri = _existing_store(tracking_uri)
+        check_output_dir(out, "--out")
+        page = build_report(suite, uri, out)
     except UrbanexpError as error:
         raise _fail(error) from None
     console.print(f"report: {page}")
 
 
 def _existing_store(tracking_uri: str | None) -> str:
-    """The resolved tracking URI, which must name a store that exists (commands that only read)."""
-    from urbanexp.platform.tracking import resolve_tracking_uri, sqlite_path
+    """The resolved tracking URI, which must name a store that exists and answers (commands that only read)."""
+    from urbanexp.platform.preflight import check_tracking_uri
+    from urbanexp.platform.tracking import resolve_tracking_uri
 
-    uri = resolve_tracking_uri(tracking_uri)
-    database = sqlite_path(uri)
-    if database is not None and not database.exists():
-        raise UrbanexpError(f"no tracking store at {uri}; run `urbanexp run-suite` first or pass --tracking-uri")
-    return uri
+    return check_tracking_uri(resolve_tracking_uri(tracking_uri), must_exist=True)
 
 
 @app.command("export-policy")

@@ -46,9 +46,9 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
         (
             SUITE.replace("total_steps: 64", "total_steps: 0"),
             ConfigError,
-            "total_steps must be a positive integer, got 0",
+            "total_steps must be an integer 1-1,000,000,000, got 0",
         ),
-        (SUITE.replace("episodes: 2", "episodes: -3"), ConfigError, "episodes must be a positive integer, got -3"),
+        (SUITE.replace("episodes: 2", "episodes: -3"), ConfigError, "episodes must be an integer 1-1,000,000, got -3"),
         (SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnm}"), UnknownNameError, "unknown agent 'ppo-gnm'"),
         (SUITE.replace("{name: town-grid}", "{name: town-gird}"), UnknownNameError, "unknown scenario 'town-gird'"),
         (SUITE.replace("name: tiny", "name: tiny\nworkerz: 3"), ConfigError, "unknown config key 'suite.workerz'"),
@@ -86,3 +86,8 @@ def test_train_jobs_may_take_their_own_seed_and_evaluations_keep_the_suites(tmp_
     path.write_text("name: seeds\nseed: -1\njobs:\n  - {name: e, kind: evaluate, agent: {name: astar}, episodes: 2}\n")
     with pytest.raises(ConfigError, match="seed must be a non-negative integer, got -1"):
         load_suite(str(path))
+
+
+def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
+    text = SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {learning_rate: 3e-4}}")
+    assert load_suite(write(tmp_path, text)).jobs[0].agent["params"]["learning_rate"] == 3e-4

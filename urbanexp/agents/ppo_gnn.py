@@ -61,7 +61,7 @@ class PPOConfig:
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
 
     def validate(self, where: str) -> None:
-        require(self.learning_rate > 0, where, f"learning_rate must be positive, got {self.learning_rate}")
+        require(0 < self.learning_rate <= 1, where, f"learning_rate must be in (0, 1], got {self.learning_rate:g}")
         require(
             0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]"
         )

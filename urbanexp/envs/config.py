@@ -142,6 +142,9 @@ SEVERITY_LEVELS = 8  # severities and noise levels run 0-7
 DENSITY_LEVELS = 10  # traffic and obstacle levels run 0-9
 TRAFFIC_PER_LEVEL = 0.6  # vehicles per km of lane per traffic level
 OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
+# The most vehicles (or parked obstacles) a lane holds at a standstill: one per 6.7 m (a 4.5 m car and a 2.2 m
+# gap), the jam density [per km of lane]; any density above it describes no road.
+JAM_DENSITY = 150.0
 
 
 @dataclass(frozen=True)
@@ -250,9 +253,10 @@ class RandomizationConfig:
             f"held-out towns may not be sampled in training: {', '.join(held)}; held-out: {', '.join(HELD_OUT_TOWNS)}",
         )
         require(
-            0 <= self.traffic_density[0] <= self.traffic_density[1],
+            0 <= self.traffic_density[0] <= self.traffic_density[1] <= JAM_DENSITY,
             where,
-            "traffic_density must be [low, high], 0 <= low <= high",
+            f"traffic_density must be [low, high], 0 <= low <= high <= {JAM_DENSITY:g} (the jam density, "
+            f"vehicles per km of lane), got {list(self.traffic_density)}",
         )
         bad = sorted(set(self.weather) - {"sunny", "rain", "fog", "night"})
         require(
@@ -312,8 +316,13 @@ class ScenarioConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     def validate(self, where: str) -> None:
-        require(self.traffic_density >= 0, where, f"traffic_density must be >= 0, got {self.traffic_density}")
-        require(self.obstacle_density >= 0, where, f"obstacle_density must be >= 0, got {self.obstacle_density}")
+        for name in ("traffic_density", "obstacle_density"):
+            value = getattr(self, name)
+            require(
+                0 <= value <= JAM_DENSITY,
+                where,
+                f"{name} must be 0-{JAM_DENSITY:g} per km of lane (the jam density), got {value:g}",
+            )
         for name in ("traffic_level", "obstacle_level"):
             level = getattr(self, name)
             require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")

@@ -11,7 +11,7 @@ from urbanexp.agents.base import stack_observations
 from urbanexp.agents.export import export_onnx
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.train import CHECKPOINT
-from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.errors import StoreError, UrbanexpError
 from urbanexp.platform.tracking import Tracker, find_run
 
 RECORDED_STEPS = 64  # observations recorded in the run's own scenario to check the export against torch
@@ -31,7 +31,7 @@ def export_policy(run_id: str, out: str | Path, tracking_uri: str | None = None,
         try:
             checkpoint = tracker.download(run_id, f"checkpoint/{CHECKPOINT}", tmp)
             config = json.loads(Path(tracker.download(run_id, "config.json", tmp)).read_text())
-        except (MlflowException, OSError):
+        except (MlflowException, OSError, StoreError):  # an eval job's run, say: no checkpoint was ever logged
             raise UrbanexpError(
                 f"run '{run_id}' has no checkpoint/{CHECKPOINT}; pass the run id of a finished training job"
             ) from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -16,6 +17,14 @@ from urbanexp.platform.config import deep_merge, from_dict, require, stable_id, 
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 
 SUITES_PACKAGE = "urbanexp.pipelines.suites"
+
+# Bounds no honest suite exceeds (town-ppo trains 61,440 steps per seed; 1e9 steps at 100 steps/s is 4 months):
+# a value past them is a typo (an extra zero, 10**12), stopped here and not after hours on a worker.
+MAX_TOTAL_STEPS = 10**9  # env steps of one train job
+MAX_ROLLOUT_STEPS = 100_000  # steps per env slot between updates
+MAX_EPISODES = 10**6  # episodes of one evaluate job
+MAX_WORKERS = 256  # Ray rollout actors per job
+MAX_ENVS_PER_WORKER = 64
 
 
 @dataclass(frozen=True)
@@ -103,6 +112,18 @@ class SuiteSpec:
         }
 
 
+class SuiteLoader(yaml.SafeLoader):
+    """YAML's safe loader that also reads ``3e-4`` and ``1e9`` as numbers (YAML 1.2), not strings: PyYAML follows
+    YAML 1.1, where a float needs a dot and a signed exponent, and ``learning_rate: 3e-4`` would be refused."""
+
+
+SuiteLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def shipped_suites() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files(SUITES_PACKAGE).iterdir() if p.name.endswith(".yaml"))
 
@@ -119,16 +140,33 @@ def load_suite(name_or_path: str) -> SuiteSpec:
                 f"suite file '{name_or_path}' does not exist; give a shipped suite "
                 f"({', '.join(shipped_suites())}) or the path of a YAML file"
             )
-        text, source = path.read_text(), str(path)
+        text, source = _read_text(path), str(path)
     else:
         raise UnknownNameError("suite", name_or_path, shipped_suites(), "Or give the path of a suite YAML file.")
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SuiteLoader)  # a SafeLoader: plain data only
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         raise ConfigError(f"{source} is not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    if data is None:
+        raise ConfigError(
+            f"{source} is empty; a suite needs at least a name and jobs (see the shipped ones: urbanexp suites)"
+        )
     return resolve_suite(from_dict(SuiteConfig, data, "suite"), source)
+
+
+def _read_text(path: Path) -> str:
+    """The suite file's text; a file that is not UTF-8 text (a binary pasted by mistake) or unreadable is one line."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"suite file '{path}' is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start}); "
+            "give a YAML suite file"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read suite file '{path}': {exc.strerror}") from None
 
 
 def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
@@ -157,8 +195,13 @@ def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str
     return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
 
 
+def _within(value: int, high: int, where: str, name: str) -> None:
+    require(1 <= value <= high, where, f"{name} must be an integer 1-{high:,}, got {value:,}")
+
+
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
-    require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
+    _within(config.workers, MAX_WORKERS, "suite", "workers")
+    _within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
     if config.scenario.name not in SCENARIOS:
@@ -175,8 +218,8 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             scenario = _scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
         resolved_scenario = scenario_params(scenario, f"{where}.scenario")
         if job.kind == "train":
-            require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
-            require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
+            _within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
+            _within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
             require(job.agent is not None, where, "a train job needs an agent")
             require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
             require(
@@ -186,7 +229,7 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
                 f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
             )
         else:
-            require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+            _within(job.episodes, MAX_EPISODES, where, "episodes")
             require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
             require(
                 (job.agent is None) != (job.policy_from is None),

@@ -10,6 +10,7 @@ import copy
 import dataclasses
 import hashlib
 import json
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -107,6 +108,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             raise ConfigError(f"{where}: got {value!r}; allowed values: {', '.join(map(repr, args))}")
         return value
     if dataclasses.is_dataclass(tp):
+        if value is None:  # `weather: null` must not quietly mean the defaults
+            raise ConfigError(f"{where}: expected a mapping of keys, got null; leave it out for the defaults")
         return from_dict(tp, value, where)
     if origin is tuple:
         return _coerce_tuple(args, value, where)
@@ -153,4 +156,6 @@ def _coerce_scalar(tp: Any, value: Any, where: str) -> Any:
     }[tp]
     if not ok:
         raise ConfigError(f"{where}: expected {_SCALARS[tp]}, got {value!r}")
+    if tp is float and not math.isfinite(value):  # YAML's .inf and .nan: no budget, rate or time is infinite
+        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
     return float(value) if tp is float else value

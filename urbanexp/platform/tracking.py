@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from urbanexp.platform.config import flatten
-from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.errors import StoreError, UrbanexpError
 
 EXPERIMENT = "urbanexp"
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
@@ -67,6 +67,21 @@ def find_run(client, run_id: str):
         if exc.error_code in ("RESOURCE_DOES_NOT_EXIST", "INVALID_PARAMETER_VALUE"):
             return None
         raise
+
+
+def download_artifact(client, run_id: str, artifact: str, dst: str | Path) -> Path:
+    """The run's artifact downloaded under ``dst``; a StoreError (one line) where the store no longer has it."""
+    from mlflow.exceptions import MlflowException
+
+    try:
+        return Path(client.download_artifacts(run_id, artifact, str(dst)))
+    except (MlflowException, OSError) as exc:
+        if isinstance(exc, MlflowException) and exc.error_code != "RESOURCE_DOES_NOT_EXIST":
+            raise
+        raise StoreError(
+            f"artifact '{artifact}' of run {run_id} is missing from the store at {client.tracking_uri} (deleted, "
+            "or its upload was cut short); restore the artifacts, or run the suite again with --fresh"
+        ) from None
 
 
 def child_runs(client, experiment_id: str, parent_run_id: str, newest_first: bool = False) -> list:
@@ -191,7 +206,7 @@ class Tracker:
         return found
 
     def download(self, run_id: str, artifact: str, dst: str | Path) -> Path:
-        return Path(self.client.download_artifacts(run_id, artifact, str(dst)))
+        return download_artifact(self.client, run_id, artifact, dst)
 
 
 def _param_value(value: Any) -> str:

@@ -10,7 +10,15 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
-from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE, child_runs, filter_literal, find_run
+from urbanexp.platform.tracking import (
+    EXPERIMENT,
+    TAG_KIND,
+    TAG_SUITE,
+    child_runs,
+    download_artifact,
+    filter_literal,
+    find_run,
+)
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
@@ -63,7 +71,7 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
         for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
             if run.data.tags.get(TAG_KIND) != "evaluate" or run.info.status != "FINISHED":
                 continue
-            path = client.download_artifacts(run.info.run_id, EPISODES_ARTIFACT, str(Path(tmp) / run.info.run_id))
+            path = download_artifact(client, run.info.run_id, EPISODES_ARTIFACT, Path(tmp) / run.info.run_id)
             frames.append(pd.read_parquet(path))
     if not frames:
         raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
