@@ -257,7 +257,8 @@ def scenarios_import_nuscenes(
     out: Annotated[str, typer.Option(help="Scenario-statistics JSON to write.")] = "nuscenes-stats.json",
     version: Annotated[str, typer.Option(help="The table folder under the dataroot.")] = "v1.0-mini",
 ) -> None:
-    """Agent counts, speeds and night/rain shares from a nuScenes-format dataroot, for randomize.statistics."""
+    """Agent counts (moving and parked vehicles apart), speeds, hard braking and night/rain shares from a
+    nuScenes-format dataroot, for randomize.statistics."""
     from urbanexp.envs.tools.nuscenes_stats import write_statistics
 
     try:

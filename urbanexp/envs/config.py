@@ -228,7 +228,8 @@ class RandomizationConfig:
     rate. A train job whose suite leaves it 0 sets it to half its per-env budget. Without it every
     episode draws from the full ranges. With ``statistics`` (a file from ``urbanexp scenarios
     import-nuscenes``) the traffic density and the night and rain shares are drawn from the recorded
-    distribution instead (the density capped by the curriculum).
+    distribution instead (the density capped by the curriculum), and so are the parked-car obstacle
+    density, the background vehicles' desired speeds and a hard-braking lead (docs/scenarios.md).
     """
 
     enabled: bool = False
@@ -294,6 +295,9 @@ class ScenarioConfig:
     obstacle_density: float = 0.0  # static obstacles (parked cars, road works) per km of lane
     traffic_level: int | None = None  # 0-9: sets traffic_density to TRAFFIC_PER_LEVEL × level
     obstacle_level: int | None = None  # 0-9: sets obstacle_density to OBSTACLES_PER_LEVEL × level
+    traffic_speed_quantiles: tuple[float, ...] = ()
+    """[m/s] background vehicles' desired speeds, p0 to p100 evenly spaced, each vehicle drawing its own (capped
+    by its lane's limit); () for 80-100% of the limit. Set from recorded traffic by randomize.statistics."""
     hazard: Literal["none", "lead_brake", "cut_in"] = "none"  # a scripted emergency ahead of the ego
     hazard_time: float = 3.0  # [s] into the episode when the hazard strikes
     duration: float = 80.0  # [s] time limit of an episode
@@ -327,6 +331,12 @@ class ScenarioConfig:
             level = getattr(self, name)
             require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")
         require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
+        q = self.traffic_speed_quantiles
+        require(
+            not q or (len(q) >= 2 and q[0] >= 0 and all(a <= b for a, b in zip(q, q[1:], strict=False))),
+            where,
+            f"traffic_speed_quantiles must be empty or at least 2 non-decreasing speeds >= 0 [m/s], got {list(q)}",
+        )
         require(
             self.policy_frequency > 0 and self.simulation_frequency % self.policy_frequency == 0,
             where,

@@ -98,9 +98,9 @@ def test_the_records_carry_the_placed_counts_beside_the_targets():
     assert context["obstacles_placed"] == len(base.road.objects) == round(1.0 * context["lane_km"])
     assert context["traffic_vehicles"] == len(base.road.vehicles) - 1 == round(2.0 * context["lane_km"])
     # More than fits (obstacles stay 10 m apart, vehicles 12 m): the counts say what was placed.
-    env = make_env(ScenarioSpec("straight-road", {"obstacle_density": 400.0, "traffic_density": 400.0}))
+    env = make_env(ScenarioSpec("straight-road", {"obstacle_density": 150.0, "traffic_density": 150.0}))
     env.reset(seed=0)
     base, context = env.unwrapped, env.unwrapped.episode_context()
-    assert context["obstacles_placed"] == len(base.road.objects) < round(400.0 * context["lane_km"])
-    assert context["traffic_vehicles"] == len(base.road.vehicles) - 1 < round(400.0 * context["lane_km"])
-    assert context["obstacle_density"] == 400.0  # the target, beside them
+    assert context["obstacles_placed"] == len(base.road.objects) < round(150.0 * context["lane_km"])
+    assert context["traffic_vehicles"] == len(base.road.vehicles) - 1 < round(150.0 * context["lane_km"])
+    assert context["obstacle_density"] == 150.0  # the target, beside them

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from urbanexp.envs.config import ModalityNoise, ScenarioConfig, TownSpec, WeatherConfig
-from urbanexp.envs.tools.nuscenes_stats import draw_density_and_weather, load_statistics
+from urbanexp.envs.config import JAM_DENSITY, ModalityNoise, ScenarioConfig, TownSpec, WeatherConfig
+from urbanexp.envs.tools.nuscenes_stats import draw_recorded, load_statistics
 from urbanexp.platform.config import deep_merge, from_dict, to_dict
 
 # Scenario params the sampler draws for every episode, and the randomize setting that draws each.
@@ -23,9 +23,15 @@ DRAWN_PARAMS = {
 }
 
 
+# And those it draws from a statistics file (randomize.statistics), where one is given.
+RECORDED_PARAMS = ("obstacle_density", "obstacle_level", "hazard", "traffic_speed_quantiles")
+
+
 def drawn_overrides(params: Mapping[str, Any], base: ScenarioConfig) -> list[tuple[str, str]]:
     """The explicit ``params`` that a randomized ``base`` would draw anew each episode: (param, drawn by)."""
     found = [(key, by) for key, by in DRAWN_PARAMS.items() if key in params]
+    if base.randomize.statistics:
+        found += [(key, "randomize.statistics") for key in RECORDED_PARAMS if key in params]
     noise = params.get("noise")
     if base.randomize.max_noise_level > 0 and isinstance(noise, Mapping) and "level" in noise:
         found.append(("noise.level", "randomize.max_noise_level"))
@@ -79,12 +85,19 @@ class EpisodeSampler:
         levels = ModalityNoise(*(float(rng.integers(0, noise_top + 1)) for _ in range(3)))
         density = float(rng.uniform(lo, lo + f * (hi - lo)))
         kind = r.weather[int(rng.integers(len(r.weather)))]
-        if self.statistics is not None:  # recorded traffic and weather shares
-            recorded, recorded_kind = draw_density_and_weather(self.statistics, rng)
-            density = min(recorded, lo + f * (hi - lo))
-            dry = [k for k in r.weather if k not in ("night", "rain")] or ["sunny"]
-            kind = recorded_kind or dry[int(rng.integers(len(dry)))]
         town = self.towns[name]
+        recorded: dict[str, Any] = {}
+        if self.statistics is not None:  # recorded traffic, parked cars, hard braking and weather shares
+            draw = draw_recorded(self.statistics, rng, town.duration)
+            density = min(draw.traffic_density, lo + f * (hi - lo))
+            dry = [k for k in r.weather if k not in ("night", "rain")] or ["sunny"]
+            kind = draw.weather or dry[int(rng.integers(len(dry)))]
+            if draw.obstacle_density is not None:
+                recorded["obstacle_density"] = min(draw.obstacle_density, JAM_DENSITY)
+            if draw.lead_brake is not None:
+                recorded["hazard"] = "lead_brake" if draw.lead_brake else town.hazard
+            if draw.speed_quantiles:
+                recorded["traffic_speed_quantiles"] = draw.speed_quantiles
         b = self.base
         config = dataclasses.replace(
             town,
@@ -100,6 +113,7 @@ class EpisodeSampler:
             max_steering=b.max_steering,
             simulation_core=b.simulation_core,
             randomize=b.randomize,
+            **recorded,
         )
         return name, config
 

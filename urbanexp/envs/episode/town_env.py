@@ -128,7 +128,9 @@ class TownEnv(AbstractEnv):
             hazard = spawn_hazard(sc.hazard, sc.hazard_time, self.road, self.town, self.route, ego)
         self.hazard_placed = hazard.hazard if hazard is not None else "none"  # a cut-in needs a second lane
         self.friction = friction(sc.weather)
-        self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random, self.friction)
+        self.traffic = TrafficManager(
+            self.town, sc.traffic_density, self.np_random, self.friction, sc.traffic_speed_quantiles
+        )
         self.traffic_vehicles = self.traffic.populate(self.road, ego)
         self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
         self.progress = self.route.start_s

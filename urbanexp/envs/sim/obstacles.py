@@ -9,12 +9,14 @@ from urbanexp.envs.towns.builder import Town, lane_kilometres
 from urbanexp.envs.towns.route import Route
 from urbanexp.platform.geometry import heading
 
+PARKED_CAR_SHARE = 0.7  # of the placed obstacles that are parked cars; the rest are road works
+
 
 def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, keep_clear: np.ndarray) -> int:
     """Places ``density`` obstacles per km of lane on road segments (not in junctions), none near ``keep_clear``;
     returns how many it placed, which falls short of the target when the tries run out.
 
-    70% are parked cars, offset 0.8 m towards the curb in the outer lane; 30% road works centred in a
+    PARKED_CAR_SHARE (70%) are parked cars, offset 0.8 m towards the curb in the outer lane; 30% road works centred in a
     random lane. Obstacles stay 15 m clear of segment ends and 10 m from each other.
     """
     edges = [e for e in town.road_edges if town.graph.edges[e]["length"] > 40.0]
@@ -25,7 +27,7 @@ def place_obstacles(town: Town, road, density: float, rng: np.random.Generator, 
             break
         a, b = edges[rng.integers(len(edges))]
         length, lanes = town.graph.edges[a, b]["length"], town.graph.edges[a, b]["lanes"]
-        parked = rng.random() < 0.7
+        parked = rng.random() < PARKED_CAR_SHARE
         lane_id = lanes - 1 if parked else int(rng.integers(lanes))
         lane = town.network.get_lane((a, b, lane_id))
         s = float(rng.uniform(15.0, length - 15.0))

@@ -13,8 +13,17 @@ from urbanexp.envs.towns.builder import Town, lane_kilometres
 class TrafficManager:
     """Spawns vehicles at a density of vehicles per km of lane and replaces those that leave the town."""
 
-    def __init__(self, town: Town, density: float, rng: np.random.Generator, friction: float = 1.0) -> None:
+    def __init__(
+        self,
+        town: Town,
+        density: float,
+        rng: np.random.Generator,
+        friction: float = 1.0,
+        speed_quantiles: tuple[float, ...] = (),
+    ) -> None:
         self.town = town
+        # [m/s] desired speeds p0..p100 (evenly spaced) to draw each vehicle's from; () for 80-100% of the limit
+        self.speed_quantiles = np.asarray(speed_quantiles, dtype=float)
         self.rng = rng
         self.friction = friction  # scales every vehicle's acceleration and braking limits (rain)
         self.target = int(round(density * lane_kilometres(town)))
@@ -42,6 +51,11 @@ class TrafficManager:
             source = self.town.sources[self.rng.integers(len(self.town.sources))]
             self._try_spawn(road, ego, source, 2.0)
 
+    def desired_speed(self) -> float:
+        """A desired speed [m/s] drawn from the recorded distribution (inverse CDF between its quantiles)."""
+        q = self.speed_quantiles
+        return float(np.interp(self.rng.random(), np.linspace(0.0, 1.0, len(q)), q))
+
     def _leaving(self, v: Vehicle) -> bool:
         return v.lane_index[1] in self.sinks and v.lane.local_coordinates(v.position)[0] > v.lane.length - 6.0
 
@@ -54,9 +68,16 @@ class TrafficManager:
             return
         if any(np.linalg.norm(position - v.position) < 12.0 for v in (*road.vehicles, *road.objects)):
             return
-        speed = float(self.rng.uniform(0.6, 0.9) * lane.speed_limit)
+        if len(self.speed_quantiles):
+            desired = min(self.desired_speed(), lane.speed_limit)  # recorded speeds, never above the lane's limit
+            speed = float(self.rng.uniform(0.6, 0.9) * desired)
+        else:
+            speed = float(self.rng.uniform(0.6, 0.9) * lane.speed_limit)
         vehicle = TrafficVehicle.make_on_lane(road, lane_index, longitudinal=longitudinal, speed=speed)
-        vehicle.target_speed = float(self.rng.uniform(0.8, 1.0) * lane.speed_limit)
+        if len(self.speed_quantiles):
+            vehicle.target_speed = desired
+        else:
+            vehicle.target_speed = float(self.rng.uniform(0.8, 1.0) * lane.speed_limit)
         vehicle.plan_route_to(self.sinks[self.rng.integers(len(self.sinks))])
         vehicle.randomize_behavior()
         if self.friction < 1.0:
