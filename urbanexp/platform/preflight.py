@@ -28,7 +28,8 @@ def check_tracking_uri(uri: str, must_exist: bool = False) -> str:
     scheme = urlparse(uri).scheme
     if scheme not in SCHEMES and not (len(scheme) <= 1 and uri):  # "" or a Windows drive letter: a path
         raise ConfigError(
-            f"--tracking-uri {uri!r}: unknown scheme '{scheme}://'; give sqlite:///PATH (a local file), "
+            f"tracking URI {uri!r} (--tracking-uri, else $MLFLOW_TRACKING_URI): unknown scheme '{scheme}://'; give "
+            "sqlite:///PATH (a local file), "
             "http://HOST:PORT (an mlflow server), file:///PATH, or a postgresql/mysql/mssql database URI"
         )
     if scheme in ("http", "https"):
