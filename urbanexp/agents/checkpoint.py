@@ -73,7 +73,7 @@ def plain(value: Any, where: str) -> Any:
         return value.item()
     if isinstance(value, dict) and all(isinstance(k, _PLAIN) for k in value):
         return {k: plain(v, f"{where}.{k}") for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
+    if type(value) in (list, tuple):  # not a namedtuple: its class would have to be unpickled
         return type(value)(plain(v, f"{where}[{i}]") for i, v in enumerate(value))
     raise ConfigError(
         f"{where} is a {type(value).__module__}.{type(value).__qualname__}; a checkpoint holds only "
