@@ -1,6 +1,7 @@
 """The ``urbanexp`` command: thin Typer commands over pipelines and reports.
 
-Mistakes in what the user asked for (UrbanexpError) become one line on stderr and exit code 2.
+Mistakes in what the user asked for (UrbanexpError) become one line on stderr and exit code 2; a store that is
+down or damaged (StoreError) one line and exit code 1.
 """
 
 from __future__ import annotations
