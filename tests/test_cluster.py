@@ -5,6 +5,7 @@ Both are stopped by PID (never `ray stop`, which would stop every Ray on the mac
 """
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -112,6 +113,7 @@ def cluster(tmp_path):
         stop(head)
         stop(server)
     assert not processes_under(root), "processes of the test cluster survived its stop"
+    shutil.rmtree(root, ignore_errors=True)
 
 
 @pytest.mark.slow
