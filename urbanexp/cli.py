@@ -79,7 +79,12 @@ def run_suite_command(
         str | None,
         typer.Option(help="Join this Ray cluster (e.g. auto, or host:port) instead of starting a local Ray."),
     ] = None,
-    report_dir: Annotated[str, typer.Option(help="Where the HTML report is written.")] = "report",
+    report_dir: Annotated[
+        str, typer.Option(help="Where the report (index.html, report.pdf, figures/) is written.")
+    ] = "report",
+    replays: Annotated[
+        bool, typer.Option(help="Replay one shared episode per agent for the trajectory overlay and GIFs.")
+    ] = True,
     fresh: Annotated[
         bool,
         typer.Option(
@@ -90,10 +95,11 @@ def run_suite_command(
     ] = False,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
+    from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.pipelines.suite import load_suite
     from urbanexp.platform.execution import sigterm_as_interrupt
-    from urbanexp.reports.html import build_report
+    from urbanexp.reports.build import build_report
 
     try:
         with sigterm_as_interrupt() as sigterm:  # a scheduler's SIGTERM takes Ctrl-C's way: runs KILLED, Ray stopped
@@ -109,6 +115,8 @@ def run_suite_command(
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
+            if replays:
+                replay_suite(result.run_id, result.tracking_uri)
             page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
         raise _fail(error) from None
@@ -122,23 +130,48 @@ def run_suite_command(
     except KeyboardInterrupt:
         raise _stopped(suite, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
-    console.print(f"report: {page}  (MLflow UI: mlflow ui --backend-store-uri {result.tracking_uri})")
+    console.print(f"report: {page} and {page.with_name('report.pdf')}  (MLflow UI: urbanexp ui)")
 
 
 @app.command("report")
 def report_command(
     suite: Annotated[str, typer.Argument(help="Suite run id, or suite name (its latest run).")],
     tracking_uri: TrackingUri = None,
-    out: Annotated[str, typer.Option(help="Output folder for index.html.")] = "report",
+    out: Annotated[str, typer.Option(help="Output folder for index.html, report.pdf and figures/.")] = "report",
+    replays: Annotated[
+        bool, typer.Option(help="Replay one shared episode per agent for the trajectory overlay and GIFs.")
+    ] = True,
 ) -> None:
-    """Build the HTML report of a suite run from what MLflow holds, and log it to that run."""
-    from urbanexp.reports.html import build_report
+    """Build the report of a suite run (HTML, PDF, every figure's data as CSV) from MLflow, and log it there."""
+    from urbanexp.pipelines.replay import replay_suite
+    from urbanexp.reports.build import build_report
 
     try:
-        page = build_report(suite, _existing_store(tracking_uri), out)
+        uri = _existing_store(tracking_uri)
+        if replays:
+            replay_suite(suite, uri)
+        page = build_report(suite, uri, out)
     except UrbanexpError as error:
         raise _fail(error) from None
-    console.print(f"report: {page}")
+    console.print(f"report: {page} and {page.with_name('report.pdf')}")
+
+
+@app.command("ui")
+def ui_command(
+    tracking_uri: TrackingUri = None,
+    port: Annotated[int, typer.Option(help="Port on 127.0.0.1.")] = 5000,
+) -> None:
+    """Open the MLflow UI on the project's tracking store, bound to 127.0.0.1."""
+    import os
+
+    from urbanexp.reports.ui import ui_arguments
+
+    try:
+        args = ui_arguments(_existing_store(tracking_uri), port)
+    except UrbanexpError as error:
+        raise _fail(error) from None
+    console.print(f"MLflow UI on http://127.0.0.1:{port} (Ctrl-C stops it)")
+    os.execv(args[0], args)
 
 
 def _existing_store(tracking_uri: str | None) -> str:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from urbanexp.reports.stats import bootstrap_ci
+from urbanexp.reports.stats import bootstrap_ci, iqm, probability_of_improvement, ratio_ci, stratified_bootstrap
 
 
 @pytest.mark.parametrize(
@@ -47,3 +47,30 @@ def test_no_data_single_values_and_non_finite_entries():
     assert bootstrap_ci([2.5]) == (2.5, 2.5, 2.5)
     assert bootstrap_ci([1.0, np.nan, 3.0])[0] == 2.0
     assert bootstrap_ci([1.0, 2.0, 4.0], seed=3) == bootstrap_ci([1.0, 2.0, 4.0], seed=3)
+
+
+def test_ratio_interval_covers_the_ratio_of_means():
+    ratio, low, high = ratio_ci([1.0, 2.0, 3.0] * 10, [2.0, 2.0, 2.0] * 10)
+    assert ratio == 1.0 and low < 1.0 < high
+    assert all(np.isnan(v) for v in ratio_ci([1.0], [0.0, 0.0]))
+
+
+def test_iqm_drops_the_outer_quartiles_across_tasks():
+    tasks = [np.array([0.0, 1.0, 1.0, 100.0]), np.array([1.0, 1.0, 1.0, -100.0])]
+    assert iqm(tasks) == pytest.approx(1.0)
+
+
+def test_probability_of_improvement_is_a_per_task_mann_whitney_average():
+    better = [np.array([2.0, 3.0]), np.array([1.0, 1.0])]
+    worse = [np.array([0.0, 1.0]), np.array([1.0, 1.0])]
+    assert probability_of_improvement(better, worse) == pytest.approx((1.0 + 0.5) / 2)
+    point, low, high = stratified_bootstrap(probability_of_improvement, better, worse, resamples=200)
+    assert point == pytest.approx(0.75) and low <= point <= high
+
+
+def test_stratified_bootstrap_resamples_within_tasks_only():
+    # Each task's runs are constant, so resampling within a task can never change the statistic.
+    tasks = [np.full(5, 0.2), np.full(3, 0.8)]
+    assert stratified_bootstrap(lambda t: np.mean(np.concatenate(t)), tasks, resamples=100) == pytest.approx(
+        (0.425, 0.425, 0.425)
+    )

@@ -1,110 +1,135 @@
-"""The HTML report: the per-agent metric table and the paper's figures, built from MLflow records."""
+"""The report page: claims, tables, the fifteen panels and the replays, as one self-contained HTML document
+(figures embedded as base64 PNG) that the PDF is printed from."""
 
 from __future__ import annotations
 
 import base64
 import html
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from pathlib import Path
 
 import pandas as pd
 
-from urbanexp.platform.records import METRIC_UNITS
-from urbanexp.reports.figures import completion_time_figure
-from urbanexp.reports.load import client_for, load_episodes, resolve_suite_run
-from urbanexp.reports.stats import bootstrap_ci
-
-TABLE_METRICS = [m for m in METRIC_UNITS if m not in ("steps", "route_length")]
-# The paper's Fig. 3(a) values (CARLA, its own agents and budgets): shown for reference, never as ours.
-PAPER_COMPLETION_TIME = {"DRL (paper's method)": 102, "A*": 125, "behaviour cloning": 134, "HRL": 118, "SOTA-DRL": 110}
+from urbanexp.reports.panels import Panel
 
 STYLE = """
-body { font-family: system-ui, sans-serif; margin: 2rem auto; max-width: 72rem; color: #222; }
-table { border-collapse: collapse; margin: 1rem 0; font-size: 0.9rem; }
-th, td { border: 1px solid #ccc; padding: 0.3rem 0.6rem; text-align: right; }
+@page { size: A4; margin: 1.4cm; }
+body { font-family: system-ui, 'DejaVu Sans', sans-serif; margin: 2rem auto; max-width: 72rem; color: #222; }
+table { border-collapse: collapse; margin: 1rem 0; font-size: 0.8rem; }
+th, td { border: 1px solid #ccc; padding: 0.25rem 0.5rem; text-align: right; vertical-align: top; }
 th:first-child, td:first-child { text-align: left; }
 thead th { background: #f0f0f0; }
-.note { color: #555; font-size: 0.9rem; }
+.note, figcaption { color: #555; font-size: 0.85rem; }
+figure { margin: 1.5rem 0; page-break-inside: avoid; }
+figure img { max-width: 100%; }
+.missing { border: 1px dashed #b55; background: #fff6f6; padding: 0.8rem; color: #833; }
+.holds { color: #1a7a1a; } .fails { color: #b21; } .open { color: #a60; } .absent { color: #777; }
+code { font-size: 0.85em; }
+@media print { body { margin: 0; } table { font-size: 0.62rem; } }
 """
 
 
-def metric_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """Rows: metrics; columns: agents; cells 'mean [low, high]' with 95% bootstrap intervals over episodes."""
-    cells = {}
-    for agent, rows in frame.groupby("agent"):
-        column = {}
-        for metric in TABLE_METRICS:
-            mean, lo, hi = bootstrap_ci(rows[metric])
-            column[f"{metric} [{METRIC_UNITS[metric]}]"] = f"{mean:.3g} [{lo:.3g}, {hi:.3g}]"
-        column["episodes"] = str(len(rows))
-        cells[agent] = column
-    return pd.DataFrame(cells)
+@dataclass
+class ReportContent:
+    """Everything the page shows, built by reports/build.py."""
+
+    suite: str
+    suite_run_id: str
+    tracking_uri: str
+    episodes: int
+    scenarios: list[str]
+    panels: list[Panel]
+    pngs: dict[str, bytes]  # panel name -> PNG
+    claims: pd.DataFrame
+    tables: dict[str, tuple[str, pd.DataFrame]]  # title -> (note, table)
+    replays: list[tuple[str, str, bytes, str]] = field(default_factory=list)  # (title, caption, bytes, mime)
 
 
-def job_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """One row per evaluation job (so each training seed of an agent on its own): success and route completion
-    with 95% bootstrap intervals over that job's episodes."""
-    rows = {}
-    for (agent, job), episodes in frame.groupby(["agent", "job"]):
-        row = {"agent": agent, "episodes": len(episodes)}
-        for metric in ("success", "route_completion"):
-            mean, lo, hi = bootstrap_ci(episodes[metric])
-            row[metric] = f"{mean:.3g} [{lo:.3g}, {hi:.3g}]"
-        rows[job] = row
-    return pd.DataFrame.from_dict(rows, orient="index")
+def _image(data: bytes, mime: str, alt: str) -> str:
+    return f'<img alt="{html.escape(alt)}" src="data:{mime};base64,{base64.b64encode(data).decode()}">'
 
 
-def termination_table(frame: pd.DataFrame) -> pd.DataFrame:
-    return frame.groupby(["agent", "termination"]).size().unstack(fill_value=0)
+def _table(frame: pd.DataFrame) -> str:
+    return frame.to_html(escape=True, na_rep="-") if not frame.empty else '<p class="missing">not measured</p>'
 
 
-def render_html(frame: pd.DataFrame, suite_run, tracking_uri: str) -> str:
-    figure = base64.b64encode(completion_time_figure(frame)).decode()
-    tags = suite_run.data.tags
-    paper = "".join(f"<tr><td>{html.escape(k)}</td><td>{v}</td></tr>" for k, v in PAPER_COMPLETION_TIME.items())
-    scenarios = ", ".join(sorted(frame["scenario"].unique()))
+def _verdict_class(text: str) -> str:
+    if text.startswith("ordering holds"):
+        return "holds"
+    if text.startswith("ordering does not"):
+        return "fails"
+    return "open" if text.startswith("unresolved") else "absent"
+
+
+CLAIM_COLUMNS = ["compared", "paper (theirs)", "paper ratio", "ours (95% CI)", "our ratio", "verdict"]
+
+
+def claims_html(claims: pd.DataFrame) -> str:
+    """One header row per claim (its text, figure, direction and note), then one row per compared side."""
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in CLAIM_COLUMNS)
+    body = []
+    for claim, rows in claims.groupby("claim", sort=False):
+        first = rows.iloc[0]
+        note = f" ({first['note']})" if first["note"] else ""
+        body.append(
+            f'<tr><th colspan="{len(CLAIM_COLUMNS)}" style="text-align:left">Fig. {first["figure"]}: '
+            f"{html.escape(claim)}; {first['better']} is better{html.escape(note)}</th></tr>"
+        )
+        for _, row in rows.iterrows():
+            cells = [f"<td>{html.escape(str(row[c]))}</td>" for c in CLAIM_COLUMNS[:-1]]
+            cells.append(f'<td class="{_verdict_class(row["verdict"])}">{html.escape(row["verdict"])}</td>')
+            body.append("<tr>" + "".join(cells) + "</tr>")
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+
+
+def panel_html(panel: Panel, png: bytes | None) -> str:
+    spec = panel.spec
+    title = f'Fig. {spec.key[0]}({spec.key[1:]}): {html.escape(spec.title)} <span class="note">({spec.chart})</span>'
+    if panel.missing:
+        return f'<figure id="{panel.name}"><h3>{title}</h3><p class="missing">{html.escape(panel.missing)}</p></figure>'
+    return (
+        f'<figure id="{panel.name}"><h3>{title}</h3>{_image(png, "image/png", spec.title)}'
+        f"<figcaption>{html.escape(panel.caption)} Data: <code>figures/{panel.name}.csv</code>.</figcaption></figure>"
+    )
+
+
+def render_html(content: ReportContent) -> str:
+    drawn = sum(1 for p in content.panels if not p.missing)
+    figures = "".join(panel_html(p, content.pngs.get(p.name)) for p in content.panels)
+    tables = "".join(
+        f'<h2>{html.escape(title)}</h2><p class="note">{html.escape(note)}</p>{_table(table)}'
+        for title, (note, table) in content.tables.items()
+    )
+    replays = (
+        "".join(
+            f"<figure><h3>{html.escape(t)}</h3>{_image(data, mime, t)}"
+            f"<figcaption>{html.escape(c)}</figcaption></figure>"
+            for t, c, data, mime in content.replays
+        )
+        or '<p class="missing">no replays: run `urbanexp report` with replays on (the default) to draw them</p>'
+    )
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">
-<title>urbanexp report: {html.escape(tags.get("urbanexp.suite", ""))}</title>
+<title>urbanexp report: {html.escape(content.suite)}</title>
 <style>{STYLE}</style></head><body>
-<h1>urbanexp report: suite <code>{html.escape(tags.get("urbanexp.suite", ""))}</code></h1>
-<p class="note">Suite run <code>{suite_run.info.run_id}</code> in <code>{html.escape(tracking_uri)}</code>;
-scenarios: {html.escape(scenarios)}; {len(frame)} evaluated episodes; built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}.
-Every number below was measured by urbanexp and read back from MLflow.</p>
-<h2>Episode metrics per agent</h2>
-<p class="note">Mean over episodes with a 95% percentile-bootstrap interval (2000 resamples). An agent's
-column pools all of its evaluation jobs: for several training seeds, their episodes together, so the
-interval is over episodes, not over seeds (the per-job table below has each seed on its own).</p>
-{metric_table(frame).to_html(escape=True)}
-<h2>Per evaluation job</h2>
-<p class="note">Each evaluation job (one per training seed where a suite trains several) on its own.</p>
-{job_table(frame).to_html(escape=True)}
-<h2>How episodes ended</h2>
-{termination_table(frame).to_html(escape=True)}
-<h2>Figure 3(a): average route completion time</h2>
-<img alt="Average route completion time per agent" src="data:image/png;base64,{figure}">
-<p class="note">For reference only, the paper's Fig. 3(a) values (CARLA towns, its own agents and
-budgets, not comparable with these runs):</p>
-<table><thead><tr><th>paper's method</th><th>completion time [s]</th></tr></thead><tbody>{paper}</tbody></table>
-<h2>What these sensors are</h2>
-<p class="note">The LiDAR, camera, telemetry and scene graph are 2-D sensors synthesized from the
-highway-env simulator state (docs/sensors.md), standing in for the paper's 64-beam LiDAR, RGB cameras
-and GPS/IMU; the towns are highway-env road networks, not CARLA maps.</p>
+<h1>urbanexp report: suite <code>{html.escape(content.suite)}</code></h1>
+<p class="note">Suite run <code>{content.suite_run_id}</code> in <code>{html.escape(content.tracking_uri)}</code>;
+scenarios: {html.escape(", ".join(content.scenarios))}; {content.episodes} episodes; {drawn} of
+{len(content.panels)} panels drawn; built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}. Every number on this page
+was measured by urbanexp and read back from MLflow, except the column "paper (theirs)" of the first table.</p>
+<h2>Paper vs measured</h2>
+<p class="note">Each quantitative claim of the paper's text (CARLA, its own agents and budgets) beside our
+measurement with its 95% bootstrap interval. Verdicts compare orderings between methods, not absolute values:
+the ordering holds where our intervals are disjoint in the paper's direction.</p>
+{claims_html(content.claims)}
+{tables}
+<h2>Figures 3-7</h2>
+{figures}
+<h2>Replays: one seeded episode per agent</h2>
+{replays}
+<h2>What these sensors and towns are</h2>
+<p class="note">The LiDAR, camera, telemetry and scene graph are 2-D sensors synthesized from the highway-env
+simulator state (docs/sensors.md), standing in for the paper's 64-beam LiDAR, RGB cameras and GPS/IMU; the
+towns are highway-env road networks, not CARLA maps. Definitions of every panel: docs/report.md.</p>
 </body></html>
 """
-
-
-def build_report(suite: str, tracking_uri: str, out_dir: str | Path = "report", log: bool = True) -> Path:
-    """Write ``out_dir/index.html`` for the suite (name or run id) and log it as an artifact of the suite run."""
-    client = client_for(tracking_uri)
-    run = resolve_suite_run(client, suite)
-    frame = load_episodes(client, run)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    page = out / "index.html"
-    page.write_text(render_html(frame, run, tracking_uri))
-    if log:
-        from urbanexp.platform.tracking import Tracker
-
-        Tracker(tracking_uri).log_artifact(run.info.run_id, page, "report")
-    return page

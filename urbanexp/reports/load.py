@@ -10,7 +10,8 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
-from urbanexp.platform.tracking import EXPERIMENT, TAG_KIND, TAG_SUITE, child_runs, filter_literal, find_run
+from urbanexp.platform.tracking import EXPERIMENT, TAG_JOB, TAG_KIND, TAG_SUITE, child_runs, filter_literal, find_run
+from urbanexp.reports.fig6 import CURVE_METRICS
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
@@ -57,14 +58,41 @@ def resolve_suite_run(client, suite: str):
 
 
 def load_episodes(client, suite_run) -> pd.DataFrame:
-    """Every EpisodeRecord of the suite's finished evaluation runs, in one frame."""
+    """Every EpisodeRecord of the suite's finished runs that wrote episodes (evaluation, grid, transfer,
+    ablation and adaptation jobs), in one frame, with ``run_id`` (the MLflow run each row came from) added."""
     frames = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
-            if run.data.tags.get(TAG_KIND) != "evaluate" or run.info.status != "FINISHED":
+            if run.data.tags.get(TAG_KIND) == "train" or run.info.status != "FINISHED":
+                continue
+            if EPISODES_ARTIFACT not in {a.path for a in client.list_artifacts(run.info.run_id)}:
                 continue
             path = client.download_artifacts(run.info.run_id, EPISODES_ARTIFACT, str(Path(tmp) / run.info.run_id))
-            frames.append(pd.read_parquet(path))
+            frames.append(pd.read_parquet(path).assign(run_id=run.info.run_id))
     if not frames:
         raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
     return pd.concat(frames, ignore_index=True)
+
+
+def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
+    """The training curves of the suite's training runs: one row per logged point, with the run's agent,
+    ablation ``variant`` ("full" where none is logged) and ``train_seed`` from its params."""
+    rows = []
+    for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
+        if run.data.tags.get(TAG_KIND) != "train":
+            continue
+        params = run.data.params
+        context = {
+            "run_id": run.info.run_id,
+            "job": run.data.tags.get(TAG_JOB, ""),
+            "agent": params.get("agent.name", ""),
+            "variant": params.get("variant") or "full",
+            "train_seed": int(params.get("seed", -1)),
+        }
+        for metric in metrics:
+            if metric in run.data.metrics:
+                rows += [
+                    {**context, "step": m.step, "metric": metric, "value": m.value}
+                    for m in client.get_metric_history(run.info.run_id, metric)
+                ]
+    return pd.DataFrame(rows, columns=["run_id", "job", "agent", "variant", "train_seed", "step", "metric", "value"])
