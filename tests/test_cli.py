@@ -67,7 +67,7 @@ def test_report_without_a_store(tmp_path, monkeypatch):
 def test_help_lists_the_commands():
     result = CliRunner().invoke(app, ["--help"])
     assert result.exit_code == 0
-    for command in ("run-suite", "report", "suites", "agents"):
+    for command in ("run-suite", "report", "ui", "suites", "agents"):
         assert command in result.output
 
 
@@ -106,3 +106,12 @@ def test_suite_names_with_quotes_are_found(store, tmp_path):
     assert_one_line_error(result, f"suite run {run_id} has no finished evaluation jobs")
     result = invoke(["report", 'it\'s "both"', "--tracking-uri", store.uri], tmp_path)
     assert_one_line_error(result, "holds both ' and \"")
+
+
+def test_ui_without_a_store_or_on_a_server_says_so_in_one_line(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_one_line_error(invoke(["ui"], tmp_path), "no tracking store")
+    assert_one_line_error(
+        invoke(["ui", "--tracking-uri", "http://127.0.0.1:5000"], tmp_path), "is a tracking server: open it"
+    )
+    assert list(tmp_path.iterdir()) == []

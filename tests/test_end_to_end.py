@@ -40,7 +40,16 @@ def test_smoke_suite_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     html = page.read_text()
     assert "Episode metrics per agent" in html and "data:image/png;base64," in html
     assert "astar" in html and "ppo-gnn" in html
-    assert "report" in [a.path for a in client.list_artifacts(parent_id)]
+    assert html.count('<figure id="fig') == 15 and "Paper vs measured" in html
+    assert "not measured (no records of this stage): a `transfer` stage" in html  # smoke has no transfer stage
+    report = tmp_path / "report"
+    assert (report / "report.pdf").read_bytes().startswith(b"%PDF") and (report / "claims.csv").exists()
+    assert (report / "figures" / "fig3a.csv").exists() and (report / "figures" / "trajectories.csv").exists()
+    assert sorted(p.name for p in (report / "figures").glob("episode-*.gif")) == [
+        "episode-astar.gif",
+        "episode-ppo-gnn.gif",
+    ]
+    assert {"report", "replays"} <= {a.path for a in client.list_artifacts(parent_id)}
 
     again = runner.invoke(app, ["run-suite", "smoke", "--tracking-uri", uri, "--report-dir", "report2"])
     assert again.exit_code == 0, again.output
