@@ -41,6 +41,8 @@ def _evaluation_jobs(client, run, tmp: Path) -> list[tuple[object, dict, pd.Data
         folder = tmp / child.info.run_id
         config = json.loads(Path(client.download_artifacts(child.info.run_id, "config.json", str(folder))).read_text())
         episodes = pd.read_parquet(client.download_artifacts(child.info.run_id, EPISODES_ARTIFACT, str(folder)))
+        if "stage" in episodes.columns and not (episodes["stage"] == "evaluate").all():
+            continue  # grid, transfer and ablation jobs drive other episodes
         chosen.setdefault(config["agent"]["name"], (child, config, episodes))
     return list(chosen.values())
 

@@ -18,6 +18,11 @@ VARIANT_ORDER = ["full", "no-gnn", "no-multimodal", "no-aux", "no-shaping", "no-
 PLANNING_KPIS = ["efficiency", "safety", "robustness", "generalization", "smoothness"]
 
 
+def variant_color(name: str) -> str:
+    """One colour per ablation variant in all three panels."""
+    return f"C{VARIANT_ORDER.index(name) if name in VARIANT_ORDER else len(VARIANT_ORDER)}"
+
+
 def variants(names) -> list[str]:
     names = list(dict.fromkeys(names))
     return [v for v in VARIANT_ORDER if v in names] + sorted(v for v in names if v not in VARIANT_ORDER)
@@ -50,10 +55,10 @@ def curve_data(histories: pd.DataFrame) -> pd.DataFrame:
 
 def curve_plot(data: pd.DataFrame):
     fig, ax = new_figure("Fig. 6(a): route efficiency over training (mean and 95% CI over seeds)")
-    for i, variant in enumerate(variants(data["variant"])):
-        rows = data[data["variant"] == variant]
-        ax.plot(rows["step"], rows["mean"], color=f"C{i}", label=f"{variant} ({rows['seeds'].max()} seeds)")
-        ax.fill_between(rows["step"], rows["low"], rows["high"], color=f"C{i}", alpha=0.2)
+    for variant in variants(data["variant"]):
+        rows, color = data[data["variant"] == variant], variant_color(variant)
+        ax.plot(rows["step"], rows["mean"], color=color, label=f"{variant} ({rows['seeds'].max()} seeds)")
+        ax.fill_between(rows["step"], rows["low"], rows["high"], color=color, alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(data["metric"].iloc[0].split("/")[-1].replace("_", " "))
     ax.legend(fontsize=7)
@@ -76,7 +81,7 @@ def safety_plot(data: pd.DataFrame):
         data["mean"],
         data["low"],
         data["high"],
-        [f"C{i}" for i in range(len(data))],
+        [variant_color(v) for v in data["variant"]],
         [f"{m:.2f}" for m in data["mean"]],
     )
     ax.set_ylabel("safety score [0-1]")
@@ -118,7 +123,7 @@ def planning_kpi_plot(data: pd.DataFrame):
         v: [data[(data["variant"] == v) & (data["kpi"] == k)]["mean"].mean() for k in PLANNING_KPIS]
         for v in variants(data["variant"])
     }
-    radar(ax, PLANNING_KPIS, series, {v: f"C{i}" for i, v in enumerate(series)})
+    radar(ax, PLANNING_KPIS, series, {v: variant_color(v) for v in series})
     return fig
 
 

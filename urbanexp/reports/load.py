@@ -11,9 +11,11 @@ import pandas as pd
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
 from urbanexp.platform.tracking import EXPERIMENT, TAG_JOB, TAG_KIND, TAG_SUITE, child_runs, filter_literal, find_run
+from urbanexp.reports.derived import DEFAULT_STAGE
 from urbanexp.reports.fig6 import CURVE_METRICS
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
+NO_RECORDS = ("train", "demos")  # job kinds whose runs hold no evaluation records
 
 
 def client_for(tracking_uri: str):
@@ -63,7 +65,7 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
     frames = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
-            if run.data.tags.get(TAG_KIND) == "train" or run.info.status != "FINISHED":
+            if run.data.tags.get(TAG_KIND) in NO_RECORDS or run.info.status != "FINISHED":
                 continue
             if EPISODES_ARTIFACT not in {a.path for a in client.list_artifacts(run.info.run_id)}:
                 continue
@@ -71,7 +73,10 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
             frames.append(pd.read_parquet(path).assign(run_id=run.info.run_id))
     if not frames:
         raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
-    return pd.concat(frames, ignore_index=True)
+    frame = pd.concat(frames, ignore_index=True)
+    if "stage" in frame.columns:  # rows of jobs from before the stages sit beside theirs: plain evaluations
+        frame["stage"] = frame["stage"].fillna(DEFAULT_STAGE)
+    return frame
 
 
 def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
