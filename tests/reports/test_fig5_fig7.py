@@ -127,3 +127,42 @@ def test_grid_rows_go_to_their_figure(records):
     conditions = condition_data(frame).set_index("condition")
     assert conditions.loc["sunny", "mean"] == 1.0 and conditions.loc["night", "mean"] == 0.0
     assert conditions.loc["sunny", "std"] == 0.0
+
+
+def test_grids_are_told_apart_by_their_group_and_the_condition_their_job_set(records):
+    # As the suite stages write them: one job per cell, `condition` the weather kind unless a condition grid
+    # set it, and the load-time `group` and `condition_cell` columns from the run's params.
+    base = {"stage": "grid", "condition_cell": ""}
+    frame = records(
+        [
+            {
+                **base,
+                "group": "weather-noise",
+                "weather": w,
+                "condition": w,
+                "severity": s,
+                "noise_level": n,
+                "success": float(s == 0),
+            }
+            for w in ("rain", "fog")
+            for s in (0, 7)
+            for n in (0, 7)
+        ]
+        + [
+            {**base, "group": "density", "obstacle_density": o, "traffic_density": t, "collisions": float(o > 5)}
+            for o in (0.0, 10.0)
+            for t in (0.0, 10.0)
+        ]
+        + [
+            {**base, "group": "conditions", "condition": c, "condition_cell": c, "success": float(c == "sunny")}
+            for c in ("sunny", "night")
+        ]
+        + [{**base, "group": "hazards", "hazard": h} for h in ("lead_brake", "cut_in")]
+    )
+    severity = severity_noise_data(frame).set_index(["noise_level", "severity"])
+    assert len(severity) == 4 and severity["n"].eq(2).all()  # rain and fog pooled
+    assert severity.loc[(7, 0), "mean"] == 1.0 and severity.loc[(0, 7), "mean"] == 0.0
+    density = density_data(frame).set_index(["obstacle_density", "traffic_density"])
+    assert len(density) == 4 and density.loc[(10.0, 0.0), "mean"] == 1.0  # hazard cells are in neither grid
+    conditions = condition_data(frame).set_index("condition")
+    assert list(conditions.index) == ["night", "sunny"] and conditions.loc["sunny", "mean"] == 1.0

@@ -38,7 +38,7 @@ def test_main_and_ablation_tables_give_mean_and_interval_cells(records):
     main = main_table(frame)
     assert list(main.columns) == ["ppo-gnn"] and main.loc["episodes", "ppo-gnn"] == "2"
     assert main.loc["completion_time [s]", "ppo-gnn"].startswith("100 [")
-    assert main.loc["route_efficiency [SPL, 0-1]", "ppo-gnn"].startswith("1 [")
+    assert main.loc["spl [success weighted by path length, 0-1]", "ppo-gnn"].startswith("1 [")
     assert list(ablation_table(frame).columns) == ["full", "no-gnn"]
     assert robustness_table(frame).empty  # no perturbed records
 

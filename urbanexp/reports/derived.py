@@ -44,10 +44,15 @@ def normalized_path_length(frame: pd.DataFrame) -> pd.Series:
     return frame["path_length"] / frame["route_length"].where(frame["route_length"] > 0)
 
 
-def route_efficiency(frame: pd.DataFrame) -> pd.Series:
+def spl(frame: pd.DataFrame) -> pd.Series:
     """Success weighted by path length (SPL, Anderson et al. 2018): success × route / max(path, route), in [0, 1]."""
     longest = np.maximum(frame["path_length"], frame["route_length"])
     return (frame["success"] * frame["route_length"] / longest.where(longest > 0)).fillna(0.0)
+
+
+def efficiency(frame: pd.DataFrame) -> pd.Series:
+    """The records' ``route_efficiency`` (the env's, docs/records.md) where they have it, else SPL."""
+    return frame["route_efficiency"] if "route_efficiency" in frame.columns else spl(frame)
 
 
 def safety_score(frame: pd.DataFrame) -> pd.Series:

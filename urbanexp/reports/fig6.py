@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from urbanexp.reports.aggregate import mean_ci
-from urbanexp.reports.derived import PAPER_AGENT, route_efficiency, safety_score, smoothness, stage_rows
+from urbanexp.reports.derived import PAPER_AGENT, efficiency, safety_score, smoothness, stage_rows
 from urbanexp.reports.panels import PanelSpec
 from urbanexp.reports.plotting import bars_with_ci, new_figure, radar
 from urbanexp.reports.stats import bootstrap_ci
@@ -90,8 +90,8 @@ def safety_plot(data: pd.DataFrame):
 
 
 def planning_kpi_data(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per variant, five planning KPIs in [0, 1] with 95% CIs: efficiency (SPL), safety score, robustness
-    (route completion with noise or weather over without, capped at 1), generalization (route completion in
+    """Per variant, five planning KPIs in [0, 1] with 95% CIs: efficiency (route efficiency, else SPL), safety
+    score, robustness (route completion with noise or weather over without, capped at 1), generalization (route completion in
     `transfer` records of that variant) and smoothness (1 / (1 + mean |jerk|))."""
     rows = stage_rows(frame, "ablation")
     transfer = stage_rows(frame, "transfer")
@@ -106,7 +106,7 @@ def planning_kpi_data(frame: pd.DataFrame) -> pd.DataFrame:
         )
         general = transfer[transfer["variant"] == variant]["route_completion"] if "variant" in transfer else []
         values = {
-            "efficiency": bootstrap_ci(route_efficiency(episodes)),
+            "efficiency": bootstrap_ci(efficiency(episodes)),
             "safety": bootstrap_ci(safety_score(episodes)),
             "robustness": robust,
             "generalization": bootstrap_ci(general),

@@ -61,7 +61,9 @@ def resolve_suite_run(client, suite: str):
 
 def load_episodes(client, suite_run) -> pd.DataFrame:
     """Every EpisodeRecord of the suite's finished runs that wrote episodes (evaluation, grid, transfer,
-    ablation and adaptation jobs), in one frame, with ``run_id`` (the MLflow run each row came from) added."""
+    ablation and adaptation jobs), in one frame, with three columns from the run added: ``run_id`` (the MLflow
+    run of the row), ``group`` (the suite file's job it was expanded from, e.g. one grid) and
+    ``condition_cell`` (the condition a condition grid's cell set; "" where the job set none)."""
     frames = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
@@ -70,7 +72,14 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
             if EPISODES_ARTIFACT not in {a.path for a in client.list_artifacts(run.info.run_id)}:
                 continue
             path = client.download_artifacts(run.info.run_id, EPISODES_ARTIFACT, str(Path(tmp) / run.info.run_id))
-            frames.append(pd.read_parquet(path).assign(run_id=run.info.run_id))
+            params = run.data.params
+            frames.append(
+                pd.read_parquet(path).assign(
+                    run_id=run.info.run_id,
+                    group=params.get("group") or run.data.tags.get(TAG_JOB, ""),
+                    condition_cell=params.get("condition", ""),
+                )
+            )
     if not frames:
         raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
     frame = pd.concat(frames, ignore_index=True)

@@ -79,7 +79,11 @@ def caption(spec: PanelSpec, rows: pd.DataFrame, run_ids: list[str]) -> str:
             f"{f', {train_seeds} training seeds' if train_seeds else ''}) from {len(run_ids)} evaluation runs"
         )
     named = ", ".join(run_ids[:CAPTION_RUN_IDS])
-    more = f" and {len(run_ids) - CAPTION_RUN_IDS} more (all in fig{spec.key}.runs.txt)" if len(run_ids) > 6 else ""
+    more = (
+        f" and {len(run_ids) - CAPTION_RUN_IDS} more (all in fig{spec.key}.runs.txt)"
+        if len(run_ids) > CAPTION_RUN_IDS
+        else ""
+    )
     return f"{spec.measured} Data: {amount}; MLflow run ids: {named or '(none)'}{more}."
 
 

@@ -11,8 +11,8 @@ from urbanexp.reports.derived import (
     KPI_COLUMNS,
     PAPER_AGENT,
     normalized_path_length,
-    route_efficiency,
     safety_score,
+    spl,
     stage_rows,
 )
 from urbanexp.reports.fig5 import stability_data
@@ -22,7 +22,7 @@ from urbanexp.reports.stats import bootstrap_ci, iqm, probability_of_improvement
 TABLE_METRICS = [m for m in METRIC_UNITS if m not in ("steps", "route_length")]
 DERIVED = {
     "normalized_path_length": ("-", normalized_path_length),
-    "route_efficiency": ("SPL, 0-1", route_efficiency),
+    "spl": ("success weighted by path length, 0-1", spl),
     "safety_score": ("0-1", safety_score),
 }
 RELIABLE_SCORES = ("route_completion", "success")  # fractions in [0, 1], comparable across tasks
