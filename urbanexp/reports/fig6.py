@@ -91,8 +91,8 @@ def safety_plot(data: pd.DataFrame):
 
 def planning_kpi_data(frame: pd.DataFrame) -> pd.DataFrame:
     """Per variant, five planning KPIs in [0, 1] with 95% CIs: efficiency (route efficiency, else SPL), safety
-    score, robustness (route completion with noise or weather over without, capped at 1), generalization (route completion in
-    `transfer` records of that variant) and smoothness (1 / (1 + mean |jerk|))."""
+    score, robustness (route completion with noise or weather over without, capped at 1), generalization
+    (route completion in `transfer` records of that variant) and smoothness (1 / (1 + mean |jerk|))."""
     rows = stage_rows(frame, "ablation")
     transfer = stage_rows(frame, "transfer")
     out = []
