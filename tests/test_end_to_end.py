@@ -38,7 +38,7 @@ def test_smoke_suite_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
 
     page = tmp_path / "report" / "index.html"
     html = page.read_text()
-    assert "Episode metrics per agent" in html and "data:image/png;base64," in html
+    assert "Main comparison: every metric per agent" in html and "data:image/png;base64," in html
     assert "astar" in html and "ppo-gnn" in html
     assert html.count('<figure id="fig') == 15 and "Paper vs measured" in html
     assert "not measured (no records of this stage): a `transfer` stage" in html  # smoke has no transfer stage
