@@ -115,8 +115,8 @@ def run_suite_command(
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
-            if replays:
-                replay_suite(result.run_id, result.tracking_uri)
+            for line in replay_suite(result.run_id, result.tracking_uri) if replays else []:
+                console.print(line)
             page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
         raise _fail(error) from None
@@ -148,8 +148,8 @@ def report_command(
 
     try:
         uri = _existing_store(tracking_uri)
-        if replays:
-            replay_suite(suite, uri)
+        for line in replay_suite(suite, uri) if replays else []:
+            console.print(line)
         page = build_report(suite, uri, out)
     except UrbanexpError as error:
         raise _fail(error) from None

@@ -21,6 +21,7 @@ from urbanexp.envs.sensors.camera import PALETTE, WORLD_RESOLUTION, world_raster
 from urbanexp.envs.tools.render import frame, save_gif
 from urbanexp.pipelines.rollout import RolloutLoop
 from urbanexp.pipelines.train import CHECKPOINT
+from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
 from urbanexp.platform.tracking import TAG_JOB_ID, TAG_KIND, Tracker, child_runs
 from urbanexp.reports.build import REPLAYS
@@ -78,35 +79,41 @@ def replay_episode(env, policy, seed: int, deterministic: bool, agent: str, step
     return path, frames, route
 
 
-def replay_suite(suite: str, tracking_uri: str, steps: int = REPLAY_STEPS) -> bool:
-    """Log ``replays/`` to the suite run unless it has them; False when no seed is shared by every agent."""
+def replay_suite(suite: str, tracking_uri: str, steps: int = REPLAY_STEPS) -> list[str]:
+    """Log ``replays/`` to the suite run unless it has them. Returns one line per agent left out (its policy
+    cannot be rebuilt here, e.g. a plugin that is not installed) or why nothing was replayed."""
     client = client_for(tracking_uri)
     run = resolve_suite_run(client, suite)
     if "trajectories.parquet" in {Path(a.path).name for a in client.list_artifacts(run.info.run_id, REPLAYS)}:
-        return True
+        return []
     with tempfile.TemporaryDirectory(prefix="urbanexp-replay-") as tmp_name:
         tmp = Path(tmp_name)
         jobs = _evaluation_jobs(client, run, tmp)
         shared = set.intersection(*(set(e["seed"]) for _, _, e in jobs)) if jobs else set()
         if not shared:
-            return False
+            return ["replays: no episode seed that every agent's evaluation drove; no trajectory overlay"]
         first = jobs[0][2]
         seed = int(first[first["seed"].isin(shared)].sort_values("episode_index")["seed"].iloc[0])
         out = tmp / REPLAYS
         out.mkdir()
-        rows, env, route = [], None, None
+        rows, env, route, skipped = [], None, None, []
         for _, config, _ in jobs:
-            env = make_env(ScenarioSpec(**config["scenario"]))
-            policy = _policy(client, run, config, env, tmp)
+            try:
+                env = make_env(ScenarioSpec(**config["scenario"]))
+                policy = _policy(client, run, config, env, tmp)
+            except UrbanexpError as error:
+                skipped.append(f"replays: {config['agent']['name']} left out: {error}")
+                continue
             path, frames, first_route = replay_episode(
                 env, policy, seed, config.get("deterministic", True), config["agent"]["name"], steps
             )
             route = first_route if route is None else route
             rows += path
             save_gif(frames, out / f"{config['agent']['name']}.gif")
-        _write_town(env, route, out, seed, jobs[0][1]["scenario"]["name"], rows)
-        Tracker(tracking_uri).log_artifact(run.info.run_id, out, REPLAYS)
-    return True
+        if rows:
+            _write_town(env, route, out, seed, jobs[0][1]["scenario"]["name"], rows)
+            Tracker(tracking_uri).log_artifact(run.info.run_id, out, REPLAYS)
+    return skipped
 
 
 def _write_town(env, route_points: np.ndarray, out: Path, seed: int, scenario: str, rows: list[dict]) -> None:
