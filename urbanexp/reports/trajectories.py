@@ -23,7 +23,7 @@ def overlay_plot(trajectories: pd.DataFrame, town_png: bytes | None, extent: lis
 
         ax.imshow(np.asarray(Image.open(io.BytesIO(town_png)).convert("RGB")), extent=extent, interpolation="nearest")
     route = trajectories[trajectories["kind"] == "route"]
-    ax.plot(route["x"], route["y"], color="#4670dc", lw=5, alpha=0.35, label="planned route")
+    ax.plot(route["x"], route["y"], color="#f5f5f5", lw=6, alpha=0.45, label="planned route")
     egos = trajectories[trajectories["kind"] == "ego"]
     for agent in ordered(egos["agent"]):
         path = egos[egos["agent"] == agent].sort_values("step")
