@@ -25,16 +25,17 @@ def test_completion_time_averages_successful_episodes_only(records):
     assert np.isnan(data.loc["astar", "mean"]) and data.loc["astar", "successes"] == 0
 
 
-def test_path_length_is_normalized_by_the_planned_route(records):
+def test_path_length_is_normalized_by_the_route_covered(records):
     frame = records(
         [
             {"path_length": 550.0, "route_length": 500.0},
             {"path_length": 600.0, "route_length": 500.0},
-            {"path_length": 50.0, "success": 0.0},
+            {"path_length": 50.0, "success": 0.0, "route_completion": 0.1},  # 50 m driven for 50 m of route: 1.0
+            {"path_length": 5.0, "success": 0.0, "route_completion": 0.01},  # too little covered to count
         ]
     )
     row = path_length_data(frame).iloc[0]
-    assert row["median"] == pytest.approx(1.15) and row["n"] == 2
+    assert row["median"] == pytest.approx(1.1) and row["n"] == 3
     assert row["path_length_mean_m"] == pytest.approx(575.0) and row["path_length_std_m"] == pytest.approx(25.0)
 
 

@@ -39,9 +39,15 @@ def has_values(frame: pd.DataFrame, column: str) -> bool:
     return bool((values.fillna("").astype(str) != "").any())
 
 
+# Episodes that covered less of their route than this have no meaningful path length per metre of route.
+MIN_ROUTE_COVERED = 0.05
+
+
 def normalized_path_length(frame: pd.DataFrame) -> pd.Series:
-    """Distance travelled over the planned route's length (1 = drove exactly the route) [-]."""
-    return frame["path_length"] / frame["route_length"].where(frame["route_length"] > 0)
+    """Distance driven per metre of planned route covered, path / (route length × route completion) [-]:
+    1 for driving exactly the route, for a finished episode or one cut short; NaN below 5% covered."""
+    covered = frame["route_length"] * frame["route_completion"]
+    return frame["path_length"] / covered.where(frame["route_completion"] >= MIN_ROUTE_COVERED)
 
 
 def spl(frame: pd.DataFrame) -> pd.Series:

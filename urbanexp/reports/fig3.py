@@ -41,11 +41,12 @@ def completion_time_plot(data: pd.DataFrame):
 
 
 def path_length_data(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per agent: box-plot statistics of the normalized path length (path / planned route) of successful
-    episodes, with the mean's 95% CI and the spread (std)."""
-    ok = frame[frame["success"] > 0.5].assign(normalized_path_length=normalized_path_length)
-    stats = box_stats(ok, "agent", "normalized_path_length")
-    metres = box_stats(ok, "agent", "path_length").set_index("agent")
+    """Per agent: box-plot statistics of the normalized path length (path per metre of route covered) over
+    every episode, with the mean's 95% CI; and the path length [m] of the successful episodes (mean, CI,
+    std, median; NaN for an agent without one), which the paper's 540 ± 13 m is about."""
+    stats = box_stats(frame.assign(normalized_path_length=normalized_path_length), "agent", "normalized_path_length")
+    metres = box_stats(frame[frame["success"] > 0.5], "agent", "path_length").set_index("agent")
+    metres = metres.reindex(stats["agent"])
     stats["path_length_mean_m"] = stats["agent"].map(metres["mean"])
     stats["path_length_low_m"] = stats["agent"].map(metres["low"])
     stats["path_length_high_m"] = stats["agent"].map(metres["high"])
@@ -55,10 +56,10 @@ def path_length_data(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def path_length_plot(data: pd.DataFrame):
-    fig, ax = new_figure("Fig. 3(b): normalized path length (successful episodes)")
+    fig, ax = new_figure("Fig. 3(b): normalized path length")
     box_from_stats(ax, data, "agent")
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-    ax.set_ylabel("path / planned route length [-]")
+    ax.set_ylabel("path per metre of route covered [-]")
     return fig
 
 
