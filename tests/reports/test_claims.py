@@ -27,7 +27,7 @@ def test_claims_name_the_missing_stage_and_compare_what_is_there(records):
     assert time.loc["ppo-gnn vs A*", "verdict"] == "ordering holds"
     assert time.loc["ppo-gnn vs A*", "paper (theirs)"] == "102 vs 125"
     assert time.loc["ppo-gnn vs A*", "our ratio"] == "1.30"
-    assert time.loc["ppo-gnn vs HRL", "verdict"].startswith("not measured: no hrl records")
+    assert time.loc["ppo-gnn vs HRL", "verdict"].startswith("not measured: Fig. 3a has no value for hrl")
     transfer = table[table["figure"] == "5a"]["verdict"]
     assert transfer.str.contains("`transfer` stage").all()
     energy = table[table["figure"] == "3c"]["verdict"]

@@ -90,3 +90,17 @@ def test_kpis_average_where_they_apply(records):
     assert data.loc["kpi_policy_compliance", "mean"] == pytest.approx(0.75)
     assert data.loc["kpi_mitigation", "mean"] == pytest.approx(0.8) and data.loc["kpi_mitigation", "n"] == 1
     assert isinstance(data, pd.DataFrame) and set(data["kpi_name"]) >= {"mitigation", "early response"}
+
+
+def test_kpis_read_the_main_comparison_and_the_hazard_grids_only(records):
+    from urbanexp.reports.fig4 import kpi_rows
+
+    frame = records(
+        [{"kpi_emergency_handling": 1.0, "kpi_policy_compliance": 1.0}]
+        + [{"stage": "grid", "group": "hazards", "hazard": h, "kpi_emergency_handling": 0.0} for h in ("a", "b")]
+        + [{"stage": "grid", "group": "noise", "noise_level": n, "kpi_emergency_handling": 0.5} for n in (0, 7)]
+    )
+    rows = kpi_rows(frame)
+    assert len(rows) == 3  # the noise grid's episodes are perturbed: not the KPIs' occasions
+    data = kpi_data(rows).set_index("kpi")
+    assert data.loc["kpi_emergency_handling", "mean"] == pytest.approx(1.0 / 3.0)

@@ -83,7 +83,10 @@ def claims_table(panels: dict[str, Panel]) -> pd.DataFrame:
                 outcome = f"not measured: {panel.missing.split(': ', 1)[-1]}"
             elif ref is None or oth is None or not (np.isfinite(ref[1]) and np.isfinite(oth[1])):
                 absent = [s for s, v in ((claim.reference, ref), (other, oth)) if v is None or not np.isfinite(v[1])]
-                outcome = f"not measured: no {', '.join(absent)} records; {panel.spec.fills}"
+                outcome = (
+                    f"not measured: Fig. {claim.panel} has no value for {', '.join(absent)} (no records, or none "
+                    f"that count, e.g. no successful episode); {panel.spec.fills}"
+                )
             else:
                 outcome = verdict(claim.better, ref, oth)
             p_ref, p_oth = claim.paper.get(claim.reference, np.nan), claim.paper.get(other, np.nan)

@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 
 from urbanexp.reports.aggregate import box_stats, mean_ci
-from urbanexp.reports.derived import KPI_COLUMNS
+from urbanexp.reports.derived import KPI_COLUMNS, stage_rows
+from urbanexp.reports.grids import hazard_rows
 from urbanexp.reports.panels import PanelSpec
 from urbanexp.reports.plotting import agent_color, box_from_stats, new_figure, ordered, radar
 
@@ -54,6 +55,11 @@ def near_miss_plot(data: pd.DataFrame):
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     return fig
+
+
+def kpi_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """The main comparison's records and those of hazard grids (where emergency handling gets its occasions)."""
+    return pd.concat([stage_rows(frame, "evaluate"), hazard_rows(frame)], ignore_index=True)
 
 
 def kpi_data(frame: pd.DataFrame) -> pd.DataFrame:
@@ -104,11 +110,13 @@ PANELS = [
         "4c",
         "Safety KPIs",
         "radar",
-        "Mean of each safety KPI (docs/records.md) over the episodes where it applies; intervals in the CSV.",
-        ("evaluate",),
+        "Mean of each safety KPI (docs/records.md) over the main comparison's and the hazard grids' episodes "
+        "where it applies; intervals in the CSV.",
+        ("evaluate", "grid"),
         "`evaluate` jobs whose records carry the `kpi_*` metrics",
         kpi_data,
         kpi_plot,
         needs=("kpi_policy_compliance",),
+        select=kpi_rows,
     ),
 ]

@@ -113,17 +113,19 @@ PANELS = [
         "a `grid` stage over weather × severity × noise level",
         severity_noise_data,
         severity_noise_plot,
+        select=weather_noise_rows,
     ),
     PanelSpec(
         "7b",
         "Collision rate over obstacle and traffic density",
         "heatmap",
-        "Share of episodes with a collision per obstacle × traffic density cell (clear weather, no "
-        "noise); intervals and other agents in the CSV.",
+        "Share of episodes with a collision per obstacle × traffic density cell; intervals and other agents "
+        "in the CSV.",
         ("grid",),
         "a `grid` stage over obstacle density × traffic density (0-9 each)",
         density_data,
         density_plot,
+        select=density_rows,
     ),
     PanelSpec(
         "7c",
@@ -135,5 +137,6 @@ PANELS = [
         condition_data,
         condition_plot,
         needs=("condition",),
+        select=condition_rows,
     ),
 ]

@@ -31,6 +31,14 @@ def _groups_varying(rows: pd.DataFrame, axes: tuple[str, ...]) -> pd.DataFrame:
     return rows[rows["group"].isin(varying)]
 
 
+def hazard_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """Grid records of groups that vary the scripted hazard (emergency handling for Fig. 4(c))."""
+    rows = _unconditioned(frame)
+    if "group" not in rows.columns or "hazard" not in rows.columns:
+        return rows.iloc[0:0]
+    return _groups_varying(rows, ("hazard",))
+
+
 def base_densities(frame: pd.DataFrame) -> tuple[float, float] | None:
     """The (obstacle, traffic) density pair most unconditioned grid records share."""
     rows = _unconditioned(frame)

@@ -31,6 +31,7 @@ class PanelSpec:
     plot: Callable[[pd.DataFrame], object]
     needs: tuple[str, ...] = ()  # record columns that must hold values
     source: str = "episodes"  # or "histories" (training curves)
+    select: Callable[[pd.DataFrame], pd.DataFrame] | None = None  # the records it reads, when not whole stages
 
 
 @dataclass
@@ -50,6 +51,8 @@ class Panel:
 def panel_rows(spec: PanelSpec, episodes: pd.DataFrame, histories: pd.DataFrame) -> pd.DataFrame:
     if spec.source == "histories":
         return histories
+    if spec.select is not None:
+        return spec.select(episodes).reset_index(drop=True)
     return pd.concat([stage_rows(episodes, s) for s in spec.stages], ignore_index=True)
 
 
