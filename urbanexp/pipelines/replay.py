@@ -89,7 +89,9 @@ def replay_suite(suite: str, tracking_uri: str, steps: int = REPLAY_STEPS) -> li
     with tempfile.TemporaryDirectory(prefix="urbanexp-replay-") as tmp_name:
         tmp = Path(tmp_name)
         jobs = _evaluation_jobs(client, run, tmp)
-        shared = set.intersection(*(set(e["seed"]) for _, _, e in jobs)) if jobs else set()
+        if not jobs:  # nothing evaluated: the report says so itself
+            return []
+        shared = set.intersection(*(set(e["seed"]) for _, _, e in jobs))
         if not shared:
             return ["replays: no episode seed that every agent's evaluation drove; no trajectory overlay"]
         first = jobs[0][2]
