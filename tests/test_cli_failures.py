@@ -179,4 +179,4 @@ def test_the_closing_hint_for_a_tracking_server_is_its_url():
     from urbanexp.cli import _ui_hint
 
     assert _ui_hint("http://127.0.0.1:5000") == "open http://127.0.0.1:5000"
-    assert _ui_hint("sqlite:///x/mlflow.db") == "mlflow ui --backend-store-uri sqlite:///x/mlflow.db"
+    assert _ui_hint("sqlite:///x/mlflow.db") == "urbanexp ui --tracking-uri sqlite:///x/mlflow.db"

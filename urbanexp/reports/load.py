@@ -12,6 +12,7 @@ from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
 from urbanexp.platform.tracking import (
     EXPERIMENT,
+    TAG_JOB,
     TAG_KIND,
     TAG_SUITE,
     child_runs,
@@ -19,8 +20,11 @@ from urbanexp.platform.tracking import (
     filter_literal,
     find_run,
 )
+from urbanexp.reports.derived import DEFAULT_STAGE
+from urbanexp.reports.fig6 import CURVE_METRICS
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
+NO_RECORDS = ("train", "demos")  # job kinds whose runs hold no evaluation records
 
 
 def client_for(tracking_uri: str):
@@ -65,14 +69,53 @@ def resolve_suite_run(client, suite: str):
 
 
 def load_episodes(client, suite_run) -> pd.DataFrame:
-    """Every EpisodeRecord of the suite's finished evaluation runs, in one frame."""
+    """Every EpisodeRecord of the suite's finished runs that wrote episodes (evaluation, grid, transfer,
+    ablation and adaptation jobs), in one frame, with three columns from the run added: ``run_id`` (the MLflow
+    run of the row), ``group`` (the suite file's job it was expanded from, e.g. one grid) and
+    ``condition_cell`` (the condition a condition grid's cell set; "" where the job set none)."""
     frames = []
     with tempfile.TemporaryDirectory() as tmp:
         for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
-            if run.data.tags.get(TAG_KIND) != "evaluate" or run.info.status != "FINISHED":
+            if run.data.tags.get(TAG_KIND) in NO_RECORDS or run.info.status != "FINISHED":
+                continue
+            if EPISODES_ARTIFACT not in {a.path for a in client.list_artifacts(run.info.run_id)}:
                 continue
             path = download_artifact(client, run.info.run_id, EPISODES_ARTIFACT, Path(tmp) / run.info.run_id)
-            frames.append(pd.read_parquet(path))
+            params = run.data.params
+            frames.append(
+                pd.read_parquet(path).assign(
+                    run_id=run.info.run_id,
+                    group=params.get("group") or run.data.tags.get(TAG_JOB, ""),
+                    condition_cell=params.get("condition", ""),
+                )
+            )
     if not frames:
         raise UrbanexpError(f"suite run {suite_run.info.run_id} has no finished evaluation jobs to report on")
-    return pd.concat(frames, ignore_index=True)
+    frame = pd.concat(frames, ignore_index=True)
+    if "stage" in frame.columns:  # rows of jobs from before the stages sit beside theirs: plain evaluations
+        frame["stage"] = frame["stage"].fillna(DEFAULT_STAGE)
+    return frame
+
+
+def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
+    """The training curves of the suite's training runs: one row per logged point, with the run's agent,
+    ablation ``variant`` ("full" where none is logged) and ``train_seed`` from its params."""
+    rows = []
+    for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
+        if run.data.tags.get(TAG_KIND) != "train":
+            continue
+        params = run.data.params
+        context = {
+            "run_id": run.info.run_id,
+            "job": run.data.tags.get(TAG_JOB, ""),
+            "agent": params.get("agent.name", ""),
+            "variant": params.get("variant") or "full",
+            "train_seed": int(params.get("seed", -1)),
+        }
+        for metric in metrics:
+            if metric in run.data.metrics:
+                rows += [
+                    {**context, "step": m.step, "metric": metric, "value": m.value}
+                    for m in client.get_metric_history(run.info.run_id, metric)
+                ]
+    return pd.DataFrame(rows, columns=["run_id", "job", "agent", "variant", "train_seed", "step", "metric", "value"])
