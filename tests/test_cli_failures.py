@@ -153,7 +153,9 @@ def store(here):
 
 def test_deleted_artifacts_are_one_line(store, here):
     result = invoke(["report", "tiny", "--tracking-uri", store.uri])
-    assert_one_line(result, "artifact 'episodes.parquet' of run", exit_code=1)
+    assert_one_line(
+        result, "artifact '", exit_code=1
+    )  # the replays' config.json or the records, whichever is read first
     assert "is missing from the store" in result.output
     assert not (here / "report").exists()
 

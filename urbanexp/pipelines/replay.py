@@ -23,7 +23,7 @@ from urbanexp.pipelines.rollout import RolloutLoop
 from urbanexp.pipelines.train import CHECKPOINT
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT
-from urbanexp.platform.tracking import TAG_JOB_ID, TAG_KIND, Tracker, child_runs
+from urbanexp.platform.tracking import TAG_JOB_ID, TAG_KIND, Tracker, child_runs, download_artifact
 from urbanexp.reports.build import REPLAYS
 from urbanexp.reports.load import client_for, resolve_suite_run
 
@@ -40,8 +40,8 @@ def _evaluation_jobs(client, run, tmp: Path) -> list[tuple[object, dict, pd.Data
         if child.data.params.get("stage", "evaluate") != "evaluate":
             continue
         folder = tmp / child.info.run_id
-        config = json.loads(Path(client.download_artifacts(child.info.run_id, "config.json", str(folder))).read_text())
-        episodes = pd.read_parquet(client.download_artifacts(child.info.run_id, EPISODES_ARTIFACT, str(folder)))
+        config = json.loads(download_artifact(client, child.info.run_id, "config.json", folder).read_text())
+        episodes = pd.read_parquet(download_artifact(client, child.info.run_id, EPISODES_ARTIFACT, folder))
         if "stage" in episodes.columns and not (episodes["stage"] == "evaluate").all():
             continue  # grid, transfer and ablation jobs drive other episodes
         chosen.setdefault(config["agent"]["name"], (child, config, episodes))
@@ -53,7 +53,7 @@ def _policy(client, run, config: dict, env, tmp: Path):
     if config.get("depends_on"):
         for child in child_runs(client, run.info.experiment_id, run.info.run_id):
             if child.data.tags.get(TAG_JOB_ID) == config["depends_on"] and child.info.status == "FINISHED":
-                path = client.download_artifacts(child.info.run_id, f"checkpoint/{CHECKPOINT}", str(tmp / "ckpt"))
+                path = download_artifact(client, child.info.run_id, f"checkpoint/{CHECKPOINT}", tmp / "ckpt")
                 return load_agent(path)
     return build_agent(AgentSpec(**config["agent"]), env.observation_space, env.action_space, seed=config["seed"])
 
