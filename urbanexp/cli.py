@@ -88,10 +88,30 @@ def run_suite_command(
             "run of this suite (which skips its finished jobs).",
         ),
     ] = False,
+    plan: Annotated[
+        bool,
+        typer.Option(
+            "--plan",
+            help="Print the job graph, the steps of each job and the estimated wall time; run and write nothing.",
+        ),
+    ] = False,
+    cluster_cpus: Annotated[int, typer.Option(help="With --plan: the CPUs of the Ray cluster to estimate for.")] = 64,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
-    from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.pipelines.suite import load_suite
+
+    if plan:
+        from urbanexp.pipelines.plan import format_plan
+        from urbanexp.platform.execution import available_cpus
+
+        try:
+            if cluster_cpus < 1:
+                raise UrbanexpError(f"--cluster-cpus must be a positive integer, got {cluster_cpus}")
+            typer.echo(format_plan(load_suite(suite), available_cpus(), cluster_cpus))
+        except UrbanexpError as error:
+            raise _fail(error) from None
+        return
+    from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.platform.execution import sigterm_as_interrupt
     from urbanexp.reports.html import build_report
 

@@ -139,6 +139,13 @@ class GraphConfig:
 
 
 SEVERITY_LEVELS = 8  # severities and noise levels run 0-7
+# Environment conditions of the paper's Fig. 7(c): label -> the weather it stands for.
+CONDITIONS = {
+    "sunny": {"kind": "sunny", "severity": 0},
+    "rain": {"kind": "rain", "severity": 4},
+    "fog": {"kind": "fog", "severity": 4},
+    "night": {"kind": "night", "severity": 4},
+}
 DENSITY_LEVELS = 10  # traffic and obstacle levels run 0-9
 TRAFFIC_PER_LEVEL = 0.6  # vehicles per km of lane per traffic level
 OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
@@ -292,6 +299,9 @@ class ScenarioConfig:
     obstacle_level: int | None = None  # 0-9: sets obstacle_density to OBSTACLES_PER_LEVEL × level
     hazard: Literal["none", "lead_brake", "cut_in"] = "none"  # a scripted emergency ahead of the ego
     hazard_time: float = 3.0  # [s] into the episode when the hazard strikes
+    collision_ends_episode: bool = True
+    """False: a collision is counted and paid for, and the episode goes on (the ego's crash flag is cleared, the
+    other vehicle leaves), so ``collisions`` per episode is a count as in the paper's Fig. 4(a)."""
     duration: float = 80.0  # [s] time limit of an episode
     policy_frequency: int = 5  # [Hz]
     simulation_frequency: int = 15  # [Hz]

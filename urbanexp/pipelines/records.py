@@ -12,11 +12,13 @@ def episodes_frame(episodes: list[FinishedEpisode], context: dict, seed_index: d
     """One row per episode with every EPISODE_COLUMNS column, typed as the schema says.
 
     ``context`` holds the job's columns (JOB_CONTEXT_COLUMNS); each episode's ENV_CONTEXT_COLUMNS come
-    from the env, so randomized episodes are recorded as they were.
+    from the env, so randomized episodes are recorded as they were. An empty ``condition`` becomes the
+    episode's weather kind.
     """
     rows = [
         {
             **context,
+            "condition": context.get("condition") or e.context["weather"],
             **{k: e.context[k] for k in ENV_CONTEXT_COLUMNS},
             "seed": e.seed,
             "episode_index": seed_index[e.seed],

@@ -1,15 +1,23 @@
-"""Running a suite: one parent MLflow run, a nested run per job, finished jobs skipped on a rerun."""
+"""Running a suite: one parent MLflow run, a nested run per job, finished jobs skipped on a rerun.
+
+Jobs run in the order of the job graph (``plan.waves``): a job that produces a policy (train) runs alone as
+soon as what it needs has finished, on ``workers`` Ray actors; then every evaluation whose policy and
+``after`` jobs are done runs at once, their episodes spread over every Ray CPU.
+"""
 
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
-from urbanexp.pipelines.evaluate import evaluate
+from urbanexp.pipelines.evaluate import evaluate_jobs
+from urbanexp.pipelines.jobs import JobSpec
+from urbanexp.pipelines.plan import waves
 from urbanexp.pipelines.progress import Progress, SilentProgress
-from urbanexp.pipelines.suite import JobSpec, SuiteSpec
+from urbanexp.pipelines.suite import SuiteSpec
 from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
@@ -17,12 +25,25 @@ from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE,
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
 SPLIT = {"train": list(TRAINING_TOWNS), "held_out": list(HELD_OUT_TOWNS)}
+SUITE_ARTIFACT = "suite.json"  # on the suite run: every resolved job
+MISSING_ARTIFACT = "missing_jobs.json"  # on the suite run: the jobs left out, with why (an unregistered agent)
 
 
 @dataclass
 class SuiteResult:
     run_id: str
     tracking_uri: str
+
+
+# Execution kinds that run one at a time in the driver and leave a policy checkpoint, -> their runner:
+# runner(job, tracker, run_id, progress, workdir, resume, policy) -> the checkpoint's path. ``resume`` is the
+# interrupted run's checkpoint folder (or None), ``policy`` the checkpoint of the job's policy_from (or None).
+Runner = Callable[[JobSpec, Tracker, str, Progress, Path, Path | None, Path | None], Path]
+RUNNERS: dict[str, Runner] = {
+    "train": lambda job, tracker, run_id, progress, workdir, resume, policy: train(
+        job, tracker, run_id, progress, workdir, resume
+    ),
+}
 
 
 def run_suite(
@@ -32,7 +53,7 @@ def run_suite(
     progress: Progress | None = None,
     fresh: bool = False,
 ) -> SuiteResult:
-    """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run."""
+    """Run every job of ``suite`` in job-graph order; a rerun of the same suite resumes its last parent run."""
     progress = progress or SilentProgress()
     tracker = Tracker(tracking_uri)
     parent = None if fresh else tracker.find_suite_run(suite.suite_id)
@@ -40,31 +61,54 @@ def run_suite(
         parent = tracker.start_run(
             f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id, TAG_KIND: "suite"}
         )
-        tracker.log_params(parent, {**suite.to_dict(), "split": SPLIT})
+        # The suite's own settings as params; every resolved job (a paper suite has over a thousand) in suite.json.
+        summary = {k: v for k, v in suite.to_dict().items() if k != "jobs"}
+        tracker.log_params(parent, {**summary, "job_count": len(suite.jobs), "split": SPLIT})
+        tracker.log_dict(parent, suite.to_dict(), SUITE_ARTIFACT)
+        tracker.log_dict(parent, [to_dict(m) for m in suite.missing], MISSING_ARTIFACT)
     else:
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
+    for m in suite.missing:
+        progress.message(f"missing: {m.job} ({m.stage}) is left out: {m.reason}")
     finished = tracker.finished_job_runs(parent)
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
     checkpoints: dict[str, Path] = {}
-    workers = max(j.workers for j in suite.jobs)
+    workers = max((j.workers for j in suite.jobs), default=1)
+
+    def start_run(job: JobSpec) -> str:
+        tags = {TAG_SUITE: suite.name, TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: job.kind}
+        run_id = tracker.start_run(job.name, tags, parent_run_id=parent)
+        tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
+        return run_id
+
     try:
         with (
             tempfile.TemporaryDirectory(prefix="urbanexp-") as tmp,
             ray_session(address, num_cpus=max(available_cpus(), workers)),
         ):
-            for job in suite.jobs:
-                workdir = Path(tmp) / job.job_id
-                workdir.mkdir(parents=True, exist_ok=True)
-                if job.job_id in finished:
-                    if job.kind == "train":
+            for wave in waves(suite.jobs):
+                todo = []
+                for job in wave:
+                    if job.job_id not in finished:
+                        todo.append(job)
+                    elif job.produces_policy:
+                        folder = Path(tmp) / job.job_id
+                        folder.mkdir(parents=True, exist_ok=True)
                         checkpoints[job.job_id] = tracker.download(
-                            finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir
+                            finished[job.job_id], f"checkpoint/{CHECKPOINT}", folder
                         )
-                    progress.job_finished(job.name, "finished in an earlier run: skipped")
+                _skipped(wave, todo, progress)
+                if not todo:
                     continue
-                _run_job(job, tracker, parent, progress, workdir, checkpoints, context, interrupted.get(job.job_id))
+                if todo[0].produces_policy:  # a policy wave holds one job
+                    job = todo[0]
+                    _run_policy_job(
+                        job, tracker, start_run, progress, Path(tmp), checkpoints, interrupted.get(job.job_id)
+                    )
+                else:
+                    evaluate_jobs(todo, tracker, start_run, progress, Path(tmp), checkpoints, context)
     except BaseException as exc:
         tracker.end_run(parent, _stopped_status(exc))
         raise
@@ -72,36 +116,44 @@ def run_suite(
     return SuiteResult(parent, tracker.uri)
 
 
-def _run_job(
+def _skipped(wave: list[JobSpec], todo: list[JobSpec], progress: Progress) -> None:
+    """One line per suite-file job whose resolved jobs in this wave all finished in an earlier run."""
+    left = {j.group for j in todo}
+    groups: dict[str, int] = {}
+    for job in wave:
+        if job.group not in left:
+            groups[job.group] = groups.get(job.group, 0) + 1
+    for group, count in groups.items():
+        what = (
+            "finished in an earlier run: skipped" if count == 1 else f"{count} jobs finished in an earlier run: skipped"
+        )
+        progress.job_finished(group, what)
+
+
+def _run_policy_job(
     job: JobSpec,
     tracker: Tracker,
-    parent: str,
+    start_run: Callable[[JobSpec], str],
     progress: Progress,
-    workdir: Path,
+    tmp: Path,
     checkpoints: dict[str, Path],
-    context: dict,
     interrupted_run: str | None = None,
 ) -> None:
+    workdir = tmp / job.job_id
+    workdir.mkdir(parents=True, exist_ok=True)
     resume = None
-    if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
+    if interrupted_run is not None:  # go on where the interrupted run stopped
         run_id = interrupted_run
         tracker.client.update_run(run_id, status="RUNNING")
         (workdir / "resume").mkdir(parents=True, exist_ok=True)
         resume = Path(tracker.download(run_id, "checkpoint", workdir / "resume"))
     else:
-        run_id = tracker.start_run(
-            job.name,
-            {TAG_SUITE: context["suite"], TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: job.kind},
-            parent_run_id=parent,
-        )
-        tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
+        run_id = start_run(job)
     try:
-        if job.kind == "train":
-            checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
-        else:
-            evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
+        policy = checkpoints.get(job.depends_on) if job.depends_on else None
+        checkpoints[job.job_id] = RUNNERS[job.kind](job, tracker, run_id, progress, workdir, resume, policy)
     except BaseException as exc:
-        if job.kind == "train" and stopped_on_purpose(exc):
+        if stopped_on_purpose(exc):
             # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
             tracker.discard(run_id)
         tracker.end_run(run_id, _stopped_status(exc))

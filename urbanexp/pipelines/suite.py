@@ -2,42 +2,27 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import yaml
 
-from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
-from urbanexp.envs import SCENARIOS, ScenarioSpec
-from urbanexp.platform.config import deep_merge, from_dict, require, stable_id, to_dict
+from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_params are imported from here)
+    Context,
+    JobConfig,
+    JobSpec,
+    Missing,
+    NamedParams,
+    check_scenario_name,
+    scenario_params,
+)
+from urbanexp.pipelines.stages import STAGES, check_fields
+from urbanexp.platform.config import from_dict, require, stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 
 SUITES_PACKAGE = "urbanexp.pipelines.suites"
-
-
-@dataclass(frozen=True)
-class NamedParams:
-    name: str
-    params: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class JobConfig:
-    """One job as written in a suite file."""
-
-    name: str
-    kind: Literal["train", "evaluate"]
-    agent: NamedParams | None = None
-    policy_from: str | None = None  # evaluate: the train job whose final checkpoint is evaluated
-    scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
-    total_steps: int = 0  # train: env steps over all workers
-    rollout_steps: int = 128  # train: steps per env slot between updates
-    episodes: int = 0  # evaluate: seeded episodes
-    deterministic: bool = True  # evaluate: act on the policy mean
-    seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
 
 
 @dataclass(frozen=True)
@@ -45,41 +30,11 @@ class SuiteConfig:
     name: str
     description: str = ""
     seed: int = 0
-    workers: int = 2  # Ray rollout actors per job
-    envs_per_worker: int = 1
+    workers: int = 2  # Ray rollout actors per train job (evaluations spread over every Ray CPU)
+    envs_per_worker: int = 1  # envs per actor, and episodes per evaluation task
     scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
+    optional_agents: tuple[str, ...] = ()  # agents whose jobs are left out (and recorded) while not registered
     jobs: tuple[JobConfig, ...] = ()
-
-
-@dataclass(frozen=True)
-class JobSpec:
-    """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
-
-    name: str
-    kind: str
-    agent: dict[str, Any]
-    scenario: dict[str, Any]
-    seed: int
-    workers: int
-    envs_per_worker: int
-    total_steps: int = 0
-    rollout_steps: int = 0
-    episodes: int = 0
-    deterministic: bool = True
-    policy_from: str | None = None
-    depends_on: str | None = None  # job id of policy_from
-
-    @property
-    def job_id(self) -> str:
-        return stable_id({k: v for k, v in to_dict(self).items() if k != "name"})
-
-    @property
-    def agent_spec(self) -> AgentSpec:
-        return AgentSpec(self.agent["name"], self.agent["params"])
-
-    @property
-    def iterations(self) -> int:
-        return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
 
 
 @dataclass(frozen=True)
@@ -89,6 +44,7 @@ class SuiteSpec:
     seed: int
     jobs: tuple[JobSpec, ...]
     source: str
+    missing: tuple[Missing, ...] = ()  # jobs left out: an optional agent they need is not registered
 
     @property
     def suite_id(self) -> str:
@@ -131,94 +87,37 @@ def load_suite(name_or_path: str) -> SuiteSpec:
     return resolve_suite(from_dict(SuiteConfig, data, "suite"), source)
 
 
-def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
-    """The params a job carries and logs: what every one of its episodes runs with.
-
-    A fixed scenario is fully resolved. A randomized one keeps the suite's explicit overrides (they
-    apply to every drawn town) and its resolved ``randomize`` block; what varies per episode, from the
-    drawn town's registered defaults to the drawn traffic and weather, is in each episode's record.
-    """
-    config = scenario.resolve(where)
-    if not config.randomize.enabled:
-        return to_dict(config)
-    return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
-
-
-CURRICULUM_SHARE = 0.5  # of a training job's budget by which its curriculum reaches the last level
-
-
-def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str) -> ScenarioSpec:
-    """A randomized training job's scenario with the curriculum's schedule filled in where the suite left it:
-    the last level (the whole training distribution) at CURRICULUM_SHARE of each env's budget."""
-    r = scenario.resolve(where).randomize
-    if not (r.enabled and r.curriculum) or r.final_level_steps:
-        return scenario
-    schedule = {"randomize": {"final_level_steps": max(1, int(CURRICULUM_SHARE * steps_per_env))}}
-    return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
-
-
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
+    """Every job of the suite file through its stage (stages.STAGES) into JobSpecs, in file order."""
     require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
-    if config.scenario.name not in SCENARIOS:
-        raise UnknownNameError("scenario", config.scenario.name, SCENARIOS.names())
+    check_scenario_name(config.scenario.name)
     names = [j.name for j in config.jobs]
     dupes = sorted({n for n in names if names.count(n) > 1})
     require(not dupes, "suite.jobs", f"job names must be unique, repeated: {', '.join(dupes)}")
-    jobs: dict[str, JobSpec] = {}
+    bad = [n for n in names if "/" in n]
+    require(not bad, "suite.jobs", f"job names may not contain '/' (it joins expanded names): {', '.join(bad)}")
+    ctx = Context(
+        config.name, config.seed, config.workers, config.envs_per_worker, config.scenario, config.optional_agents
+    )
+    ids: dict[str, str] = {}
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
-        scenario = ScenarioSpec(config.scenario.name, deep_merge(config.scenario.params, job.scenario))
-        if job.kind == "train":
-            steps_per_env = job.total_steps // (config.workers * config.envs_per_worker)
-            scenario = _scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
-        resolved_scenario = scenario_params(scenario, f"{where}.scenario")
-        if job.kind == "train":
-            require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
-            require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
-            require(job.agent is not None, where, "a train job needs an agent")
-            require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+        if job.kind not in STAGES:
+            raise UnknownNameError("job kind", job.kind, STAGES, f"(in {where}.kind)")
+        check_fields(job, where)
+        after = ctx.after(job.after, f"{where}.after")
+        specs = [replace(s, after=s.after + after) for s in STAGES[job.kind].expand(job, ctx, where)]
+        for spec in specs:
+            other = ids.get(spec.job_id)
             require(
-                AGENTS.get(job.agent.name).trainable,
+                other is None,
                 where,
-                f"agent '{job.agent.name}' does not learn; "
-                f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
+                f"job '{spec.name}' is the same job as '{other}' (same agent, scenario, "
+                "episodes and stage); remove one",
             )
-        else:
-            require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
-            require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
-            require(
-                (job.agent is None) != (job.policy_from is None),
-                where,
-                "an evaluate job needs exactly one of 'agent' or 'policy_from'",
-            )
-        agent = job.agent
-        depends_on = None
-        if job.policy_from is not None:
-            upstream = jobs.get(job.policy_from)
-            require(
-                upstream is not None and upstream.kind == "train",
-                where,
-                f"policy_from '{job.policy_from}' must name an earlier train job; "
-                f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}",
-            )
-            agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
-            depends_on = upstream.job_id
-        validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
-        jobs[job.name] = JobSpec(
-            name=job.name,
-            kind=job.kind,
-            agent={"name": agent.name, "params": dict(agent.params)},
-            scenario={"name": scenario.name, "params": resolved_scenario},
-            seed=config.seed if job.seed is None else job.seed,
-            workers=config.workers,
-            envs_per_worker=config.envs_per_worker,
-            total_steps=job.total_steps if job.kind == "train" else 0,
-            rollout_steps=job.rollout_steps if job.kind == "train" else 0,
-            episodes=job.episodes if job.kind == "evaluate" else 0,
-            deterministic=job.deterministic,
-            policy_from=job.policy_from,
-            depends_on=depends_on,
-        )
-    return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)
+            ids[spec.job_id] = spec.name
+            ctx.jobs[spec.name] = spec
+        ctx.groups[job.name] = [s.name for s in specs]
+    return SuiteSpec(config.name, config.description, config.seed, tuple(ctx.jobs.values()), source, tuple(ctx.missing))

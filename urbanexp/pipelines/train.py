@@ -9,12 +9,15 @@ from pathlib import Path
 import numpy as np
 
 from urbanexp.agents import build_agent, load_agent
+from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
-from urbanexp.pipelines.suite import JobSpec
+from urbanexp.pipelines.validation import EarlyStopping, validate
 from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
+
+TAG_STOPPED_EARLY = "urbanexp.stopped_early"  # on a train run that early stopping ended: the step it stopped at
 
 CHECKPOINT = "checkpoint.pt"
 PROGRESS = "progress.json"
@@ -43,9 +46,11 @@ def train(
     import ray
 
     start_iteration, done = 0, 0
+    stopper = EarlyStopping(job.validation)
     if resume is not None:
         state = json.loads((resume / PROGRESS).read_text())
         start_iteration, done = state["iteration"] + 1, state["steps"]
+        stopper.load_state(state.get("validation", {}))
     workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
     observation_space, action_space = ray.get(workers[0].spaces.remote())
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
@@ -81,29 +86,41 @@ def train(
                     "charts/episode_return": float(np.mean([e.episode_return for e in episodes])),
                     "charts/success_rate": float(np.mean([e.metrics["success"] for e in episodes])),
                     "charts/route_completion": float(np.mean([e.metrics["route_completion"] for e in episodes])),
+                    "charts/route_efficiency": float(np.mean([e.metrics["route_efficiency"] for e in episodes])),
                     "charts/episodes": len(episodes),
                 }
             )
             levels = [e.context.get(CURRICULUM_LEVEL, -1) for e in episodes]
             if max(levels) >= 0:
                 metrics["charts/curriculum_level"] = float(np.mean(levels))
+        stop = False
+        if stopper.due(done):
+            stop = stopper.record(validate(job, workers, agent.get_weights()), done)
+            metrics.update(stopper.metrics)
         tracker.log_metrics(run_id, metrics, step=done)
+        if stop:
+            progress.message(f"{job.name}: stopped early at step {done}: {stopper.note}")
+            tracker.set_tag(run_id, TAG_STOPPED_EARLY, str(done))
+            break
         if (iteration + 1) % every == 0 and iteration + 1 < job.iterations:
-            _checkpoint(agent, tracker, run_id, workdir, iteration, done)
+            _checkpoint(agent, tracker, run_id, workdir, iteration, done, stopper.state())
         progress.job_advanced(job.name, done, (done - done_at_start) / (time.perf_counter() - started))
     for w in workers:
         ray.kill(w)
-    path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done)
+    path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done, stopper.state())
     progress.job_finished(job.name, f"{done} steps")
     return path
 
 
-def _checkpoint(agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int) -> Path:
+def _checkpoint(
+    agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int, validation: dict
+) -> Path:
     """The agent and how far training got, as the run's ``checkpoint/`` artifacts (metrics flushed first,
     so the run's curves never run ahead of its checkpoint)."""
     tracker.flush(run_id)
     path = agent.save(workdir / CHECKPOINT)
-    (workdir / PROGRESS).write_text(json.dumps({"iteration": iteration, "steps": steps}))
+    state = {"iteration": iteration, "steps": steps, "validation": validation}
+    (workdir / PROGRESS).write_text(json.dumps(state))
     tracker.log_artifact(run_id, path, "checkpoint")
     tracker.log_artifact(run_id, workdir / PROGRESS, "checkpoint")
     return path

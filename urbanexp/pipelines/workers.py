@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,44 @@ import numpy as np
 from urbanexp.agents import AgentSpec, Rollout, build_agent
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, collect, run_episodes
+from urbanexp.platform.config import stable_id
 from urbanexp.platform.seeding import child_seeds, endless_seeds
+
+ENV_CACHE_SIZE = 4  # env sets a Ray worker process keeps between evaluation tasks (building a town takes time)
+_ENVS: OrderedDict[str, list] = OrderedDict()
+
+
+def evaluation_envs(scenario: dict[str, Any], count: int) -> list:
+    """``count`` envs of ``scenario``, reused across the tasks a worker process runs. A randomized scenario's
+    envs are built afresh: its sampler's curriculum state would carry over from the worker's earlier tasks."""
+    spec = ScenarioSpec(**scenario)
+    if spec.resolve().randomize.enabled:
+        return [make_env(spec) for _ in range(count)]
+    key = stable_id({"scenario": scenario, "count": count})
+    if key not in _ENVS:
+        _ENVS[key] = [make_env(spec) for _ in range(count)]
+        while len(_ENVS) > ENV_CACHE_SIZE:
+            _ENVS.popitem(last=False)
+    _ENVS.move_to_end(key)
+    return _ENVS[key]
+
+
+def run_chunk(
+    scenario: dict[str, Any], agent: dict[str, Any], weights: dict | None, seeds: list[int], deterministic: bool
+) -> list[FinishedEpisode]:
+    """One evaluation task: the seeded episodes ``seeds`` of ``agent`` (with ``weights``, if it learned) on
+    ``scenario``, one env per seed in lockstep. The agent is built from the first seed, so what an episode does
+    does not depend on which worker ran it or what it ran before."""
+    import torch
+
+    torch.set_num_threads(1)
+    envs = evaluation_envs(scenario, len(seeds))
+    policy = build_agent(
+        AgentSpec(**agent), envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
+    )
+    if weights is not None:
+        policy.set_weights(weights)
+    return run_episodes(RolloutLoop(envs, policy, iter(seeds)), deterministic=deterministic)
 
 
 class RolloutWorker:
@@ -35,6 +73,7 @@ class RolloutWorker:
             seed=child_seeds(seed, 1, "agent")[0],
         )
         self.seed = seed
+        self.agent_spec = agent
         self._train_loop: RolloutLoop | None = None
 
     def spaces(self):
@@ -50,10 +89,9 @@ class RolloutWorker:
         rollout, finished = collect(self._train_loop, steps)
         return rollout, finished, rollout.steps / max(time.perf_counter() - start, 1e-9)
 
-    def evaluate(self, weights: dict | None, seeds: list[int], deterministic: bool) -> list[FinishedEpisode]:
-        if weights is not None:
-            self.agent.set_weights(weights)
-        return run_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
+    def validate(self, weights: dict, scenario: dict[str, Any], seeds: list[int]) -> list[FinishedEpisode]:
+        """Validation episodes of the current weights on another scenario (a held-out town), on this actor's CPU."""
+        return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True)
 
 
 def concat_rollouts(parts: list[Rollout]) -> Rollout:

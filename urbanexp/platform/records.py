@@ -25,7 +25,15 @@ METRIC_UNITS = {
     "route_length": "m",
     "steps": "count",
     "reroutes": "count",
+    "route_efficiency": "fraction",
+    # The safety KPIs of Fig. 4(c) (envs/episode/metrics.py EpisodeMetrics.kpis; docs/records.md): NaN where
+    # the episode gave no occasion for one.
+    "kpi_policy_compliance": "fraction",
+    "kpi_mitigation": "fraction",
+    "kpi_emergency_handling": "fraction",
+    "kpi_early_response": "fraction",
 }
+KPI_COLUMNS = ("kpi_policy_compliance", "kpi_mitigation", "kpi_emergency_handling", "kpi_early_response")
 
 # Context columns of every record: name -> (dtype, meaning), in three groups by who knows them.
 # The job's: the evaluation job fills them in.
@@ -35,6 +43,11 @@ JOB_CONTEXT_COLUMNS = {
     "job": ("string", "job name within the suite"),
     "job_id": ("string", "hash of the job's resolved spec"),
     "agent": ("string", "registered agent name"),
+    "stage": ("string", "the suite stage that ran the job: evaluate, grid, transfer, ablation, adapt or train"),
+    "variant": ("string", "ablation variant (full, no-gnn, no-multimodal, no-aux, no-shaping, no-curriculum); ''"),
+    "policy_job": ("string", "the train job whose policy was evaluated; '' for agents that do not learn"),
+    "train_seed": ("int64", "that train job's seed; -1 for none"),
+    "condition": ("string", "environment condition label (sunny, rain, fog, night); default the weather kind"),
 }
 # The env's: what the episode was, as run (TownEnv.episode_context builds them with env_context).
 ENV_CONTEXT_COLUMNS = {
@@ -50,6 +63,7 @@ ENV_CONTEXT_COLUMNS = {
     "obstacles_placed": ("int64", "static obstacles placed (can fall short of the target)"),
     "hazard": ("string", "scripted hazard placed: none, lead_brake or cut_in (none when it did not fit the road)"),
     "duration": ("float64", "time limit of the episode [s]"),
+    "complexity_index": ("float64", "scenario complexity 0-1 from traffic, obstacles and layout (docs/records.md)"),
 }
 # The episode's own: the rollout loop knows them.
 EPISODE_CONTEXT_COLUMNS = {

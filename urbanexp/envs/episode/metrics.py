@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from urbanexp.envs.config import VehicleModelConfig
+from urbanexp.envs.config import DENSITY_LEVELS, OBSTACLES_PER_LEVEL, TRAFFIC_PER_LEVEL, VehicleModelConfig
 
 G = 9.81  # [m/s²]
+# The safety KPIs (docs/records.md "Safety KPIs"): the time scales that define them.
+THREAT_TTC_FACTOR = 2.0  # a threat begins when the time-to-collision falls below this × near_miss_ttc (3 s)
+MITIGATION_WINDOW = 2.0  # [s] a near miss followed by a collision within this long was not mitigated
+EMERGENCY_WINDOW = 5.0  # [s] after a scripted hazard strikes, in which a collision fails the emergency
 
 
 def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: float) -> np.ndarray:
@@ -34,6 +38,8 @@ class EpisodeMetrics:
 
     model: VehicleModelConfig
     near_miss_ttc: float
+    speed_limit: float = 13.9  # [m/s] of the town: the free-flow speed behind route_efficiency
+    hazard_time: float | None = None  # [s] when a placed scripted hazard strikes; None without one
     time: float = 0.0
     path_length: float = 0.0
     energy_j: float = 0.0
@@ -46,7 +52,14 @@ class EpisodeMetrics:
     off_road_time: float = 0.0
     wrong_way_time: float = 0.0
     steps: int = 0
+    threats: int = 0  # times the time-to-collision fell below the threat threshold
+    early_responses: int = 0  # threats that ended without becoming a near miss
+    unmitigated: int = 0  # near misses followed by a collision within MITIGATION_WINDOW
+    hazard_failed: bool = False  # a collision within EMERGENCY_WINDOW after the hazard struck
     _in_near_miss: bool = False
+    _in_threat: bool = False
+    _escalated: bool = False
+    _open_near_misses: list = field(default_factory=list)  # [s] start times of near misses not yet resolved
 
     def update(
         self,
@@ -64,16 +77,25 @@ class EpisodeMetrics:
         off_road: bool,
         wrong_way: bool,
     ) -> bool:
-        """Add one policy step; returns whether a new near miss began in it."""
+        """Add one policy step; ``crashed``: a collision began in it. Returns whether a new near miss began."""
         self.steps += 1
         self.time += dt
         self.path_length += distance
         self.energy_j += battery_energy(self.model, v0, v1, acceleration, dt)
-        self.collisions += int(crashed)
         close = min_ttc < self.near_miss_ttc
         new_near_miss = close and not self._in_near_miss
         self.near_misses += int(new_near_miss)
         self._in_near_miss = close
+        if new_near_miss:
+            self._open_near_misses.append(self.time)
+        self._track_threat(min_ttc, close)
+        self._open_near_misses = [t for t in self._open_near_misses if self.time - t <= MITIGATION_WINDOW]
+        if crashed:
+            self.collisions += 1
+            self.unmitigated += len(self._open_near_misses)
+            self._open_near_misses = []
+            if self.hazard_time is not None and self.hazard_time <= self.time <= self.hazard_time + EMERGENCY_WINDOW:
+                self.hazard_failed = True
         if self.steps > 1:  # the first step has no previous acceleration to take jerk from
             self.jerk_sum += jerk
             self.jerk_count += 1
@@ -83,7 +105,37 @@ class EpisodeMetrics:
         self.wrong_way_time += dt * wrong_way
         return new_near_miss
 
+    def _track_threat(self, min_ttc: float, close: bool) -> None:
+        """A threat opens when the TTC falls below THREAT_TTC_FACTOR × near_miss_ttc and closes when it rises
+        above again; it was answered early if it never became a near miss."""
+        threatened = min_ttc < THREAT_TTC_FACTOR * self.near_miss_ttc
+        if threatened and not self._in_threat:
+            self.threats += 1
+            self._escalated = False
+        if threatened and close:
+            self._escalated = True
+        if self._in_threat and not threatened and not self._escalated:
+            self.early_responses += 1
+        self._in_threat = threatened
+
+    def kpis(self) -> dict[str, float]:
+        """The four safety KPIs of the paper's Fig. 4(c), fractions in [0, 1]; NaN where the episode had no
+        occasion for one (no near miss, no threat, no hazard that struck). Definitions: docs/records.md."""
+        nan = float("nan")
+        violations = self.speeding_time + self.wrong_way_time + self.off_road_time
+        # A threat still open at the end counts as answered early only if it did not escalate.
+        early = self.early_responses + int(self._in_threat and not self._escalated)
+        struck = self.hazard_time is not None and self.time >= self.hazard_time
+        return {
+            "kpi_policy_compliance": float(np.clip(1.0 - violations / self.time, 0.0, 1.0)) if self.time else nan,
+            "kpi_mitigation": 1.0 - self.unmitigated / self.near_misses if self.near_misses else nan,
+            "kpi_emergency_handling": (0.0 if self.hazard_failed else 1.0) if struck else nan,
+            "kpi_early_response": early / self.threats if self.threats else nan,
+        }
+
     def summary(self, success: bool, progress: float, route_length: float) -> dict[str, float]:
+        """``progress`` [m] of the first planned route covered; the record's metric columns (METRIC_UNITS)."""
+        free_flow = self.speed_limit * self.time
         return {
             "success": float(success),
             "completion_time": self.time,
@@ -99,6 +151,8 @@ class EpisodeMetrics:
             "route_completion": float(np.clip(progress / route_length, 0.0, 1.0)) if route_length > 0 else 0.0,
             "route_length": route_length,
             "steps": float(self.steps),
+            "route_efficiency": float(np.clip(progress / free_flow, 0.0, 1.0)) if free_flow > 0 else 0.0,
+            **self.kpis(),
         }
 
 
@@ -113,3 +167,28 @@ def min_time_to_collision(
     closing = -np.sum(rel * (vel - ego_vel), axis=1) / np.maximum(dist, 1e-6)
     ttc = np.where(closing > 1e-3, np.maximum(dist - gap, 0.0) / np.maximum(closing, 1e-3), np.inf)
     return float(ttc.min())
+
+
+# Layouts whose complexity is not in junction boxes: the roundabout's ring joins four arms, the bridge's
+# lane drop is one merge (two lanes into one).
+LAYOUT_EXTRA_ARMS = {"roundabout": 4, "bridge": 2}
+COMPLEXITY_ARMS = 36  # junction arms at which the layout term saturates: a 3x3 grid of four-way junctions
+
+
+def layout_arms(town) -> int:
+    """Junction arms of a town (each junction area has two mouth corners per arm) plus LAYOUT_EXTRA_ARMS."""
+    return sum(len(area) // 2 for area in town.junction_areas) + LAYOUT_EXTRA_ARMS.get(town.spec.layout, 0)
+
+
+def complexity_index(traffic_vehicles: int, obstacles: int, lane_km: float, arms: int) -> float:
+    """Scenario complexity in [0, 1]: the mean of three terms, each in [0, 1] (docs/records.md).
+
+    Traffic: placed vehicles per km of lane over the density of the highest traffic level (9); obstacles:
+    placed obstacles per km of lane over that of the highest obstacle level (9); layout: junction arms
+    (``layout_arms``) over COMPLEXITY_ARMS.
+    """
+    km = max(lane_km, 1e-6)
+    traffic = min(1.0, traffic_vehicles / km / (TRAFFIC_PER_LEVEL * (DENSITY_LEVELS - 1)))
+    obstacle = min(1.0, obstacles / km / (OBSTACLES_PER_LEVEL * (DENSITY_LEVELS - 1)))
+    layout = min(1.0, arms / COMPLEXITY_ARMS)
+    return float((traffic + obstacle + layout) / 3.0)

@@ -19,7 +19,7 @@ from highway_env.envs.common.observation import ObservationType
 from highway_env.road.regulation import RegulatedRoad
 
 from urbanexp.envs.config import ScenarioConfig
-from urbanexp.envs.episode.metrics import EpisodeMetrics, min_time_to_collision
+from urbanexp.envs.episode.metrics import EpisodeMetrics, complexity_index, layout_arms, min_time_to_collision
 from urbanexp.envs.episode.randomization import EpisodeSampler
 from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
 from urbanexp.envs.episode.scene import Scene
@@ -130,7 +130,13 @@ class TownEnv(AbstractEnv):
         self.friction = friction(sc.weather)
         self.traffic = TrafficManager(self.town, sc.traffic_density, self.np_random, self.friction)
         self.traffic_vehicles = self.traffic.populate(self.road, ego)
-        self.metrics = EpisodeMetrics(sc.vehicle, sc.near_miss_ttc)
+        self.metrics = EpisodeMetrics(
+            sc.vehicle,
+            sc.near_miss_ttc,
+            speed_limit=sc.town.speed_limit,
+            hazard_time=sc.hazard_time if self.hazard_placed != "none" else None,
+        )
+        self._was_crashed = False
         self.progress = self.route.start_s
         self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
         self.reroutes = 0
@@ -206,7 +212,10 @@ class TownEnv(AbstractEnv):
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
-        crashed = bool(ego.crashed)
+        crashed = bool(ego.crashed) and not self._was_crashed  # a collision begins (counted once per contact)
+        self._was_crashed = bool(ego.crashed)
+        if ego.crashed and not sc.collision_ends_episode:
+            ego.crashed = False  # drive on; the other vehicle is removed by the traffic manager
         near_miss = self.metrics.update(
             dt=dt,
             distance=moved,
@@ -223,7 +232,8 @@ class TownEnv(AbstractEnv):
         )
         arrived = self.progress >= self.route.goal_s - self.scenario.goal_tolerance
         off_route = route_distance > self.scenario.off_route_distance
-        terminated = bool(arrived or crashed or off_road or off_route)
+        collided = crashed and sc.collision_ends_episode
+        terminated = bool(arrived or collided or off_road or off_route)
         truncated = bool(not terminated and self.time >= self.scenario.duration - 1e-9)
 
         steering = float(ego.action["steering"])
@@ -253,7 +263,7 @@ class TownEnv(AbstractEnv):
                 "success"
                 if arrived
                 else "collision"
-                if crashed
+                if collided
                 else "off_road"
                 if off_road
                 else "off_route"
@@ -288,6 +298,9 @@ class TownEnv(AbstractEnv):
             obstacles_placed=self.obstacles_placed,
             hazard=self.hazard_placed,
             duration=sc.duration,
+            complexity_index=complexity_index(
+                self.traffic_vehicles, self.obstacles_placed, lane_kilometres(self.town), layout_arms(self.town)
+            ),
         )
         return {**context, CURRICULUM_LEVEL: self.sampler.level if self.sampler is not None else -1}
 

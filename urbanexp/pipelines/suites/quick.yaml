@@ -1,8 +1,10 @@
-# The default suite, sized to finish in under 20 minutes on 2 cores. Training and evaluation share one
-# distribution (town-grid, traffic 1.5 vehicles per km of lane, 60 s episodes), so the evaluation judges
-# what the training saw; the randomized sampler over the training towns is exercised by `smoke`.
+# The default suite, sized to finish in under 20 minutes on 2 cores (`urbanexp run-suite quick --plan` says
+# how the time is spent). The main comparison trains and evaluates on one distribution (town-grid, traffic
+# 1.5 vehicles per km of lane, 60 s episodes), so it judges what the training saw; every other stage runs at
+# small budgets so that each panel of the report has data. Baselines from other work (hrl, sota-drl) are
+# optional: while they are not registered their jobs are left out and listed in missing_jobs.json.
 name: quick
-description: ppo-gnn trained briefly on town-grid's distribution, then ppo-gnn, astar and random on the same 40 seeded town-grid episodes.
+description: ppo-gnn trained briefly on town-grid's distribution, then every stage (main comparison, hazards, grids, conditions, transfer, ablation) at small budgets, under 20 minutes on 2 cores.
 seed: 0
 workers: 2
 envs_per_worker: 2
@@ -11,21 +13,59 @@ scenario:
   params:
     duration: 60.0
     traffic_density: 1.5
+optional_agents: [hrl, sota-drl, bc, resnet-sl]
 jobs:
   - name: train-ppo-gnn
     kind: train
     agent: {name: ppo-gnn}
     total_steps: 61440
     rollout_steps: 256
-  - name: eval-ppo-gnn
+  # Figures 3 and 4(a, c); a collision does not end the episode (collisions per episode are a count).
+  - name: main
     kind: evaluate
-    policy_from: train-ppo-gnn
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}, {name: random}]
+    scenario: {collision_ends_episode: false}
     episodes: 40
-  - name: eval-astar
+  - name: hazards
     kind: evaluate
-    agent: {name: astar}
-    episodes: 40
-  - name: eval-random
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}]
+    grid: {hazard: [lead_brake, cut_in]}
+    episodes: 5
+  - name: weather-noise
     kind: evaluate
-    agent: {name: random}
-    episodes: 40
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}]
+    grid: {weather: [rain, fog], severity: [0, 3, 7], noise_level: [0, 7]}
+    episodes: 2
+  - name: density
+    kind: evaluate
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}]
+    grid: {obstacle_level: [0, 4, 9], traffic_level: [0, 4, 9]}
+    episodes: 2
+  - name: conditions
+    kind: evaluate
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}]
+    grid: {condition: [sunny, rain, fog, night]}
+    episodes: 5
+  - name: transfer
+    kind: transfer
+    policy_from: [train-ppo-gnn]
+    agents: [{name: astar}, {name: random}]
+    towns: [roundabout-town, bridge, skewed-crossing, five-way]
+    episodes: 4
+  # Figure 6: the ablations need a randomized base (no-curriculum); at 1,024 steps each they show the
+  # pipeline, not the effect of a module.
+  - name: train-ablation-base
+    kind: train
+    agent: {name: ppo-gnn}
+    scenario: {randomize: {enabled: true}}
+    total_steps: 1024
+    rollout_steps: 256
+  - name: ablation
+    kind: ablation
+    base: train-ablation-base
+    episodes: 4

@@ -1,0 +1,239 @@
+"""Jobs as written in a suite file (JobConfig) and as resolved (JobSpec), and what stages resolve them with."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
+from urbanexp.envs import SCENARIOS, ScenarioSpec
+from urbanexp.envs.config import HELD_OUT_TOWNS
+from urbanexp.envs.episode.randomization import DRAWN_PARAMS
+from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
+
+# Execution kinds of a resolved job -> whether it produces a policy (a checkpoint ``policy_from`` can name).
+# Policy kinds run in the driver one at a time; the others (evaluate) run in parallel on the Ray workers.
+# A new kind (issue 9's ``adapt``) adds itself here and its runner to run_suite.RUNNERS.
+EXECUTION_KINDS = {"train": True, "evaluate": False}
+
+
+@dataclass(frozen=True)
+class NamedParams:
+    name: str
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ValidationConfig:
+    """Early stopping of a train job on held-out validation towns (the paper's "convergence in route success
+    rate across multiple held-out validation towns"): every ``every`` env steps the current policy drives
+    ``episodes`` seeded episodes per town; training stops once the mean success rate has not improved by
+    ``min_delta`` for ``patience`` validations in a row."""
+
+    towns: tuple[str, ...] = ("town-grid-4x4", "mixed-town")
+    every: int = 4096  # [env steps] between validations
+    episodes: int = 4  # per town
+    patience: int = 3  # validations without improvement before training stops
+    min_delta: float = 0.02  # improvement of the mean success rate that counts
+    scenario: dict[str, Any] = field(default_factory=dict)  # overrides for every validation town
+
+    def validate(self, where: str) -> None:
+        require(len(self.towns) > 0, where, "towns must name at least one held-out scenario")
+        bad = [t for t in self.towns if t not in HELD_OUT_TOWNS]
+        require(
+            not bad,
+            where,
+            f"validation towns must be held out, got {', '.join(bad)}; held-out towns: {', '.join(HELD_OUT_TOWNS)}",
+        )
+        require(
+            self.every > 0 and self.episodes > 0 and self.patience > 0,
+            where,
+            "every, episodes and patience must be positive integers",
+        )
+        require(self.min_delta >= 0, where, f"min_delta must be >= 0, got {self.min_delta}")
+
+
+@dataclass(frozen=True)
+class JobConfig:
+    """One job as written in a suite file; which fields a kind takes is in stages.STAGES."""
+
+    name: str
+    kind: str
+    agent: NamedParams | None = None
+    agents: tuple[NamedParams, ...] = ()  # evaluate/transfer: several agents, each on the same episodes
+    policy_from: str | tuple[str, ...] | None = None  # the train job(s) whose final checkpoint is evaluated
+    after: tuple[str, ...] = ()  # earlier jobs that must finish first (ordering only)
+    scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
+    total_steps: int = 0  # train: env steps over all workers
+    rollout_steps: int = 128  # train: steps per env slot between updates
+    episodes: int = 0  # evaluate: seeded episodes (per grid cell, town or variant)
+    deterministic: bool = True  # evaluate: act on the policy mean
+    seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
+    validation: ValidationConfig | None = None  # train: early stopping on held-out towns
+    grid: dict[str, Any] = field(default_factory=dict)  # evaluate: axis -> values ("0..7" is a range), one job a cell
+    towns: tuple[str, ...] = ()  # transfer: held-out scenarios (default all of them)
+    base: str | None = None  # ablation: the train job whose variants are trained
+    variants: tuple[str, ...] = ()  # ablation: which (default all)
+    seeds: tuple[int, ...] = ()  # ablation: training seeds (default the base job's)
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
+
+    name: str
+    kind: str  # execution kind: a key of EXECUTION_KINDS
+    agent: dict[str, Any]
+    scenario: dict[str, Any]
+    seed: int
+    workers: int
+    envs_per_worker: int
+    total_steps: int = 0
+    rollout_steps: int = 0
+    episodes: int = 0
+    deterministic: bool = True
+    policy_from: str | None = None
+    depends_on: str | None = None  # job id of policy_from
+    stage: str = "evaluate"  # the records' stage column
+    variant: str = ""  # ablation variant
+    condition: str = ""  # environment condition label; "" records each episode's weather kind
+    train_seed: int = -1  # seed of the policy_from job
+    validation: dict[str, Any] | None = None  # train: a ValidationConfig with its towns' resolved scenarios
+    group: str = ""  # the suite file's job this one was expanded from (not part of the id)
+    after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
+
+    @property
+    def job_id(self) -> str:
+        return stable_id({k: v for k, v in to_dict(self).items() if k not in ("name", "group", "after")})
+
+    @property
+    def agent_spec(self) -> AgentSpec:
+        return AgentSpec(self.agent["name"], self.agent["params"])
+
+    @property
+    def iterations(self) -> int:
+        return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
+
+    @property
+    def produces_policy(self) -> bool:
+        return EXECUTION_KINDS[self.kind]
+
+    @property
+    def needs(self) -> tuple[str, ...]:
+        """Names of the jobs that must finish before this one."""
+        return ((self.policy_from,) if self.policy_from else ()) + self.after
+
+
+@dataclass(frozen=True)
+class Missing:
+    """A job left out because an agent it needs is not registered (an optional agent of the suite)."""
+
+    job: str
+    stage: str
+    agent: str
+    reason: str
+
+
+def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
+    """The params a job carries and logs: what every one of its episodes runs with.
+
+    A fixed scenario is fully resolved. A randomized one keeps the suite's explicit overrides (they
+    apply to every drawn town) and its resolved ``randomize`` block; what varies per episode, from the
+    drawn town's registered defaults to the drawn traffic and weather, is in each episode's record.
+    """
+    config = scenario.resolve(where)
+    if not config.randomize.enabled:
+        return to_dict(config)
+    return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
+
+
+CURRICULUM_SHARE = 0.5  # of a training job's budget by which its curriculum reaches the last level
+
+
+def scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str) -> ScenarioSpec:
+    """A randomized training job's scenario with the curriculum's schedule filled in where the suite left it:
+    the last level (the whole training distribution) at CURRICULUM_SHARE of each env's budget."""
+    r = scenario.resolve(where).randomize
+    if not (r.enabled and r.curriculum) or r.final_level_steps:
+        return scenario
+    schedule = {"randomize": {"final_level_steps": max(1, int(CURRICULUM_SHARE * steps_per_env))}}
+    return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
+
+
+# Suite params that describe the suite's own town: a job on another town (transfer, validation) drops them.
+TOWN_KEYS = ("town", "randomize")
+
+
+@dataclass
+class Context:
+    """What a stage resolves its jobs against: the suite's settings and the jobs resolved before it."""
+
+    suite_name: str
+    seed: int
+    workers: int
+    envs_per_worker: int
+    scenario: NamedParams
+    optional_agents: tuple[str, ...]
+    jobs: dict[str, JobSpec] = field(default_factory=dict)
+    groups: dict[str, list[str]] = field(default_factory=dict)  # suite-file job name -> its resolved names
+    missing: list[Missing] = field(default_factory=list)
+    missing_policies: set[str] = field(default_factory=set)  # train jobs left out: their evaluations are too
+
+    def suite_scenario(self, *overrides: dict[str, Any]) -> ScenarioSpec:
+        """The suite's scenario with a job's overrides. A job that turns randomization on itself leaves out
+        the suite's params that its sampler draws anyway (DRAWN_PARAMS: traffic density, weather, ...)."""
+        params = self.scenario.params
+        if any(o.get("randomize", {}).get("enabled") for o in overrides) and not params.get("randomize"):
+            params = {k: v for k, v in params.items() if k not in DRAWN_PARAMS}
+        for o in overrides:
+            params = deep_merge(params, o)
+        return ScenarioSpec(self.scenario.name, params)
+
+    def town_scenario(self, town: str, *overrides: dict[str, Any]) -> ScenarioSpec:
+        """``town`` (a registered scenario) under the suite's protocol: its params but those of TOWN_KEYS."""
+        params = {k: v for k, v in self.scenario.params.items() if k not in TOWN_KEYS}
+        for o in overrides:
+            params = deep_merge(params, o)
+        return ScenarioSpec(town, params)
+
+    def agent(self, named: NamedParams, job: str, stage: str, where: str) -> dict[str, Any] | None:
+        """The agent as plain data, validated; None (recorded as missing) for an optional agent not registered."""
+        if named.name not in AGENTS and named.name in self.optional_agents:
+            self.missing.append(Missing(job, stage, named.name, f"agent '{named.name}' is not registered"))
+            return None
+        validate_agent_spec(AgentSpec(named.name, named.params), f"{where}.agent")
+        return {"name": named.name, "params": dict(named.params)}
+
+    def policy(self, name: str, job: str, stage: str, where: str) -> JobSpec | None:
+        """The resolved job called ``name`` that produces a policy; None (recorded) when it was left out."""
+        if name in self.missing_policies:
+            self.missing.append(Missing(job, stage, "", f"its policy job '{name}' was left out"))
+            return None
+        upstream = self.jobs.get(name)
+        trained = [n for n, j in self.jobs.items() if j.produces_policy]
+        require(
+            upstream is not None and upstream.produces_policy,
+            where,
+            f"policy_from '{name}' must name an earlier train job; train jobs so far: {', '.join(trained) or '(none)'}",
+        )
+        return upstream
+
+    def after(self, names: tuple[str, ...], where: str) -> tuple[str, ...]:
+        """``after`` names (suite-file jobs or resolved ones) as resolved job names."""
+        out: list[str] = []
+        for name in names:
+            require(
+                name in self.groups or name in self.jobs,
+                where,
+                f"after '{name}' must name an earlier job; jobs so far: {', '.join(self.groups) or '(none)'}",
+            )
+            out.extend(self.groups.get(name, [name]))
+        return tuple(out)
+
+
+def check_scenario_name(name: str) -> None:
+    if name not in SCENARIOS:
+        from urbanexp.platform.errors import UnknownNameError
+
+        raise UnknownNameError("scenario", name, SCENARIOS.names())

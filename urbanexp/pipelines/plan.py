@@ -1,0 +1,119 @@
+"""The job graph of a suite in the order it runs (``waves``), and ``urbanexp run-suite --plan``: what each
+job costs in env steps and an estimate of the wall time here and on an N-CPU Ray cluster, from measured
+speeds. Nothing runs and nothing is written."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+from urbanexp.envs import ScenarioSpec
+from urbanexp.pipelines.jobs import JobSpec
+from urbanexp.platform.errors import ConfigError
+
+# Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
+# Training: ppo-gnn, 2 workers x 2 envs, 256-step rollouts, 10 epochs of 64 (quick's train job: 61,440 steps
+# in about 12 minutes). It is taken to scale with min(workers, CPUs) / 2, an upper bound: the learner is serial.
+TRAIN_STEPS_PER_S = 85.0  # [env steps/s] with 2 workers
+TRAIN_REFERENCE_WORKERS = 2
+# Evaluation: env steps per second per CPU (two envs in lockstep, one agent), town-grid with 1.5 vehicles/km.
+EVAL_STEPS_PER_S = {"ppo-gnn": 96.0, "astar": 220.0, "random": 170.0}
+EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn
+# The mean episode length as a share of the time limit (episodes end early at the goal or a failure).
+EPISODE_SHARE = {"random": 0.15}
+EPISODE_SHARE_DEFAULT = 0.7
+JOB_OVERHEAD_S = 1.0  # [s] per job in the driver: its MLflow run, params and artifacts
+ACTOR_START_S = 10.0  # [s] per train job: its actors import torch and build their envs
+
+
+def waves(jobs: Iterable[JobSpec]) -> list[list[JobSpec]]:
+    """The jobs in the order they run: a job that produces a policy runs alone as soon as all it needs has
+    finished (the first such in suite order); when none is ready, every ready evaluation runs at once."""
+    remaining, done, out = list(jobs), set(), []
+    while remaining:
+        ready = [j for j in remaining if all(n in done for n in j.needs)]
+        if not ready:  # needs name earlier jobs only (suite.resolve_suite), so this is a bug, not a user error
+            raise ConfigError(f"jobs {', '.join(j.name for j in remaining)} wait on each other")
+        policies = [j for j in ready if j.produces_policy]
+        wave = policies[:1] or ready
+        out.append(wave)
+        done.update(j.name for j in wave)
+        remaining = [j for j in remaining if j.name not in done]
+    return out
+
+
+@dataclass(frozen=True)
+class JobCost:
+    steps: int  # env steps, at most (training: its budget; evaluation: episodes x the time limit)
+    expected_steps: int  # evaluation: with episodes ending early on average (EPISODE_SHARE)
+    cpu_seconds: float  # evaluation: CPU-seconds of episodes; training: wall seconds with its workers
+
+
+def max_episode_steps(scenario: dict) -> int:
+    config = ScenarioSpec(**scenario).resolve()
+    return int(config.duration * config.policy_frequency)
+
+
+def job_cost(job: JobSpec, cpus: int) -> JobCost:
+    if job.produces_policy:
+        steps = job.total_steps
+        rate = TRAIN_STEPS_PER_S * min(job.workers, cpus) / TRAIN_REFERENCE_WORKERS
+        seconds = steps / rate + ACTOR_START_S
+        v = job.validation
+        if v:  # validations at most every ``every`` steps, on the training actors
+            episodes = (steps // v["every"]) * v["episodes"] * len(v["scenarios"])
+            per = max(max_episode_steps(s) for s in v["scenarios"].values()) * EPISODE_SHARE_DEFAULT
+            seconds += episodes * per / (EVAL_STEPS_PER_S_DEFAULT * min(job.workers, cpus))
+            steps += int(episodes * per)
+        return JobCost(steps, steps, seconds)
+    name = job.agent["name"]
+    steps = job.episodes * max_episode_steps(job.scenario)
+    expected = int(steps * EPISODE_SHARE.get(name, EPISODE_SHARE_DEFAULT))
+    return JobCost(steps, expected, expected / EVAL_STEPS_PER_S.get(name, EVAL_STEPS_PER_S_DEFAULT))
+
+
+def wave_seconds(wave: list[JobSpec], cpus: int) -> float:
+    costs = [job_cost(j, cpus) for j in wave]
+    if wave[0].produces_policy:
+        return sum(c.cpu_seconds for c in costs) + JOB_OVERHEAD_S * len(wave)
+    return sum(c.cpu_seconds for c in costs) / cpus + JOB_OVERHEAD_S * len(wave)
+
+
+def clock(seconds: float) -> str:
+    s = int(round(seconds))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def format_plan(suite, here: int, cluster: int) -> str:
+    """The job graph wave by wave, one line per suite-file job (its resolved jobs together), with steps and
+    estimated wall times on ``here`` CPUs and on a ``cluster``-CPU Ray cluster."""
+    lines = [f"suite {suite.name}: {len(suite.jobs)} jobs from {suite.source}"]
+    for m in suite.missing:
+        lines.append(f"  missing: {m.job} ({m.stage}) is left out: {m.reason}")
+    totals = [0.0, 0.0]
+    for k, wave in enumerate(waves(suite.jobs), start=1):
+        kind = "one at a time" if wave[0].produces_policy else f"{len(wave)} jobs in parallel"
+        t_here, t_cluster = wave_seconds(wave, here), wave_seconds(wave, cluster)
+        totals[0] += t_here
+        totals[1] += t_cluster
+        lines.append(f"wave {k} ({wave[0].kind}, {kind}): ~{clock(t_here)} here, ~{clock(t_cluster)} on {cluster} CPUs")
+        groups: dict[str, list[JobSpec]] = {}
+        for job in wave:
+            groups.setdefault(job.group or job.name, []).append(job)
+        for group, jobs in groups.items():
+            costs = [job_cost(j, here) for j in jobs]
+            needs = sorted({n for j in jobs for n in j.needs})
+            what = (
+                f"{sum(c.steps for c in costs):,} steps"
+                if jobs[0].produces_policy
+                else f"{sum(j.episodes for j in jobs):,} episodes, <= {sum(c.steps for c in costs):,} steps "
+                f"(~{sum(c.expected_steps for c in costs):,})"
+            )
+            count = f"{len(jobs)} job{'s' if len(jobs) > 1 else ''}, " if len(jobs) > 1 or jobs[0].name != group else ""
+            after = f"; after {', '.join(needs[:4])}{' ...' if len(needs) > 4 else ''}" if needs else ""
+            lines.append(f"  {group} [{jobs[0].stage}]: {count}{what}{after}")
+    lines.append(
+        f"estimated wall time: ~{clock(totals[0])} on this machine ({here} CPUs), ~{clock(totals[1])} on a "
+        f"{cluster}-CPU Ray cluster (train jobs run one at a time; speeds: urbanexp/pipelines/plan.py)"
+    )
+    return "\n".join(lines)

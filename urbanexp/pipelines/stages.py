@@ -1,0 +1,349 @@
+"""The suite's stages: how each kind of job in a suite file becomes resolved jobs (``STAGES``: kind -> Stage).
+
+``train`` trains a policy (with optional early stopping on held-out towns); ``evaluate`` runs seeded
+episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates on held-out towns; ``ablation``
+trains variants of a train job with switches overridden and evaluates each. A new stage adds a Stage here
+(and, if it needs a new execution kind, jobs.EXECUTION_KINDS and run_suite.RUNNERS).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
+from urbanexp.envs import ScenarioSpec
+from urbanexp.envs.config import CONDITIONS, HELD_OUT_TOWNS
+from urbanexp.pipelines.jobs import (
+    Context,
+    JobConfig,
+    JobSpec,
+    ValidationConfig,
+    check_scenario_name,
+    scenario_params,
+    scheduled_curriculum,
+)
+from urbanexp.platform.config import deep_merge, require, to_dict
+from urbanexp.platform.errors import ConfigError
+
+# Grid axis -> the scenario overrides one value stands for (values are checked when each cell resolves).
+GRID_AXES: dict[str, Callable[[Any], dict[str, Any]]] = {
+    "weather": lambda v: {"weather": {"kind": v}},
+    "severity": lambda v: {"weather": {"severity": v}},
+    "noise_level": lambda v: {"noise": {"level": {"lidar": v, "camera": v, "telemetry": v}}},
+    "condition": lambda v: {"weather": dict(CONDITIONS[v])},
+    "traffic_level": lambda v: {"traffic_level": v},
+    "obstacle_level": lambda v: {"obstacle_level": v},
+    "traffic_density": lambda v: {"traffic_density": v},
+    "obstacle_density": lambda v: {"obstacle_density": v},
+    "hazard": lambda v: {"hazard": v},
+}
+RANGE = re.compile(r"^\s*(-?\d+)\s*\.\.\s*(-?\d+)\s*$")  # "0..7": the integers 0 to 7, both included
+
+
+@dataclass(frozen=True)
+class Variant:
+    """An ablation: overrides of the base job's agent params and of its training scenario's params."""
+
+    agent: dict[str, Any]
+    scenario: dict[str, Any]
+
+
+VARIANTS = {
+    "full": Variant({}, {}),
+    "no-gnn": Variant({"use_graph": False}, {}),
+    "no-multimodal": Variant({"use_camera": False, "use_lidar": False}, {}),
+    "no-aux": Variant({"use_aux": False}, {}),
+    "no-shaping": Variant({}, {"reward": {"shaping": False}}),
+    "no-curriculum": Variant({}, {"randomize": {"curriculum": False}}),
+}
+
+
+def grid_values(axis: str, raw: Any, where: str) -> list[Any]:
+    """An axis' values: a list whose "a..b" strings expand to the integers a to b, or one such string."""
+    items = raw if isinstance(raw, list) else [raw]
+    values: list[Any] = []
+    for item in items:
+        match = RANGE.match(item) if isinstance(item, str) else None
+        if match:
+            low, high = int(match[1]), int(match[2])
+            require(low <= high, where, f"range '{item}' is empty; write low..high with low <= high, e.g. 0..7")
+            values.extend(range(low, high + 1))
+        else:
+            values.append(item)
+    require(values, where, "has no values; give a list such as [0, 1] or a range such as 0..7")
+    dupes = sorted({str(v) for v in values if values.count(v) > 1})
+    require(not dupes, where, f"repeats {', '.join(dupes)}")
+    if axis == "condition":
+        bad = [str(v) for v in values if v not in CONDITIONS]
+        require(not bad, where, f"unknown condition {', '.join(bad)}; conditions: {', '.join(CONDITIONS)}")
+    return values
+
+
+def grid_cells(grid: dict[str, Any], where: str) -> list[tuple[str, dict[str, Any], str]]:
+    """Every cell of ``grid`` as (label like "severity:3/noise_level:2", scenario overrides, condition label)."""
+    unknown = [a for a in grid if a not in GRID_AXES]
+    if unknown:
+        raise ConfigError(f"{where}: unknown grid axis '{unknown[0]}'; grid axes: {', '.join(GRID_AXES)}")
+    require(
+        not ("condition" in grid and ("weather" in grid or "severity" in grid)),
+        where,
+        "condition sets the weather: use it without the weather and severity axes",
+    )
+    axes = {a: grid_values(a, v, f"{where}.{a}") for a, v in grid.items()}
+    cells = []
+    for values in itertools.product(*axes.values()):
+        overrides: dict[str, Any] = {}
+        for axis, value in zip(axes, values, strict=True):
+            overrides = deep_merge(overrides, GRID_AXES[axis](value))
+        # MLflow allows ':' and '/' in names, not '=' or ','
+        label = "/".join(f"{a}:{v}" for a, v in zip(axes, values, strict=True))
+        condition = str(values[list(axes).index("condition")]) if "condition" in axes else ""
+        cells.append((label, overrides, condition))
+    return cells
+
+
+Method = tuple[str, dict[str, Any], JobSpec | None]  # (label, agent, the train job whose policy it runs)
+
+
+def methods(job: JobConfig, ctx: Context, stage: str, where: str) -> tuple[list[Method], int]:
+    """The agents and trained policies a job evaluates (those registered), and how many it names."""
+    agents = ([job.agent] if job.agent else []) + list(job.agents)
+    policies = [job.policy_from] if isinstance(job.policy_from, str) else list(job.policy_from or ())
+    require(agents or policies, where, f"a {job.kind} job needs 'agent', 'agents' or 'policy_from'")
+    labels = [a.name for a in agents] + policies
+    dupes = sorted({n for n in labels if labels.count(n) > 1})
+    require(not dupes, where, f"each agent and policy may be named once, repeated: {', '.join(dupes)}")
+    out: list[Method] = []
+    for named in agents:
+        agent = ctx.agent(named, job.name, stage, where)
+        if agent is not None:
+            out.append((named.name, agent, None))
+    for name in policies:
+        upstream = ctx.policy(name, job.name, stage, where)
+        if upstream is not None:
+            out.append((name, upstream.agent, upstream))
+    return out, len(labels)
+
+
+def job_name(*parts: str) -> str:
+    return "/".join(p for p in parts if p)
+
+
+def eval_spec(
+    ctx: Context,
+    name: str,
+    job: JobConfig,
+    stage: str,
+    method: Method,
+    scenario: ScenarioSpec,
+    where: str,
+    variant: str = "",
+    condition: str = "",
+) -> JobSpec:
+    _, agent, upstream = method
+    return JobSpec(
+        name=name,
+        kind="evaluate",
+        agent=agent,
+        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        seed=ctx.seed,  # every evaluation runs the suite's episode seeds: agents face the same episodes
+        workers=ctx.workers,
+        envs_per_worker=ctx.envs_per_worker,
+        episodes=job.episodes,
+        deterministic=job.deterministic,
+        policy_from=upstream.name if upstream else None,
+        depends_on=upstream.job_id if upstream else None,
+        stage=stage,
+        variant=variant,
+        condition=condition,
+        train_seed=upstream.seed if upstream else -1,
+        group=job.name,
+    )
+
+
+def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
+    require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
+    require(job.agent is not None, where, "a train job needs an agent")
+    require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+    agent = ctx.agent(job.agent, job.name, "train", where)
+    if agent is None:
+        ctx.missing_policies.add(job.name)
+        return []
+    require(
+        AGENTS.get(job.agent.name).trainable,
+        where,
+        f"agent '{job.agent.name}' does not learn; "
+        f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
+    )
+    scenario = ctx.suite_scenario(job.scenario)
+    steps_per_env = job.total_steps // (ctx.workers * ctx.envs_per_worker)
+    scenario = scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
+    validation = None
+    if job.validation is not None:
+        v: ValidationConfig = job.validation
+        for town in v.towns:
+            check_scenario_name(town)
+        validation = {
+            **to_dict(v),
+            "scenarios": {
+                t: {"name": t, "params": scenario_params(ctx.town_scenario(t, v.scenario), f"{where}.validation")}
+                for t in v.towns
+            },
+        }
+    return [
+        JobSpec(
+            name=job.name,
+            kind="train",
+            agent=agent,
+            scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+            seed=ctx.seed if job.seed is None else job.seed,
+            workers=ctx.workers,
+            envs_per_worker=ctx.envs_per_worker,
+            total_steps=job.total_steps,
+            rollout_steps=job.rollout_steps,
+            stage="train",
+            validation=validation,
+            group=job.name,
+        )
+    ]
+
+
+def expand_evaluate(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+    stage = "grid" if job.grid else "evaluate"
+    cells = grid_cells(job.grid, f"{where}.grid") if job.grid else [("", {}, "")]
+    found, named = methods(job, ctx, stage, where)
+    specs = []
+    for method in found:
+        for label, overrides, condition in cells:
+            name = job_name(job.name, method[0] if named > 1 else "", label)
+            scenario = ctx.suite_scenario(job.scenario, overrides)
+            specs.append(
+                eval_spec(ctx, name, job, stage, method, scenario, f"{where} cell {label or '-'}", condition=condition)
+            )
+    return specs
+
+
+def expand_transfer(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+    towns = job.towns or HELD_OUT_TOWNS
+    for town in towns:
+        check_scenario_name(town)
+    bad = [t for t in towns if t not in HELD_OUT_TOWNS]
+    require(
+        not bad,
+        f"{where}.towns",
+        f"transfer towns must be held out, got {', '.join(bad)}; held-out towns: {', '.join(HELD_OUT_TOWNS)}",
+    )
+    require(len(set(towns)) == len(towns), f"{where}.towns", "each town may be named once")
+    found, named = methods(job, ctx, "transfer", where)
+    return [
+        eval_spec(
+            ctx,
+            job_name(job.name, m[0] if named > 1 else "", town),
+            job,
+            "transfer",
+            m,
+            ctx.town_scenario(town, job.scenario),
+            f"{where} town {town}",
+        )
+        for m in found
+        for town in towns
+    ]
+
+
+def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    require(job.base is not None, where, "an ablation job needs 'base': the train job whose variants it trains")
+    require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+    variants = job.variants or tuple(VARIANTS)
+    unknown = [v for v in variants if v not in VARIANTS]
+    require(
+        not unknown,
+        f"{where}.variants",
+        f"unknown variant '{unknown[0] if unknown else ''}'; variants: {', '.join(VARIANTS)}",
+    )
+    require(len(set(variants)) == len(variants), f"{where}.variants", "each variant may be named once")
+    require(
+        all(s >= 0 for s in job.seeds) and len(set(job.seeds)) == len(job.seeds),
+        f"{where}.seeds",
+        "seeds must be distinct non-negative integers",
+    )
+    base = ctx.policy(job.base, job.name, "ablation", f"{where}.base")
+    if base is None:
+        return []
+    require(base.kind == "train" and base.stage == "train", f"{where}.base", f"'{job.base}' is not a train job")
+    base_scenario = ScenarioSpec(base.scenario["name"], base.scenario["params"])
+    if "no-curriculum" in variants:
+        require(
+            base_scenario.resolve(where).randomize.enabled,
+            f"{where}.variants",
+            f"no-curriculum needs a base job that trains with randomize.enabled ('{job.base}' does not): the "
+            "curriculum is the randomized sampler's",
+        )
+    seeds = job.seeds or (base.seed,)
+    evaluation = ctx.suite_scenario(job.scenario)
+    specs: list[JobSpec] = []
+    for seed in seeds:
+        for name in variants:
+            prefix = job_name(job.name, name, f"seed{seed}" if len(seeds) > 1 else "")
+            policy = base
+            if not (name == "full" and seed == base.seed):
+                variant = VARIANTS[name]
+                agent = {"name": base.agent["name"], "params": deep_merge(base.agent["params"], variant.agent)}
+                validate_agent_spec(AgentSpec(**agent), f"{where}.variants.{name}.agent")
+                scenario = ScenarioSpec(base_scenario.name, deep_merge(base_scenario.params, variant.scenario))
+                scenario_data = {"name": scenario.name, "params": scenario_params(scenario, f"{where}.{name}")}
+                policy = dataclasses.replace(
+                    base,
+                    name=f"{prefix}/train",
+                    group=job.name,
+                    stage="ablation",
+                    variant=name,
+                    seed=seed,
+                    agent=agent,
+                    scenario=scenario_data,
+                    after=(),
+                )
+                specs.append(policy)
+            method = (name, policy.agent, policy)
+            specs.append(eval_spec(ctx, prefix, job, "ablation", method, evaluation, where, variant=name))
+    return specs
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A kind of job in a suite file: the JobConfig fields it takes and how it expands into JobSpecs."""
+
+    fields: frozenset[str]
+    expand: Callable[[JobConfig, Context, str], list[JobSpec]]
+
+
+_EVAL_FIELDS = {"scenario", "episodes", "deterministic"}
+STAGES: dict[str, Stage] = {
+    "train": Stage(
+        frozenset({"agent", "scenario", "total_steps", "rollout_steps", "seed", "validation"}), expand_train
+    ),
+    "evaluate": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "grid"}), expand_evaluate),
+    "transfer": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "towns"}), expand_transfer),
+    "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),
+}
+COMMON_FIELDS = {"name", "kind", "after"}
+FIELD_HINTS = {"seed": " (seed is for train jobs: every evaluation runs the suite's episode seeds)"}
+
+
+def check_fields(job: JobConfig, where: str) -> None:
+    """Fields a kind does not take must be left out (a ``grid`` on a train job is a mistake, not ignored)."""
+    allowed = STAGES[job.kind].fields | COMMON_FIELDS
+    defaults = JobConfig(name="", kind="")
+    for f in dataclasses.fields(JobConfig):
+        if f.name not in allowed and getattr(job, f.name) != getattr(defaults, f.name):
+            raise ConfigError(
+                f"{where}: '{f.name}' is not a field of {job.kind} jobs{FIELD_HINTS.get(f.name, '')}; "
+                f"they take {', '.join(sorted(allowed))}"
+            )
