@@ -1,16 +1,22 @@
-"""`urbanexp run-suite smoke` end to end: real Ray, a real MLflow store in a temporary directory."""
+"""`urbanexp run-suite smoke` end to end: every stage, real Ray, a real MLflow store in a temporary directory."""
+
+import json
+from pathlib import Path
 
 import mlflow
-import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from urbanexp.agents import AGENTS
 from urbanexp.cli import app
+from urbanexp.pipelines.stages import VARIANTS
+from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.records import EPISODE_COLUMNS
+from urbanexp.reports.load import load_episodes
 
 
 @pytest.mark.slow
-def test_smoke_suite_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
+def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     runner = CliRunner()
@@ -23,28 +29,50 @@ def test_smoke_suite_runs_end_to_end_and_resumes(tmp_path, monkeypatch):
     assert len(parents) == 1 and parents.iloc[0]["status"] == "FINISHED"
     parent_id = parents.iloc[0]["run_id"]
     children = runs[runs["tags.mlflow.parentRunId"] == parent_id]
-    assert sorted(children["tags.urbanexp.job"]) == ["eval-astar", "eval-ppo-gnn", "train-ppo-gnn"]
+    suite = load_suite("smoke")
+    assert sorted(children["tags.urbanexp.job"]) == sorted(j.name for j in suite.jobs)
     assert set(children["status"]) == {"FINISHED"}
     train = children[children["tags.urbanexp.job"] == "train-ppo-gnn"].iloc[0]
     assert train["params.kind"] == "train" and float(train["metrics.perf/env_steps_per_s"]) > 0
     client = mlflow.tracking.MlflowClient(uri)
     assert [m.step for m in client.get_metric_history(train["run_id"], "losses/loss_critic")] == [128, 256]
+    assert [m.step for m in client.get_metric_history(train["run_id"], "validation/success_rate")] == [128, 256]
+    assert client.get_metric_history(train["run_id"], "charts/route_efficiency")
     assert "checkpoint" in [a.path for a in client.list_artifacts(train["run_id"])]
 
-    evaluation = children[children["tags.urbanexp.job"] == "eval-astar"].iloc[0]
-    episodes = pd.read_parquet(client.download_artifacts(evaluation["run_id"], "episodes.parquet", str(tmp_path)))
-    assert list(episodes.columns) == EPISODE_COLUMNS and len(episodes) == 2
-    assert set(episodes["agent"]) == {"astar"} and set(episodes["suite_run_id"]) == {parent_id}
+    episodes = load_episodes(client, client.get_run(parent_id))
+    assert list(episodes.columns) == EPISODE_COLUMNS and set(episodes["suite_run_id"]) == {parent_id}
+    assert set(episodes["stage"]) == {"evaluate", "grid", "transfer", "ablation"}
+    assert set(episodes.loc[episodes["stage"] == "ablation", "variant"]) == set(VARIANTS)
+    trained = episodes[episodes["agent"] == "ppo-gnn"]
+    assert (
+        set(trained["policy_job"]) >= {"train-ppo-gnn", "ablation/no-gnn/train"} and (trained["train_seed"] == 0).all()
+    )
+    assert set(episodes.loc[episodes["job"].str.startswith("conditions/"), "condition"]) == {
+        "sunny",
+        "rain",
+        "fog",
+        "night",
+    }
+    assert set(episodes.loc[episodes["stage"] == "transfer", "scenario"]) == {
+        "roundabout-town",
+        "bridge",
+        "skewed-crossing",
+        "five-way",
+    }
+    assert episodes["complexity_index"].between(0, 1).all()
 
-    page = tmp_path / "report" / "index.html"
-    html = page.read_text()
-    assert "Episode metrics per agent" in html and "data:image/png;base64," in html
-    assert "astar" in html and "ppo-gnn" in html
+    path = client.download_artifacts(parent_id, "missing_jobs.json", str(tmp_path))
+    missing = json.loads(Path(path).read_text())
+    unregistered = {a for a in ("hrl", "sota-drl") if a not in AGENTS}
+    assert {m["agent"] for m in missing if m["agent"]} == unregistered
+    assert (tmp_path / "report" / "index.html").exists()
     assert "report" in [a.path for a in client.list_artifacts(parent_id)]
 
     again = runner.invoke(app, ["run-suite", "smoke", "--tracking-uri", uri, "--report-dir", "report2"])
     assert again.exit_code == 0, again.output
-    assert again.output.count("finished in an earlier run: skipped") == 3
+    assert "train-ppo-gnn: finished in an earlier run: skipped" in again.output
+    assert "weather-noise: 16 jobs finished in an earlier run: skipped" in again.output
     after = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")
     assert len(after) == len(runs)  # nothing re-ran
 

@@ -65,7 +65,7 @@ def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, m
 
 
 def test_unknown_suite_name_lists_the_shipped_ones():
-    with pytest.raises(UnknownNameError, match="known suites: quick, smoke"):
+    with pytest.raises(UnknownNameError, match="known suites: paper, quick, smoke"):
         load_suite("quik")
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -103,7 +104,7 @@ class JobSpec:
     group: str = ""  # the suite file's job this one was expanded from (not part of the id)
     after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
 
-    @property
+    @functools.cached_property
     def job_id(self) -> str:
         return stable_id({k: v for k, v in to_dict(self).items() if k not in ("name", "group", "after")})
 

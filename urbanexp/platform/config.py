@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import types
@@ -26,7 +27,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | None, where: str = "") -> 
         data = {}
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where or cls.__name__}: expected a mapping of keys, got {type(data).__name__} {data!r}")
-    hints = typing.get_type_hints(cls)
+    hints = _type_hints(cls)
     allowed = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(allowed))
     if unknown:
@@ -43,6 +44,12 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | None, where: str = "") -> 
     if validate is not None:
         validate(where)
     return obj
+
+
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    """The resolved annotations of a config class (resolving them is slow; a suite resolves thousands)."""
+    return typing.get_type_hints(cls)
 
 
 def to_dict(obj: Any) -> Any:

@@ -67,7 +67,8 @@ def test_same_seed_same_episode_and_other_seeds_differ():
         while True:
             _, _, te, tr, info = env.step(rng.uniform(-0.2, 0.6, 2).astype(np.float32))
             if te or tr:
-                return info["episode_metrics"], [v.position.tolist() for v in env.unwrapped.road.vehicles]
+                metrics = {k: v for k, v in info["episode_metrics"].items() if v == v}  # NaN KPIs never compare equal
+                return metrics, [v.position.tolist() for v in env.unwrapped.road.vehicles]
 
     first, again, other = episode(11), episode(11), episode(12)
     assert first == again
