@@ -201,7 +201,8 @@ class Context:
     def agent(self, named: NamedParams, job: str, stage: str, where: str) -> dict[str, Any] | None:
         """The agent as plain data, validated; None (recorded as missing) for an optional agent not registered."""
         if named.name not in AGENTS and named.name in self.optional_agents:
-            self.missing.append(Missing(job, stage, named.name, f"agent '{named.name}' is not registered"))
+            reason = f"agent '{named.name}' is not registered: its jobs are left out"
+            self.missing.append(Missing(job, stage, named.name, reason))
             return None
         validate_agent_spec(AgentSpec(named.name, named.params), f"{where}.agent")
         return {"name": named.name, "params": dict(named.params)}
@@ -209,7 +210,8 @@ class Context:
     def policy(self, name: str, job: str, stage: str, where: str) -> JobSpec | None:
         """The resolved job called ``name`` that produces a policy; None (recorded) when it was left out."""
         if name in self.missing_policies:
-            self.missing.append(Missing(job, stage, "", f"its policy job '{name}' was left out"))
+            reason = f"train job '{name}' was left out: the evaluations of its policy are too"
+            self.missing.append(Missing(job, stage, "", reason))
             return None
         upstream = self.jobs.get(name)
         trained = [n for n, j in self.jobs.items() if j.produces_policy]

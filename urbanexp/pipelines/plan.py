@@ -89,7 +89,7 @@ def format_plan(suite, here: int, cluster: int) -> str:
     estimated wall times on ``here`` CPUs and on a ``cluster``-CPU Ray cluster."""
     lines = [f"suite {suite.name}: {len(suite.jobs)} jobs from {suite.source}"]
     for m in suite.missing:
-        lines.append(f"  missing: {m.job} ({m.stage}) is left out: {m.reason}")
+        lines.append(f"  missing: {m.job} ({m.stage}): {m.reason}")
     totals = [0.0, 0.0]
     for k, wave in enumerate(waves(suite.jobs), start=1):
         kind = "one at a time" if wave[0].produces_policy else f"{len(wave)} jobs in parallel"

@@ -70,7 +70,7 @@ def run_suite(
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
     for m in suite.missing:
-        progress.message(f"missing: {m.job} ({m.stage}) is left out: {m.reason}")
+        progress.message(f"missing: {m.job} ({m.stage}): {m.reason}")
     finished = tracker.finished_job_runs(parent)
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
@@ -122,7 +122,8 @@ def _skipped(wave: list[JobSpec], todo: list[JobSpec], progress: Progress) -> No
     groups: dict[str, int] = {}
     for job in wave:
         if job.group not in left:
-            groups[job.group] = groups.get(job.group, 0) + 1
+            key = job.name if job.produces_policy else job.group  # a policy job has a wave (and a bar) of its own
+            groups[key] = groups.get(key, 0) + 1
     for group, count in groups.items():
         what = (
             "finished in an earlier run: skipped" if count == 1 else f"{count} jobs finished in an earlier run: skipped"
