@@ -148,7 +148,11 @@ def test_policy_jobs_run_alone_and_independent_evaluations_together(tmp_path):
             ConfigError,
             r"unknown variant 'no-gpu'",
         ),
-        ("  - {name: a, kind: ablation, base: nope, episodes: 1}\n", ConfigError, r"policy_from 'nope' must name"),
+        (
+            "  - {name: a, kind: ablation, base: nope, episodes: 1}\n",
+            ConfigError,
+            r"base 'nope' must name an earlier train job",
+        ),
         (
             "  - {name: e, kind: evaluate, agent: {name: astar}, episodes: 1, after: [later]}\n",
             ConfigError,

@@ -12,6 +12,7 @@ from urbanexp.envs import SCENARIOS, ScenarioSpec
 from urbanexp.envs.config import HELD_OUT_TOWNS
 from urbanexp.envs.episode.randomization import DRAWN_PARAMS
 from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
+from urbanexp.platform.errors import UnknownNameError
 
 # Execution kinds of a resolved job -> whether it produces a policy (a checkpoint ``policy_from`` can name).
 # Policy kinds run in the driver one at a time; the others (evaluate) run in parallel on the Ray workers.
@@ -207,7 +208,7 @@ class Context:
         validate_agent_spec(AgentSpec(named.name, named.params), f"{where}.agent")
         return {"name": named.name, "params": dict(named.params)}
 
-    def policy(self, name: str, job: str, stage: str, where: str) -> JobSpec | None:
+    def policy(self, name: str, job: str, stage: str, where: str, key: str = "policy_from") -> JobSpec | None:
         """The resolved job called ``name`` that produces a policy; None (recorded) when it was left out."""
         if name in self.missing_policies:
             reason = f"train job '{name}' was left out: the evaluations of its policy are too"
@@ -218,7 +219,7 @@ class Context:
         require(
             upstream is not None and upstream.produces_policy,
             where,
-            f"policy_from '{name}' must name an earlier train job; train jobs so far: {', '.join(trained) or '(none)'}",
+            f"{key} '{name}' must name an earlier train job; train jobs so far: {', '.join(trained) or '(none)'}",
         )
         return upstream
 
@@ -237,6 +238,4 @@ class Context:
 
 def check_scenario_name(name: str) -> None:
     if name not in SCENARIOS:
-        from urbanexp.platform.errors import UnknownNameError
-
         raise UnknownNameError("scenario", name, SCENARIOS.names())

@@ -274,7 +274,7 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         f"{where}.seeds",
         "seeds must be distinct non-negative integers",
     )
-    base = ctx.policy(job.base, job.name, "ablation", f"{where}.base")
+    base = ctx.policy(job.base, job.name, "ablation", where, key="base")
     if base is None:
         return []
     require(base.kind == "train" and base.stage == "train", f"{where}.base", f"'{job.base}' is not a train job")
