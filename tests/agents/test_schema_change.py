@@ -26,7 +26,8 @@ def astar_episodes() -> list[tuple]:
     envs = [make_env("town-grid") for _ in range(2)]
     agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
     episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
-    return sorted((e.seed, e.termination, e.metrics) for e in episodes)
+    # NaN (a safety KPI without an occasion) never compares equal: compare the metrics that are defined.
+    return sorted((e.seed, e.termination, {k: v for k, v in e.metrics.items() if v == v}) for e in episodes)
 
 
 def test_the_inserted_field_is_measured_where_the_schema_puts_it(monkeypatch):
