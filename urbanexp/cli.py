@@ -94,11 +94,31 @@ def run_suite_command(
             "run of this suite (which skips its finished jobs).",
         ),
     ] = False,
+    plan: Annotated[
+        bool,
+        typer.Option(
+            "--plan",
+            help="Print the job graph, the steps of each job and the estimated wall time; run and write nothing.",
+        ),
+    ] = False,
+    cluster_cpus: Annotated[int, typer.Option(help="With --plan: the CPUs of the Ray cluster to estimate for.")] = 64,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
+    from urbanexp.pipelines.suite import load_suite
+
+    if plan:
+        from urbanexp.pipelines.plan import format_plan
+        from urbanexp.platform.execution import available_cpus
+
+        try:
+            if cluster_cpus < 1:
+                raise UrbanexpError(f"--cluster-cpus must be a positive integer, got {cluster_cpus}")
+            typer.echo(format_plan(load_suite(suite), available_cpus(), cluster_cpus))
+        except UrbanexpError as error:
+            raise _fail(error) from None
+        return
     from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
-    from urbanexp.pipelines.suite import load_suite
     from urbanexp.platform.execution import sigterm_as_interrupt
     from urbanexp.platform.preflight import check_output_dir, check_tracking_uri
     from urbanexp.platform.tracking import resolve_tracking_uri
@@ -179,10 +199,13 @@ def ui_command(
     """Open the MLflow UI on the project's tracking store, bound to 127.0.0.1."""
     import os
 
+    from urbanexp.platform.tracking import resolve_tracking_uri
     from urbanexp.reports.ui import ui_arguments
 
     try:
-        args = ui_arguments(_existing_store(tracking_uri), port)
+        uri = resolve_tracking_uri(tracking_uri)
+        # a tracking server serves its own UI: say so, rather than probe it
+        args = ui_arguments(uri if uri.startswith(("http://", "https://")) else _existing_store(uri), port)
     except UrbanexpError as error:
         raise _fail(error) from None
     console.print(f"MLflow UI on http://127.0.0.1:{port} (Ctrl-C stops it)")

@@ -83,5 +83,5 @@ def test_an_adapt_job_needs_a_fine_tunable_policy(tmp_path):
     with pytest.raises(ConfigError, match="trains 'hrl', which cannot be fine-tuned"):
         load_suite(str(path))
     path.write_text(SUITE.replace("rollout_steps: 48}", "rollout_steps: 48, adapt: {window: 3}}", 1))
-    with pytest.raises(ConfigError, match="'adapt' settings are for jobs of kind adapt"):
+    with pytest.raises(ConfigError, match="'adapt' is not a field of train jobs"):
         load_suite(str(path))

@@ -32,10 +32,11 @@ from urbanexp.agents.adaptation import (
     replay_items,
     require_fine_tunable,
 )
-from urbanexp.pipelines.evaluate import episode_seeds, run_evaluation
+from urbanexp.pipelines.evaluate import episode_seeds, job_context
+from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
-from urbanexp.pipelines.suite import JobSpec
+from urbanexp.pipelines.rollout import FinishedEpisode
 from urbanexp.pipelines.train import CHECKPOINT, remote_workers
 from urbanexp.pipelines.workers import concat_rollouts
 from urbanexp.platform.config import from_dict
@@ -49,8 +50,9 @@ FAILURES = ("collision", "off_road", "off_route")  # the env's terminations that
 
 def adapt(
     job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path, checkpoint: Path, context: dict
-) -> dict[str, float]:
-    """Run ``job`` (kind adapt) from the policy in ``checkpoint``; returns the summary metrics it logged."""
+) -> tuple[dict[str, float], Path]:
+    """Run ``job`` (kind adapt) from the policy in ``checkpoint``; returns the summary metrics it logged and the
+    fine-tuned policy's checkpoint."""
     import ray
 
     config = from_dict(AdaptConfig, job.adapt, f"{job.name}.adapt")
@@ -62,7 +64,7 @@ def adapt(
 
     def evaluate(phase: str) -> list[float]:
         finished = run_evaluation(job, agent.get_weights(), seeds, progress, f"{job.name} ({phase})", workers)
-        frame = episodes_frame(finished, {**context, "job": job.name, "job_id": job.job_id, "agent": agent.name}, order)
+        frame = episodes_frame(finished, job_context(job, context), order)
         path = workdir / f"episodes_{phase}.parquet"
         frame.to_parquet(path, index=False)
         tracker.log_artifact(run_id, path, "adapt")
@@ -121,7 +123,7 @@ def adapt(
         f"success {summary['adapt/success_before']:.2f} -> {summary['adapt/success_after']:.2f} "
         f"after {steps} new-town steps",
     )
-    return summary
+    return summary, path
 
 
 def _failures(rollout, finished) -> np.ndarray:
@@ -194,7 +196,7 @@ def adapt_run(
                 workdir = Path(tmp) / job.job_id
                 workdir.mkdir(parents=True, exist_ok=True)
                 try:
-                    summary = adapt(
+                    summary, _ = adapt(
                         job, tracker, child, progress, workdir, checkpoint, {"suite": "adapt", "suite_run_id": child}
                     )
                 except BaseException:
@@ -203,3 +205,40 @@ def adapt_run(
                 tracker.end_run(child)
                 results.append((town, child, summary))
     return results
+
+
+def run_evaluation(
+    job: JobSpec,
+    weights: dict | None,
+    seeds: list[int],
+    progress: Progress,
+    label: str | None = None,
+    workers: list | None = None,
+) -> list[FinishedEpisode]:
+    """The episodes of ``seeds`` (in that order) on Ray rollout actors, with ``weights`` if given; progress
+    is reported under ``label`` (default the job's name). ``workers``: actors of the caller's to use (left
+    running), else ``job.workers`` new ones (killed after)."""
+    import ray
+
+    label = label or job.name
+    weights = ray.put(weights) if weights is not None else None
+    own = workers is None
+    workers = remote_workers(job, "evaluate", count=min(job.workers, len(seeds))) if own else workers
+    chunk = job.envs_per_worker
+    pending = {}
+    for i in range(0, len(seeds), chunk):
+        worker = workers[(i // chunk) % len(workers)]
+        pending[worker.evaluate.remote(weights, seeds[i : i + chunk], job.deterministic)] = i
+    progress.job_started(label, len(seeds), "episodes")
+    finished: list[FinishedEpisode] = []
+    started = time.perf_counter()
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        for ref in ready:
+            pending.pop(ref)
+            finished.extend(ray.get(ref))
+        progress.job_advanced(label, len(finished), len(finished) / (time.perf_counter() - started))
+    for w in workers if own else ():
+        ray.kill(w)
+    order = {s: i for i, s in enumerate(seeds)}
+    return sorted(finished, key=lambda e: order[e.seed])

@@ -2,53 +2,31 @@
 
 from __future__ import annotations
 
-import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import yaml
 
-from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
-from urbanexp.agents.adaptation import AdaptConfig, fine_tunable
-from urbanexp.envs import SCENARIOS, ScenarioSpec
-from urbanexp.platform.config import deep_merge, from_dict, require, stable_id, to_dict
+from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_params are imported from here)
+    MAX_ENVS_PER_WORKER,
+    MAX_WORKERS,
+    Context,
+    JobConfig,
+    JobSpec,
+    Missing,
+    NamedParams,
+    check_scenario_name,
+    scenario_params,
+    within,
+)
+from urbanexp.pipelines.stages import STAGES, check_fields
+from urbanexp.platform.config import from_dict, require, stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 
 SUITES_PACKAGE = "urbanexp.pipelines.suites"
-
-# Bounds no honest suite exceeds (town-ppo trains 61,440 steps per seed; 1e9 steps at 100 steps/s is 4 months):
-# a value past them is a typo (an extra zero, 10**12), stopped here and not after hours on a worker.
-MAX_TOTAL_STEPS = 10**9  # env steps of one train job
-MAX_ROLLOUT_STEPS = 100_000  # steps per env slot between updates
-MAX_EPISODES = 10**6  # episodes of one evaluate job
-MAX_WORKERS = 256  # Ray rollout actors per job
-MAX_ENVS_PER_WORKER = 64
-
-
-@dataclass(frozen=True)
-class NamedParams:
-    name: str
-    params: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class JobConfig:
-    """One job as written in a suite file."""
-
-    name: str
-    kind: Literal["train", "evaluate", "adapt"]
-    agent: NamedParams | None = None
-    policy_from: str | None = None  # evaluate, adapt: the train job whose final checkpoint is evaluated/adapted
-    scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
-    total_steps: int = 0  # train: env steps over all workers
-    rollout_steps: int = 128  # train: steps per env slot between updates
-    episodes: int = 0  # evaluate: seeded episodes; adapt: seeded episodes before and after fine-tuning
-    deterministic: bool = True  # evaluate: act on the policy mean
-    seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
-    adapt: dict[str, Any] = field(default_factory=dict)  # adapt: AdaptConfig overrides (agents/adaptation.py)
 
 
 @dataclass(frozen=True)
@@ -56,44 +34,11 @@ class SuiteConfig:
     name: str
     description: str = ""
     seed: int = 0
-    workers: int = 2  # Ray rollout actors per job
-    envs_per_worker: int = 1
+    workers: int = 2  # Ray rollout actors per train job (evaluations spread over every Ray CPU)
+    envs_per_worker: int = 1  # envs per actor, and episodes per evaluation task
     scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
+    optional_agents: tuple[str, ...] = ()  # agents whose jobs are left out (and recorded) while not registered
     jobs: tuple[JobConfig, ...] = ()
-
-
-@dataclass(frozen=True)
-class JobSpec:
-    """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
-
-    name: str
-    kind: str
-    agent: dict[str, Any]
-    scenario: dict[str, Any]
-    seed: int
-    workers: int
-    envs_per_worker: int
-    total_steps: int = 0
-    rollout_steps: int = 0
-    episodes: int = 0
-    deterministic: bool = True
-    policy_from: str | None = None
-    depends_on: str | None = None  # job id of policy_from
-    adapt: dict[str, Any] = field(default_factory=dict)  # adapt: the resolved AdaptConfig
-
-    @property
-    def job_id(self) -> str:
-        # An empty ``adapt`` is left out, so the ids of train and evaluate jobs are what they were before it.
-        fields = {k: v for k, v in to_dict(self).items() if k != "name" and not (k == "adapt" and not v)}
-        return stable_id(fields)
-
-    @property
-    def agent_spec(self) -> AgentSpec:
-        return AgentSpec(self.agent["name"], self.agent["params"])
-
-    @property
-    def iterations(self) -> int:
-        return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
 
 
 @dataclass(frozen=True)
@@ -103,6 +48,7 @@ class SuiteSpec:
     seed: int
     jobs: tuple[JobSpec, ...]
     source: str
+    missing: tuple[Missing, ...] = ()  # jobs left out: an optional agent they need is not registered
 
     @property
     def suite_id(self) -> str:
@@ -174,111 +120,38 @@ def _read_text(path: Path) -> str:
         raise ConfigError(f"cannot read suite file '{path}': {exc.strerror}") from None
 
 
-def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
-    """The params a job carries and logs: what every one of its episodes runs with.
-
-    A fixed scenario is fully resolved. A randomized one keeps the suite's explicit overrides (they
-    apply to every drawn town) and its resolved ``randomize`` block; what varies per episode, from the
-    drawn town's registered defaults to the drawn traffic and weather, is in each episode's record.
-    """
-    config = scenario.resolve(where)
-    if not config.randomize.enabled:
-        return to_dict(config)
-    return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
-
-
-CURRICULUM_SHARE = 0.5  # of a training job's budget by which its curriculum reaches the last level
-
-
-def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str) -> ScenarioSpec:
-    """A randomized training job's scenario with the curriculum's schedule filled in where the suite left it:
-    the last level (the whole training distribution) at CURRICULUM_SHARE of each env's budget."""
-    r = scenario.resolve(where).randomize
-    if not (r.enabled and r.curriculum) or r.final_level_steps:
-        return scenario
-    schedule = {"randomize": {"final_level_steps": max(1, int(CURRICULUM_SHARE * steps_per_env))}}
-    return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
-
-
-def _within(value: int, high: int, where: str, name: str) -> None:
-    require(1 <= value <= high, where, f"{name} must be an integer 1-{high:,}, got {value:,}")
-
-
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
-    _within(config.workers, MAX_WORKERS, "suite", "workers")
-    _within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
+    """Every job of the suite file through its stage (stages.STAGES) into JobSpecs, in file order."""
+    within(config.workers, MAX_WORKERS, "suite", "workers")
+    within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
-    if config.scenario.name not in SCENARIOS:
-        raise UnknownNameError("scenario", config.scenario.name, SCENARIOS.names())
+    check_scenario_name(config.scenario.name)
     names = [j.name for j in config.jobs]
     dupes = sorted({n for n in names if names.count(n) > 1})
     require(not dupes, "suite.jobs", f"job names must be unique, repeated: {', '.join(dupes)}")
-    jobs: dict[str, JobSpec] = {}
+    bad = [n for n in names if "/" in n]
+    require(not bad, "suite.jobs", f"job names may not contain '/' (it joins expanded names): {', '.join(bad)}")
+    ctx = Context(
+        config.name, config.seed, config.workers, config.envs_per_worker, config.scenario, config.optional_agents
+    )
+    ids: dict[str, str] = {}
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
-        scenario = ScenarioSpec(config.scenario.name, deep_merge(config.scenario.params, job.scenario))
-        if job.kind == "train":
-            steps_per_env = job.total_steps // (config.workers * config.envs_per_worker)
-            scenario = _scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
-        resolved_scenario = scenario_params(scenario, f"{where}.scenario")
-        if job.kind == "train":
-            _within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
-            _within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
-            require(job.agent is not None, where, "a train job needs an agent")
-            require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+        if job.kind not in STAGES:
+            raise UnknownNameError("job kind", job.kind, STAGES, f"(in {where}.kind)")
+        check_fields(job, where)
+        after = ctx.after(job.after, f"{where}.after")
+        specs = [replace(s, after=s.after + after) for s in STAGES[job.kind].expand(job, ctx, where)]
+        for spec in specs:
+            other = ids.get(spec.job_id)
             require(
-                AGENTS.get(job.agent.name).trainable,
+                other is None,
                 where,
-                f"agent '{job.agent.name}' does not learn; "
-                f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
+                f"job '{spec.name}' is the same job as '{other}' (same agent, scenario, "
+                "episodes and stage); remove one",
             )
-        else:
-            _within(job.episodes, MAX_EPISODES, where, "episodes")
-            require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
-            require(
-                (job.agent is None) != (job.policy_from is None),
-                where,
-                f"an {job.kind} job needs exactly one of 'agent' or 'policy_from'",
-            )
-        require(job.kind == "adapt" or not job.adapt, where, "'adapt' settings are for jobs of kind adapt")
-        adapt_config: dict[str, Any] = {}
-        if job.kind == "adapt":
-            require(job.policy_from is not None, where, "an adapt job takes its policy from a train job: policy_from")
-            adapt_config = to_dict(from_dict(AdaptConfig, job.adapt, f"{where}.adapt"))
-        agent = job.agent
-        depends_on = None
-        if job.policy_from is not None:
-            upstream = jobs.get(job.policy_from)
-            require(
-                upstream is not None and upstream.kind == "train",
-                where,
-                f"policy_from '{job.policy_from}' must name an earlier train job; "
-                f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}",
-            )
-            agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
-            depends_on = upstream.job_id
-            require(
-                job.kind != "adapt" or fine_tunable(AGENTS.get(agent.name)),
-                where,
-                f"policy_from '{job.policy_from}' trains '{agent.name}', which cannot be fine-tuned with the PPO loss; "
-                "adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
-            )
-        validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
-        jobs[job.name] = JobSpec(
-            name=job.name,
-            kind=job.kind,
-            agent={"name": agent.name, "params": dict(agent.params)},
-            scenario={"name": scenario.name, "params": resolved_scenario},
-            seed=config.seed if job.seed is None else job.seed,
-            workers=config.workers,
-            envs_per_worker=config.envs_per_worker,
-            total_steps=job.total_steps if job.kind == "train" else 0,
-            rollout_steps=job.rollout_steps if job.kind == "train" else 0,
-            episodes=job.episodes if job.kind in ("evaluate", "adapt") else 0,
-            deterministic=job.deterministic,
-            policy_from=job.policy_from,
-            depends_on=depends_on,
-            adapt=adapt_config,
-        )
-    return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)
+            ids[spec.job_id] = spec.name
+            ctx.jobs[spec.name] = spec
+        ctx.groups[job.name] = [s.name for s in specs]
+    return SuiteSpec(config.name, config.description, config.seed, tuple(ctx.jobs.values()), source, tuple(ctx.missing))
