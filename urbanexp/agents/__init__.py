@@ -1,6 +1,6 @@
 """Agents: one contract (act, learn, save, load), a registry, and the built-in agents."""
 
-from urbanexp.agents import astar, ppo_gnn, random_agent  # noqa: F401  (registers the built-ins)
+from urbanexp.agents import astar, bc, ppo_gnn, random_agent, resnet_sl  # noqa: F401  (registers the built-ins)
 from urbanexp.agents.base import ActResult, Agent, AgentSpec, Rollout
 from urbanexp.agents.registry import AGENTS, build_agent, load_agent, validate_agent_spec
 

@@ -62,6 +62,8 @@ class Agent(abc.ABC):
 
     config_class: ClassVar[type]
     trainable: ClassVar[bool] = False
+    # Trained offline on demonstrations (agents/imitation.py ``fit``) instead of from its own rollouts.
+    learns_from_demos: ClassVar[bool] = False
     # Per-step ``info`` scalars the rollout loop records into ``Rollout.infos`` for ``learn`` (e.g. "crashed").
     info_keys: tuple[str, ...] = ()
     # Set on the instance by build_agent/load_agent: the name it was built under. Never a class

@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from urbanexp.agents.base import Agent, Rollout, stack_observations
+from urbanexp.agents.base import Agent, Rollout, index_observations, stack_observations
 
 
 @dataclass
@@ -33,6 +33,8 @@ class Step:
     active: np.ndarray  # slots that stepped (evaluation idles slots once its seeds run out)
     infos: dict[str, np.ndarray] = field(default_factory=dict)  # the agent's info_keys, one value per slot
     final_observations: dict[int, dict[str, Any]] = field(default_factory=dict)  # slot -> obs before a reset
+    # slot -> the observation after the last step, of every episode that ended (final_observations: truncations)
+    ended_observations: dict[int, dict[str, Any]] = field(default_factory=dict)
     finished: list[FinishedEpisode] = field(default_factory=list)
 
 
@@ -82,6 +84,7 @@ class RolloutLoop:
             if term or trunc:
                 if trunc and not term:
                     step.final_observations[slot] = obs
+                step.ended_observations[slot] = obs
                 step.finished.append(
                     FinishedEpisode(
                         slot,
@@ -121,3 +124,42 @@ def run_episodes(loop: RolloutLoop, deterministic: bool = True) -> list[Finished
     while loop.active.any():
         finished.extend(loop.step(deterministic=deterministic).finished)
     return finished
+
+
+@dataclass
+class Trajectory:
+    """One whole episode as its slot saw it: T steps, T + 1 observations (the last one after the end)."""
+
+    episode: FinishedEpisode
+    observations: dict[str, Any]  # (T + 1, ...) stacked
+    actions: np.ndarray  # (T, A)
+    rewards: np.ndarray  # (T,)
+    terminated: np.ndarray  # (T,) bool
+    truncated: np.ndarray  # (T,) bool
+
+
+def record_episodes(loop: RolloutLoop, deterministic: bool = True) -> list[Trajectory]:
+    """``run_episodes``, keeping every step of each episode (for demonstrations)."""
+    steps: list[list[tuple]] = [[] for _ in loop.envs]  # per slot: (obs, action, reward, terminated, truncated)
+    out: list[Trajectory] = []
+    while loop.active.any():
+        step = loop.step(deterministic=deterministic)
+        for slot in np.flatnonzero(step.active):
+            obs = index_observations(step.observations, slot)
+            steps[slot].append(
+                (obs, step.actions[slot], step.rewards[slot], step.terminated[slot], step.truncated[slot])
+            )
+        for episode in step.finished:
+            record, steps[episode.slot] = steps[episode.slot], []
+            observations, actions, rewards, terminated, truncated = zip(*record, strict=True)
+            out.append(
+                Trajectory(
+                    episode,
+                    stack_observations([*observations, step.ended_observations[episode.slot]]),
+                    np.stack(actions).astype(np.float32),
+                    np.array(rewards, dtype=np.float64),
+                    np.array(terminated, dtype=bool),
+                    np.array(truncated, dtype=bool),
+                )
+            )
+    return out

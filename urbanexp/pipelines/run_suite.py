@@ -6,11 +6,13 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from urbanexp.agents import AGENTS
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
+from urbanexp.pipelines.demos import DEMOS_ARTIFACT, collect_demos
 from urbanexp.pipelines.evaluate import evaluate
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
-from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
+from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train, train_from_demos
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
@@ -47,7 +49,7 @@ def run_suite(
     finished = tracker.finished_job_runs(parent)
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
-    checkpoints: dict[str, Path] = {}
+    outputs: dict[str, Path] = {}  # job id -> what it produced: a checkpoint, or a demos folder
     workers = max(j.workers for j in suite.jobs)
     try:
         with (
@@ -59,12 +61,14 @@ def run_suite(
                 workdir.mkdir(parents=True, exist_ok=True)
                 if job.job_id in finished:
                     if job.kind == "train":
-                        checkpoints[job.job_id] = tracker.download(
+                        outputs[job.job_id] = tracker.download(
                             finished[job.job_id], f"checkpoint/{CHECKPOINT}", workdir
                         )
+                    elif job.kind == "demos":  # what the jobs that learn from it read
+                        outputs[job.job_id] = tracker.download(finished[job.job_id], DEMOS_ARTIFACT, workdir)
                     progress.job_finished(job.name, "finished in an earlier run: skipped")
                     continue
-                _run_job(job, tracker, parent, progress, workdir, checkpoints, context, interrupted.get(job.job_id))
+                _run_job(job, tracker, parent, progress, workdir, outputs, context, interrupted.get(job.job_id))
     except BaseException as exc:
         tracker.end_run(parent, _stopped_status(exc))
         raise
@@ -78,7 +82,7 @@ def _run_job(
     parent: str,
     progress: Progress,
     workdir: Path,
-    checkpoints: dict[str, Path],
+    outputs: dict[str, Path],
     context: dict,
     interrupted_run: str | None = None,
 ) -> None:
@@ -96,10 +100,15 @@ def _run_job(
         )
         tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
     try:
-        if job.kind == "train":
-            checkpoints[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
+        if job.kind == "demos":
+            outputs[job.job_id] = _demos(job, tracker, run_id, progress, workdir)
+        elif job.kind == "train" and AGENTS.get(job.agent["name"]).learns_from_demos:
+            demos = Path(job.demos_dir) if job.demos_dir else outputs[job.depends_on]
+            outputs[job.job_id] = train_from_demos(job, tracker, run_id, progress, workdir, demos)
+        elif job.kind == "train":
+            outputs[job.job_id] = train(job, tracker, run_id, progress, workdir, resume)
         else:
-            evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
+            evaluate(job, tracker, run_id, progress, workdir, outputs.get(job.depends_on), context)
     except BaseException as exc:
         if job.kind == "train" and stopped_on_purpose(exc):
             # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
@@ -107,6 +116,18 @@ def _run_job(
         tracker.end_run(run_id, _stopped_status(exc))
         raise
     tracker.end_run(run_id)
+
+
+def _demos(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path) -> Path:
+    """Collect the demos job's episodes into ``workdir``, log the dataset and its outcome shares to the run."""
+    folder = workdir / DEMOS_ARTIFACT
+    summary = collect_demos(job, folder, progress)
+    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
+    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
+    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
+    tracker.log_metrics(run_id, metrics, step=0)
+    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
+    return folder
 
 
 def _stopped_status(exc: BaseException) -> str:

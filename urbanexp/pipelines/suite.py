@@ -29,15 +29,17 @@ class JobConfig:
     """One job as written in a suite file."""
 
     name: str
-    kind: Literal["train", "evaluate"]
-    agent: NamedParams | None = None
+    kind: Literal["train", "evaluate", "demos"]
+    agent: NamedParams | None = None  # demos: the expert
     policy_from: str | None = None  # evaluate: the train job whose final checkpoint is evaluated
+    demos_from: str | None = None  # train (an agent that learns from demos): the demos job whose episodes it copies
+    demos_dir: str | None = None  # train: or a folder written by `urbanexp demos collect`
     scenario: dict[str, Any] = field(default_factory=dict)  # overrides of the suite scenario's params
     total_steps: int = 0  # train: env steps over all workers
     rollout_steps: int = 128  # train: steps per env slot between updates
-    episodes: int = 0  # evaluate: seeded episodes
-    deterministic: bool = True  # evaluate: act on the policy mean
-    seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
+    episodes: int = 0  # evaluate, demos: seeded episodes
+    deterministic: bool = True  # evaluate, demos: act on the policy mean
+    seed: int | None = None  # train, demos: this job's own seed; default the suite's
 
 
 @dataclass(frozen=True)
@@ -67,11 +69,15 @@ class JobSpec:
     episodes: int = 0
     deterministic: bool = True
     policy_from: str | None = None
-    depends_on: str | None = None  # job id of policy_from
+    depends_on: str | None = None  # job id of policy_from (evaluate) or demos_from (train)
+    demos_from: str | None = None
+    demos_dir: str | None = None
 
     @property
     def job_id(self) -> str:
-        return stable_id({k: v for k, v in to_dict(self).items() if k != "name"})
+        # Fields added after the first suites ran count only when set, so those suites' job ids still match.
+        added = ("demos_from", "demos_dir")
+        return stable_id({k: v for k, v in to_dict(self).items() if k != "name" and not (k in added and v is None)})
 
     @property
     def agent_spec(self) -> AgentSpec:
@@ -157,6 +163,60 @@ def _scheduled_curriculum(scenario: ScenarioSpec, steps_per_env: int, where: str
     return ScenarioSpec(scenario.name, deep_merge(scenario.params, schedule))
 
 
+def _check_train(job: JobConfig, where: str) -> None:
+    require(job.agent is not None, where, "a train job needs an agent")
+    require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+    cls = AGENTS.get(job.agent.name)
+    require(
+        cls.trainable,
+        where,
+        f"agent '{job.agent.name}' does not learn; "
+        f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
+    )
+    if cls.learns_from_demos:
+        require(
+            (job.demos_from is None) != (job.demos_dir is None),
+            where,
+            f"agent '{job.agent.name}' learns from demonstrations: give exactly one of 'demos_from' (a demos job) "
+            "or 'demos_dir' (a folder of `urbanexp demos collect`)",
+        )
+        require(job.total_steps == 0, where, f"agent '{job.agent.name}' trains on demos: its budget is in its params")
+    else:
+        require(job.demos_from is None and job.demos_dir is None, where, f"agent '{job.agent.name}' learns online")
+        require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
+        require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
+
+
+def _check_evaluate(job: JobConfig, where: str) -> None:
+    require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+    require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
+    require(
+        (job.agent is None) != (job.policy_from is None),
+        where,
+        "an evaluate job needs exactly one of 'agent' or 'policy_from'",
+    )
+
+
+def _check_demos(job: JobConfig, where: str) -> None:
+    require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
+    require(job.agent is not None and job.policy_from is None, where, "a demos job needs an (expert) agent")
+    require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+
+
+_CHECKS = {"train": _check_train, "evaluate": _check_evaluate, "demos": _check_demos}
+
+
+def _upstream(jobs: dict[str, JobSpec], name: str, kind: str, field_name: str, where: str) -> JobSpec:
+    upstream = jobs.get(name)
+    require(
+        upstream is not None and upstream.kind == kind,
+        where,
+        f"{field_name} '{name}' must name an earlier {kind} job; "
+        f"{kind} jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == kind) or '(none)'}",
+    )
+    return upstream
+
+
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     require(config.workers >= 1 and config.envs_per_worker >= 1, "suite", "workers and envs_per_worker must be >= 1")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
@@ -174,37 +234,15 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             steps_per_env = job.total_steps // (config.workers * config.envs_per_worker)
             scenario = _scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
         resolved_scenario = scenario_params(scenario, f"{where}.scenario")
-        if job.kind == "train":
-            require(job.total_steps > 0, where, f"total_steps must be a positive integer, got {job.total_steps}")
-            require(job.rollout_steps > 0, where, f"rollout_steps must be a positive integer, got {job.rollout_steps}")
-            require(job.agent is not None, where, "a train job needs an agent")
-            require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
-            require(
-                AGENTS.get(job.agent.name).trainable,
-                where,
-                f"agent '{job.agent.name}' does not learn; "
-                f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
-            )
-        else:
-            require(job.episodes > 0, where, f"episodes must be a positive integer, got {job.episodes}")
-            require(job.seed is None, where, "seed is for train jobs: every evaluation runs the suite's episode seeds")
-            require(
-                (job.agent is None) != (job.policy_from is None),
-                where,
-                "an evaluate job needs exactly one of 'agent' or 'policy_from'",
-            )
+        _CHECKS[job.kind](job, where)
         agent = job.agent
         depends_on = None
         if job.policy_from is not None:
-            upstream = jobs.get(job.policy_from)
-            require(
-                upstream is not None and upstream.kind == "train",
-                where,
-                f"policy_from '{job.policy_from}' must name an earlier train job; "
-                f"train jobs so far: {', '.join(n for n, j in jobs.items() if j.kind == 'train') or '(none)'}",
-            )
+            upstream = _upstream(jobs, job.policy_from, "train", "policy_from", where)
             agent = NamedParams(upstream.agent["name"], upstream.agent["params"])
             depends_on = upstream.job_id
+        if job.kind == "train" and job.demos_from is not None:
+            depends_on = _upstream(jobs, job.demos_from, "demos", "demos_from", where).job_id
         validate_agent_spec(AgentSpec(agent.name, agent.params), f"{where}.agent")
         jobs[job.name] = JobSpec(
             name=job.name,
@@ -215,10 +253,12 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             workers=config.workers,
             envs_per_worker=config.envs_per_worker,
             total_steps=job.total_steps if job.kind == "train" else 0,
-            rollout_steps=job.rollout_steps if job.kind == "train" else 0,
-            episodes=job.episodes if job.kind == "evaluate" else 0,
+            rollout_steps=job.rollout_steps if job.kind == "train" and job.total_steps else 0,
+            episodes=job.episodes if job.kind in ("evaluate", "demos") else 0,
             deterministic=job.deterministic,
             policy_from=job.policy_from,
             depends_on=depends_on,
+            demos_from=job.demos_from if job.kind == "train" else None,
+            demos_dir=str(Path(job.demos_dir).resolve()) if job.kind == "train" and job.demos_dir else None,
         )
     return SuiteSpec(config.name, config.description, config.seed, tuple(jobs.values()), source)

@@ -98,6 +98,38 @@ def train(
     return path
 
 
+def train_from_demos(
+    job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path, demos: Path
+) -> Path:
+    """Train an agent that learns from demonstrations (``learns_from_demos``) on the dataset at ``demos``.
+
+    Epochs are the run's steps: each logs the training and validation loss. What the demo filter kept is
+    logged (metrics ``demos/episodes``, ``demos/episodes_kept``) and said in the progress. Returns the
+    final checkpoint (the best epoch's weights), logged to the run like any training job's.
+    """
+    from urbanexp.platform.demos import open_demos
+
+    storage = open_demos(demos)
+    seed = child_seeds(job.seed, 1, "agent")[0]
+    agent = build_agent(job.agent_spec, storage.observation_space, storage.action_space, seed=seed)
+    progress.job_started(job.name, agent.config.max_epochs, "epochs")
+    started = time.perf_counter()
+
+    def log(metrics: dict[str, float], epoch: int) -> None:
+        tracker.log_metrics(run_id, metrics, step=epoch)
+        progress.job_advanced(job.name, epoch + 1, (epoch + 1) / (time.perf_counter() - started))
+
+    summary = agent.fit(demos, log)
+    progress.message(
+        f"{job.name}: demo filter {agent.config.demo_filter!r} kept {summary['demos/episodes_kept']} "
+        f"of {summary['demos/episodes']} episodes"
+    )
+    tracker.log_metrics(run_id, {**summary, "perf/train_s": time.perf_counter() - started}, step=0)
+    path = _checkpoint(agent, tracker, run_id, workdir, int(summary["train/epochs_run"]) - 1, 0)
+    progress.job_finished(job.name, f"best validation loss {summary['train/best_validation_loss']:.4f}")
+    return path
+
+
 def _checkpoint(agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int) -> Path:
     """The agent and how far training got, as the run's ``checkpoint/`` artifacts (metrics flushed first,
     so the run's curves never run ahead of its checkpoint)."""

@@ -9,7 +9,7 @@ import numpy as np
 
 from urbanexp.agents import AgentSpec, Rollout, build_agent
 from urbanexp.envs import ScenarioSpec, make_env
-from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, collect, run_episodes
+from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, Trajectory, collect, record_episodes, run_episodes
 from urbanexp.platform.seeding import child_seeds, endless_seeds
 
 
@@ -54,6 +54,10 @@ class RolloutWorker:
         if weights is not None:
             self.agent.set_weights(weights)
         return run_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
+
+    def record(self, seeds: list[int], deterministic: bool = True) -> list[Trajectory]:
+        """The episodes of ``seeds`` with every step kept (demonstrations)."""
+        return record_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
 
 
 def concat_rollouts(parts: list[Rollout]) -> Rollout:
