@@ -42,19 +42,25 @@ def test_save_and_load_rebuild_the_same_agent(name, envs, tmp_path):
 
 @pytest.mark.parametrize("name", AGENTS.names())
 def test_learn_returns_finite_named_diagnostics(name, envs):
+    cls = AGENTS.get(name)
     agent = build_agent(
-        AgentSpec(name, {"epochs": 1} if AGENTS.get(name).trainable else {}),
+        AgentSpec(name, {"epochs": 1} if cls.trainable and not cls.learns_from_demos else {}),
         envs[0].observation_space,
         envs[0].action_space,
         seed=3,
     )
     rollout, _ = collect(RolloutLoop(envs, agent, iter(range(100))), 8)
     assert rollout.rewards.shape == (8, 2) and rollout.actions.shape == (8, 2, 2)
+    before = {k: v.clone() for k, v in agent.get_weights().items()}
     stats = agent.learn(rollout)
-    if agent.trainable:
+    if agent.learns_from_demos:  # one supervised pass with the rollout's actions as targets
+        assert set(stats) == {"losses/loss_imitation"}
+    elif agent.trainable:
         assert {"losses/loss_objective", "losses/loss_critic", "losses/kl_approx"} <= set(stats)
+    if agent.trainable:
         assert all(np.isfinite(v) for v in stats.values())
         weights = agent.get_weights()
+        assert any(not (before[k] == v).all() for k, v in weights.items())  # learning changed the weights
         other = build_agent(AgentSpec(name), envs[0].observation_space, envs[0].action_space, seed=4)
         other.set_weights(weights)
         assert all((other.get_weights()[k] == v).all() for k, v in weights.items())
@@ -65,5 +71,5 @@ def test_learn_returns_finite_named_diagnostics(name, envs):
 def test_unknown_agent_lists_the_known_ones(envs):
     from urbanexp.platform.errors import UnknownNameError
 
-    with pytest.raises(UnknownNameError, match="astar, ppo-gnn, random"):
+    with pytest.raises(UnknownNameError, match="astar, bc, ppo-gnn, random, resnet-sl"):
         build_agent(AgentSpec("ppo"), envs[0].observation_space, envs[0].action_space)

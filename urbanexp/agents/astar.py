@@ -6,6 +6,16 @@ documented planning API (``road_graph``, ``goal``, ``action_scale``, ``policy_dt
 Steering is pure pursuit along the planned node polyline; speed follows IDM, keeping a gap to the
 vehicle ahead and yielding to vehicles inside the next junction. While the telemetry is blanked
 (``valid`` says so) it dead-reckons from the last valid reading.
+
+The reactive layer (``reactive``, on by default) is what a competent rule-based planner adds, from the
+same observations (the graph's vehicle nodes: ego-frame position, velocity, heading and size):
+- **TTC braking**: the ego is predicted along its planned path at its current speed, every other
+  vehicle at constant velocity, over ``ttc_horizon``; the first time their footprints would overlap
+  ahead of the ego is the time to collision. Below ``ttc_brake`` the conflict point becomes a virtual
+  lead for IDM (a cut-in or a hard-braking lead is braked for before it is in the lane corridor),
+  below ``ttc_emergency`` the ego brakes fully.
+- **Gap acceptance at junctions**: besides vehicles inside the junction, a vehicle that would reach it
+  within ``gap_time`` (closing on its centre) makes the ego wait at the entry.
 """
 
 from __future__ import annotations
@@ -38,6 +48,17 @@ class AStarConfig:
     yield_radius: float = 14.0  # [m] around a junction's centre where other vehicles make us wait
     yield_distance: float = 18.0  # [m] before a junction where we decide to wait
     max_wait: float = 8.0  # [s] after which we go anyway, to break deadlocks
+    reactive: bool = True  # the reactive layer (module docstring); False is the plain planner
+    ttc_horizon: float = 4.0  # [s] how far ahead the ego and the other vehicles are predicted
+    ttc_step: float = 0.1  # [s] time step of that prediction
+    ttc_brake: float = 3.0  # [s] below this time to collision the conflict point is a virtual lead
+    ttc_emergency: float = 1.2  # [s] below this the ego brakes fully
+    conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
+    gap_time: float = 3.5  # [s] a vehicle reaching the next junction sooner than this makes us wait
+    adjacent_headway: float = 0.5
+    """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
+    and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""
+    adjacent_band: float = 3.5  # [m] beyond the lane corridor within which a vehicle is in a neighbouring lane
 
 
 @dataclass
@@ -136,6 +157,14 @@ class AStarAgent(Agent):
         if any(a - 10.0 <= here <= b for a, b in plan.turn_s):
             desired = min(desired, cfg.turn_speed)
         gap, lead_speed = self._lead(nodes, info["ego_size"])
+        emergency = False
+        if cfg.reactive:
+            conflict = self._conflict(plan, here, nodes, position, heading, speed, info["ego_size"])
+            if conflict is not None and conflict[0] < cfg.ttc_brake:
+                ttc, distance, along = conflict
+                emergency = ttc < cfg.ttc_emergency
+                if distance < gap:
+                    gap, lead_speed = distance, along
         gap_to_stop = self._yield_gap(plan, here, nodes, position, heading)
         if gap_to_stop is not None:
             plan.waited += info["policy_dt"]
@@ -147,30 +176,88 @@ class AStarAgent(Agent):
         if remaining < gap:
             gap, lead_speed = remaining + cfg.min_gap, 0.0  # come to rest near the goal, not past it
         acc = self._idm(speed, desired, gap, lead_speed)
+        if cfg.reactive:
+            side_gap, side_speed = self._lead(nodes, info["ego_size"], adjacent=True)
+            acc = min(acc, self._idm(speed, desired, side_gap, side_speed, cfg.adjacent_headway))
         scale = info["action_scale"]
+        if emergency:
+            acc = -scale["acceleration"]
         return np.clip([acc / scale["acceleration"], steering / scale["steering"]], -1.0, 1.0)
 
-    def _idm(self, speed: float, desired: float, gap: float, lead_speed: float) -> float:
+    def _idm(self, speed: float, desired: float, gap: float, lead_speed: float, headway: float | None = None) -> float:
         cfg = self.config
         a, b = cfg.max_acceleration, cfg.comfortable_deceleration
         free = 1.0 - (speed / max(desired, 0.1)) ** 4
         if not np.isfinite(gap):
             return a * free
-        wanted = cfg.min_gap + speed * cfg.time_headway + speed * (speed - lead_speed) / (2 * np.sqrt(a * b))
+        headway = cfg.time_headway if headway is None else headway
+        wanted = cfg.min_gap + speed * headway + speed * (speed - lead_speed) / (2 * np.sqrt(a * b))
         return a * (free - (max(wanted, 0.0) / max(gap, 0.5)) ** 2)
 
-    def _lead(self, nodes: np.ndarray, ego_size: dict[str, float]) -> tuple[float, float]:
-        """Bumper gap [m] and speed [m/s] of the nearest vehicle whose footprint overlaps our lane corridor ahead."""
+    def _lead(self, nodes: np.ndarray, ego_size: dict[str, float], adjacent: bool = False) -> tuple[float, float]:
+        """Bumper gap [m] and speed [m/s] of the nearest vehicle whose footprint overlaps our lane corridor ahead
+        (``adjacent``: of the nearest one in a neighbouring lane, heading our way, ahead of our rear bumper)."""
         f = self._node
         vehicles = nodes[nodes[:, f["is_vehicle"]] > 0]
         x, y, width = vehicles[:, f["x"]], vehicles[:, f["y"]], vehicles[:, f["width"]]
         corridor = 0.5 * (ego_size["width"] + width) + self.config.lateral_margin
-        ahead = vehicles[(x > 0) & (np.abs(y) < corridor)]
+        if adjacent:
+            band = (np.abs(y) >= corridor) & (np.abs(y) < corridor + self.config.adjacent_band)
+            ahead = vehicles[(x > 0) & band & (vehicles[:, f["cos_h"]] > 0.9)]
+        else:
+            ahead = vehicles[(x > 0) & (np.abs(y) < corridor)]
         if len(ahead) == 0:
             return np.inf, 0.0
         lead = ahead[int(np.argmin(ahead[:, f["x"]]))]
         gap = lead[f["x"]] - 0.5 * (ego_size["length"] + lead[f["length"]])
         return float(gap), float(lead[f["vx"]])
+
+    def _conflict(
+        self,
+        plan: _Plan,
+        here: float,
+        nodes: np.ndarray,
+        position: np.ndarray,
+        heading: float,
+        speed: float,
+        ego_size: dict[str, float],
+    ) -> tuple[float, float, float] | None:
+        """(time to collision [s], path distance to the conflict [m], the other's speed along our heading there
+        [m/s]) of the first predicted footprint overlap ahead of the ego within ``ttc_horizon``, or None."""
+        cfg, f = self.config, self._node
+        vehicles = nodes[nodes[:, f["is_vehicle"]] > 0]
+        if len(vehicles) == 0:
+            return None
+        t = np.arange(1, int(round(cfg.ttc_horizon / cfg.ttc_step)) + 1) * cfg.ttc_step  # (K,)
+        s = np.minimum(here + speed * t, plan.s[-1])
+        c, sn = np.cos(heading), np.sin(heading)
+        to_ego = lambda xy: np.stack(  # noqa: E731  (world -> the ego frame at time 0)
+            [c * (xy[..., 0] - position[0]) + sn * (xy[..., 1] - position[1]),
+             -sn * (xy[..., 0] - position[0]) + c * (xy[..., 1] - position[1])], axis=-1
+        )  # fmt: skip
+        along_path = lambda d: np.stack([np.interp(d, plan.s, plan.path[:, i]) for i in range(2)], -1)  # noqa: E731
+        ego = to_ego(along_path(s))  # (K, 2)
+        tangent = to_ego(along_path(s + 0.5)) - to_ego(along_path(s - 0.5))
+        theta = headings(tangent)  # (K,) ego heading in the frame at time 0
+        x, y, vx, vy = (vehicles[:, f[k], None] for k in ("x", "y", "vx", "vy"))
+        dx, dy = x + vx * t - ego[:, 0], y + vy * t - ego[:, 1]  # (V, K)
+        ct, st = np.cos(theta), np.sin(theta)
+        d_long, d_lat = ct * dx + st * dy, -st * dx + ct * dy
+        phi = np.arctan2(vehicles[:, f["sin_h"], None], vehicles[:, f["cos_h"], None]) - theta
+        half_l, half_w = 0.5 * vehicles[:, f["length"], None], 0.5 * vehicles[:, f["width"], None]
+        ext_long = np.abs(np.cos(phi)) * half_l + np.abs(np.sin(phi)) * half_w
+        ext_lat = np.abs(np.sin(phi)) * half_l + np.abs(np.cos(phi)) * half_w
+        long_margin, lat_margin = cfg.conflict_margin
+        hit = (
+            (d_long > 0)
+            & (d_long < 0.5 * ego_size["length"] + ext_long + long_margin)
+            & (np.abs(d_lat) < 0.5 * ego_size["width"] + ext_lat + lat_margin)
+        )
+        if not hit.any():
+            return None
+        v, k = np.unravel_index(np.argmax(np.where(hit, -t, -np.inf)), hit.shape)  # the earliest overlap
+        along = max(0.0, float(vx[v, 0] * ct[k] + vy[v, 0] * st[k]))
+        return float(t[k]), float(s[k] - here), along
 
     def _yield_gap(
         self, plan: _Plan, here: float, nodes: np.ndarray, position: np.ndarray, heading: float

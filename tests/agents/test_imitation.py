@@ -1,0 +1,70 @@
+"""The imitation baselines (bc, resnet-sl): the loss falls, they act through the rollout loop, bc clones A*."""
+
+import numpy as np
+import pytest
+
+from urbanexp.agents import AgentSpec, build_agent
+from urbanexp.agents.imitation import demo_batch
+from urbanexp.envs import make_env
+from urbanexp.pipelines.rollout import RolloutLoop, collect, record_episodes, run_episodes
+from urbanexp.platform.demos import DemoEpisode, DemoWriter
+
+SMALL = {"bc": {"batch_size": 16}, "resnet-sl": {"batch_size": 16, "width": 8, "blocks": [1, 1]}}
+
+
+@pytest.fixture(scope="module")
+def envs():
+    return [make_env("straight-road") for _ in range(2)]
+
+
+@pytest.fixture(scope="module")
+def expert_rollout(envs):
+    expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+    rollout, _ = collect(RolloutLoop(envs, expert, iter(range(100))), 8)
+    return rollout
+
+
+@pytest.mark.parametrize("name", ["bc", "resnet-sl"])
+def test_the_loss_falls_on_a_fixed_batch(name, envs, expert_rollout):
+    agent = build_agent(AgentSpec(name, SMALL[name]), envs[0].observation_space, envs[0].action_space, seed=0)
+    losses = [agent.learn(expert_rollout)["losses/loss_imitation"] for _ in range(10)]
+    assert all(np.isfinite(losses)) and losses[-1] < 0.5 * losses[0], losses
+
+
+@pytest.mark.parametrize("name", ["bc", "resnet-sl"])
+def test_it_acts_through_the_rollout_loop(name, envs):
+    agent = build_agent(AgentSpec(name, SMALL[name]), envs[0].observation_space, envs[0].action_space, seed=0)
+    (episode,) = run_episodes(RolloutLoop(envs[:1], agent, iter([3])))
+    assert episode.seed == 3 and episode.metrics["steps"] > 0
+
+
+def _write_demos(envs, folder, seeds):
+    expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+    writer = DemoWriter(folder, envs[0].observation_space, envs[0].action_space, {"agent": {"name": "astar"}})
+    for t in sorted(record_episodes(RolloutLoop(envs, expert, iter(seeds))), key=lambda t: t.episode.seed):
+        e = t.episode
+        writer.append(
+            DemoEpisode(
+                e.seed, t.observations, t.actions, t.rewards, t.terminated, t.truncated,
+                e.termination, e.episode_return, e.metrics, e.context,
+            )
+        )  # fmt: skip
+
+
+@pytest.mark.slow
+def test_bc_clones_the_straight_road_expert_and_succeeds_more_than_random(envs, tmp_path):
+    _write_demos(envs, tmp_path, range(6))
+    agent = build_agent(AgentSpec("bc", {"max_epochs": 25, "patience": 5}), envs[0].observation_space,
+                        envs[0].action_space, seed=0)  # fmt: skip
+    summary = agent.fit(tmp_path)
+    assert summary["demos/episodes_kept"] == 6 and summary["demos/validation_samples"] > 0
+    batch = demo_batch(tmp_path, list(range(6)))
+    predicted = agent.act(batch.observations).actions
+    assert np.abs(predicted - batch.actions).mean() < 0.1
+    held_out = range(100, 104)
+    cloned = run_episodes(RolloutLoop(envs, agent, iter(held_out)))
+    random = build_agent(AgentSpec("random"), envs[0].observation_space, envs[0].action_space, seed=0)
+    baseline = run_episodes(RolloutLoop(envs, random, iter(held_out)))
+    # Random reaches the end of the short straight road now and then (1 of these 4 seeds).
+    cloned_success = np.mean([e.metrics["success"] for e in cloned])
+    assert cloned_success >= 0.75 and cloned_success > np.mean([e.metrics["success"] for e in baseline])
