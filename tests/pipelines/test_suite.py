@@ -56,6 +56,19 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
         (SUITE.replace("policy_from: train", "policy_from: nope"), ConfigError, "policy_from 'nope'"),
         (SUITE + "  - {name: x, kind: train, agent: {name: astar}, total_steps: 5}\n", ConfigError, "does not learn"),
         ("name: [unclosed", ConfigError, "not valid YAML at line 1"),
+        (SUITE + "  - {name: b, kind: train, agent: {name: bc}}\n", ConfigError, "give exactly one of 'demos_from'"),
+        (
+            SUITE + "  - {name: b, kind: train, agent: {name: bc}, demos_from: train}\n",
+            ConfigError,
+            "earlier demos job",
+        ),
+        (SUITE + "  - {name: d, kind: demos, episodes: 2}\n", ConfigError, "a demos job needs an"),
+        (
+            SUITE + "  - {name: d, kind: demos, agent: {name: astar}, episodes: 2}\n"
+            "  - {name: p, kind: train, agent: {name: ppo-gnn}, total_steps: 8, demos_from: d}\n",
+            ConfigError,
+            "learns online",
+        ),
     ],
 )
 def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, match):
@@ -64,8 +77,20 @@ def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, m
     assert "\n" not in str(err.value)
 
 
+def test_a_bc_train_job_depends_on_its_demos_job(tmp_path):
+    text = SUITE + (
+        "  - {name: d, kind: demos, agent: {name: astar}, episodes: 3, seed: 5}\n"
+        "  - {name: b, kind: train, agent: {name: bc, params: {max_epochs: 2}}, demos_from: d}\n"
+        "  - {name: e, kind: evaluate, policy_from: b, episodes: 2}\n"
+    )
+    jobs = {j.name: j for j in load_suite(write(tmp_path, text)).jobs}
+    assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent["name"]) == (3, 5, "astar")
+    assert jobs["b"].depends_on == jobs["d"].job_id and jobs["b"].demos_from == "d"
+    assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent["name"] == "bc"
+
+
 def test_unknown_suite_name_lists_the_shipped_ones():
-    with pytest.raises(UnknownNameError, match="known suites: quick, smoke"):
+    with pytest.raises(UnknownNameError, match="known suites: baselines, quick, smoke"):
         load_suite("quik")
 
 

@@ -54,7 +54,7 @@ class AStarConfig:
     ttc_brake: float = 3.0  # [s] below this time to collision the conflict point is a virtual lead
     ttc_emergency: float = 1.2  # [s] below this the ego brakes fully
     conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
-    gap_time: float = 3.5  # [s] a vehicle reaching the next junction sooner than this makes us wait
+    gap_time: float = 2.0  # [s] a vehicle reaching the next junction sooner than this makes us wait (3.5 timed out more)
     adjacent_headway: float = 0.5
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""
@@ -262,7 +262,8 @@ class AStarAgent(Agent):
     def _yield_gap(
         self, plan: _Plan, here: float, nodes: np.ndarray, position: np.ndarray, heading: float
     ) -> float | None:
-        """Distance to the next junction entry if other vehicles occupy that junction, else None."""
+        """Distance to the next junction entry if other vehicles occupy that junction (or, with ``reactive``, would
+        reach it within ``gap_time``: the gap is not accepted), else None."""
         for s_in, centre in plan.junctions:  # noqa: B007 (centre is used after the break)
             if 0.0 < s_in - here <= self.config.yield_distance:
                 break
@@ -271,11 +272,20 @@ class AStarAgent(Agent):
         c, s = np.cos(heading), np.sin(heading)
         rel = centre - position
         centre_ego = np.array([c * rel[0] + s * rel[1], -s * rel[0] + c * rel[1]])
-        f = self._node
-        vehicles = nodes[nodes[:, f["is_vehicle"]] > 0][:, [f["x"], f["y"]]]
-        if len(vehicles) and np.any(np.linalg.norm(vehicles - centre_ego, axis=1) < self.config.yield_radius):
-            return s_in - here
-        return None
+        f, cfg = self._node, self.config
+        vehicles = nodes[nodes[:, f["is_vehicle"]] > 0]
+        if len(vehicles) == 0:
+            return None
+        away = vehicles[:, [f["x"], f["y"]]] - centre_ego  # from the centre to each vehicle
+        distance = np.linalg.norm(away, axis=1)
+        occupied = distance < cfg.yield_radius
+        if cfg.reactive:
+            closing = -np.sum(vehicles[:, [f["vx"], f["vy"]]] * away, axis=1) / np.maximum(distance, 1e-6)
+            arriving = (closing > 1.0) & ((distance - cfg.yield_radius) / np.maximum(closing, 1.0) < cfg.gap_time)
+            # Vehicles in our own lane heading our way (a lead, a follower) are IDM's business, not a gap to accept.
+            ours = (vehicles[:, f["cos_h"]] > 0.9) & (np.abs(vehicles[:, f["y"]]) < 0.5 * vehicles[:, f["width"]] + 2.0)
+            occupied |= arriving & ~ours
+        return s_in - here if occupied.any() else None
 
     def _plan(self, slot: int, position: np.ndarray, heading: float) -> _Plan:
         info = self._info[slot]
