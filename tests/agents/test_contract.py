@@ -43,8 +43,11 @@ def test_save_and_load_rebuild_the_same_agent(name, envs, tmp_path):
 @pytest.mark.parametrize("name", AGENTS.names())
 def test_learn_returns_finite_named_diagnostics(name, envs):
     cls = AGENTS.get(name)
+    params = {"epochs": 1} if cls.trainable and not cls.learns_from_demos else {}
+    if name == "resnet-sl":  # ResNet-18's size takes tens of seconds per pass on a loaded CPU; the contract is the same
+        params = {"width": 8, "blocks": [1, 1]}
     agent = build_agent(
-        AgentSpec(name, {"epochs": 1} if cls.trainable and not cls.learns_from_demos else {}),
+        AgentSpec(name, params),
         envs[0].observation_space,
         envs[0].action_space,
         seed=3,
@@ -61,7 +64,7 @@ def test_learn_returns_finite_named_diagnostics(name, envs):
         assert all(np.isfinite(v) for v in stats.values())
         weights = agent.get_weights()
         assert any(not (before[k] == v).all() for k, v in weights.items())  # learning changed the weights
-        other = build_agent(AgentSpec(name), envs[0].observation_space, envs[0].action_space, seed=4)
+        other = build_agent(AgentSpec(name, params), envs[0].observation_space, envs[0].action_space, seed=4)
         other.set_weights(weights)
         assert all((other.get_weights()[k] == v).all() for k, v in weights.items())
     else:

@@ -54,7 +54,9 @@ class AStarConfig:
     ttc_brake: float = 3.0  # [s] below this time to collision the conflict point is a virtual lead
     ttc_emergency: float = 1.2  # [s] below this the ego brakes fully
     conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
-    gap_time: float = 2.0  # [s] a vehicle reaching the next junction sooner than this makes us wait (3.5 timed out more)
+    gap_time: float = (
+        2.0  # [s] a vehicle reaching the next junction sooner than this makes us wait (3.5 timed out more)
+    )
     adjacent_headway: float = 0.5
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""
