@@ -66,3 +66,23 @@ def test_reopening_with_another_collection_is_refused(env, tmp_path):
     DemoWriter(tmp_path, env.observation_space, env.action_space, MANIFEST)
     with pytest.raises(ConfigError, match="give another --out"):
         DemoWriter(tmp_path, env.observation_space, env.action_space, {**MANIFEST, "seed": 1})
+
+
+def test_a_half_written_episode_is_written_again_not_twice(env, tmp_path):
+    from minari.data_collector.episode_buffer import EpisodeBuffer
+
+    writer = DemoWriter(tmp_path, env.observation_space, env.action_space, MANIFEST)
+    writer.append(episode(env, 1, "success"))
+    half = episode(env, 2, "success")  # its data is written, then the collection stops before its metadata
+    writer.storage.update_episodes(
+        [EpisodeBuffer(id=1, seed=2, observations=half.observations, actions=half.actions,
+                       rewards=list(half.rewards), terminations=list(half.terminated),
+                       truncations=list(half.truncated))]
+    )  # fmt: skip
+    again = DemoWriter(tmp_path, env.observation_space, env.action_space, MANIFEST)
+    assert again.done == 1
+    again.append(episode(env, 2, "collision", collisions=1.0, steps=4))
+    rows = episode_summaries(tmp_path)
+    assert [(r["seed"], r["steps"], r["termination"]) for r in rows] == [(1, 3, "success"), (2, 4, "collision")]
+    assert minari.MinariDataset(tmp_path).total_steps == 7
+    assert [len(e.actions) for e in read_episodes(tmp_path)] == [3, 4]
