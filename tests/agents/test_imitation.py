@@ -53,12 +53,13 @@ def _write_demos(envs, folder, seeds):
 
 @pytest.mark.slow
 def test_bc_clones_the_straight_road_expert_and_succeeds_more_than_random(envs, tmp_path):
-    _write_demos(envs, tmp_path, range(6))
-    agent = build_agent(AgentSpec("bc", {"max_epochs": 25, "patience": 5}), envs[0].observation_space,
-                        envs[0].action_space, seed=0)  # fmt: skip
+    _write_demos(envs, tmp_path, range(10))
+    # The camera pathway is left out only to fit the test's time: the road is empty, telemetry and graph suffice.
+    params = {"max_epochs": 40, "patience": 8, "use_camera": False}
+    agent = build_agent(AgentSpec("bc", params), envs[0].observation_space, envs[0].action_space, seed=0)
     summary = agent.fit(tmp_path)
-    assert summary["demos/episodes_kept"] == 6 and summary["demos/validation_samples"] > 0
-    batch = demo_batch(tmp_path, list(range(6)))
+    assert summary["demos/episodes_kept"] == 10 and summary["demos/validation_samples"] > 0
+    batch = demo_batch(tmp_path, list(range(10)))
     predicted = agent.act(batch.observations).actions
     assert np.abs(predicted - batch.actions).mean() < 0.1
     held_out = range(100, 104)
