@@ -14,8 +14,12 @@ same observations (the graph's vehicle nodes: ego-frame position, velocity, head
   ahead of the ego is the time to collision. Below ``ttc_brake`` the conflict point becomes a virtual
   lead for IDM (a cut-in or a hard-braking lead is braked for before it is in the lane corridor),
   below ``ttc_emergency`` the ego brakes fully.
+- **Caution beside a possible cut-in**: a vehicle just ahead in a neighbouring lane, heading our way, is
+  kept ``adjacent_headway`` plus the minimum gap ahead, since a cut-in that starts beside the bumper
+  leaves no time to brake.
 - **Gap acceptance at junctions**: besides vehicles inside the junction, a vehicle that would reach it
   within ``gap_time`` (closing on its centre) makes the ego wait at the entry.
+docs/agents.md has its before/after numbers (bench/astar_reactive.py).
 """
 
 from __future__ import annotations
@@ -54,9 +58,9 @@ class AStarConfig:
     ttc_brake: float = 3.0  # [s] below this time to collision the conflict point is a virtual lead
     ttc_emergency: float = 1.2  # [s] below this the ego brakes fully
     conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
-    gap_time: float = (
-        2.0  # [s] a vehicle reaching the next junction sooner than this makes us wait (3.5 timed out more)
-    )
+    gap_time: float = 2.0
+    """[s] a vehicle reaching the next junction sooner than this makes us wait (3.5 s timed out more often in
+    town-grid traffic: 3 of 10 episodes against 1 of 10)."""
     adjacent_headway: float = 0.5
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""
