@@ -20,7 +20,8 @@ def test_the_env_context_is_keyed_and_typed_by_the_schema():
 
 
 def test_docs_list_every_column_with_its_dtype():
-    rows = dict(re.findall(r"^\| (\w+) \| ([^|]+?) \|", DOCS.read_text(), flags=re.M))
+    records = DOCS.read_text().split("## Demonstrations")[0]  # the episode records' tables, not the datasets'
+    rows = dict(re.findall(r"^\| (\w+) \| ([^|]+?) \|", records, flags=re.M))
     for name, (dtype, _) in CONTEXT_COLUMNS.items():
         assert rows.get(name) == dtype, name
     assert set(METRIC_UNITS) <= set(rows)

@@ -17,7 +17,9 @@ from urbanexp.platform.errors import UnknownNameError
 # Execution kinds of a resolved job -> whether it produces a policy (a checkpoint ``policy_from`` can name).
 # Policy kinds run in the driver one at a time; the others (evaluate) run in parallel on the Ray workers.
 # A new kind (issue 9's ``adapt``) adds itself here and its runner to run_suite.RUNNERS.
-EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True}
+# A ``demos`` job runs like a policy job but leaves a demonstration dataset, which ``demos_from`` names.
+EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True, "demos": True}
+POLICY_KINDS = ("train", "adapt")  # the kinds whose output is a policy checkpoint
 
 # Bounds no honest suite exceeds (town-ppo trains 61,440 steps per seed; 1e9 steps at 100 steps/s is 4 months):
 # a value past them is a typo (an extra zero, 10**12), stopped here and not after hours on a worker.
@@ -91,6 +93,8 @@ class JobConfig:
     variants: tuple[str, ...] = ()  # ablation: which (default all)
     seeds: tuple[int, ...] = ()  # ablation: training seeds (default the base job's)
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: AdaptConfig overrides (agents/adaptation.py)
+    demos_from: str | None = None  # train (an agent that learns from demos): the demos job whose episodes it copies
+    demos_dir: str | None = None  # train: or a folder written by `urbanexp demos collect`
 
 
 @dataclass(frozen=True)
@@ -116,6 +120,8 @@ class JobSpec:
     train_seed: int = -1  # seed of the policy_from job
     validation: dict[str, Any] | None = None  # train: a ValidationConfig with its towns' resolved scenarios
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: the resolved AdaptConfig
+    demos_from: str | None = None  # train from demos: the demos job (its id is ``depends_on``)
+    demos_dir: str | None = None  # train from demos: or a dataset folder (absolute)
     group: str = ""  # the suite file's job this one was expanded from (not part of the id)
     after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
 
@@ -138,7 +144,8 @@ class JobSpec:
     @property
     def needs(self) -> tuple[str, ...]:
         """Names of the jobs that must finish before this one."""
-        return ((self.policy_from,) if self.policy_from else ()) + self.after
+        upstream = tuple(n for n in (self.policy_from, self.demos_from) if n)
+        return upstream + self.after
 
 
 @dataclass(frozen=True)
@@ -229,9 +236,9 @@ class Context:
             self.missing.append(Missing(job, stage, "", reason))
             return None
         upstream = self.jobs.get(name)
-        trained = [n for n, j in self.jobs.items() if j.produces_policy]
+        trained = [n for n, j in self.jobs.items() if j.kind in POLICY_KINDS]
         require(
-            upstream is not None and upstream.produces_policy,
+            upstream is not None and upstream.kind in POLICY_KINDS,
             where,
             f"{key} '{name}' must name an earlier train job; train jobs so far: {', '.join(trained) or '(none)'}",
         )

@@ -55,7 +55,7 @@ def max_episode_steps(scenario: dict) -> int:
 
 
 def job_cost(job: JobSpec, cpus: int) -> JobCost:
-    if job.produces_policy:
+    if job.kind == "train" and job.total_steps:
         steps = job.total_steps
         rate = TRAIN_STEPS_PER_S * min(job.workers, cpus) / TRAIN_REFERENCE_WORKERS
         seconds = steps / rate + ACTOR_START_S
@@ -67,7 +67,9 @@ def job_cost(job: JobSpec, cpus: int) -> JobCost:
             steps += int(episodes * per)
         return JobCost(steps, steps, seconds)
     name = job.agent["name"]
-    steps = job.episodes * max_episode_steps(job.scenario)
+    # evaluate and demos: the episodes; adapt: its episodes before and after, and its new-town budget
+    steps = job.episodes * max_episode_steps(job.scenario) * (2 if job.kind == "adapt" else 1)
+    steps += int(job.adapt.get("budget", 0))
     expected = int(steps * EPISODE_SHARE.get(name, EPISODE_SHARE_DEFAULT))
     return JobCost(steps, expected, expected / EVAL_STEPS_PER_S.get(name, EVAL_STEPS_PER_S_DEFAULT))
 

@@ -12,14 +12,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from urbanexp.agents import AGENTS
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.adapt import adapt
+from urbanexp.pipelines.demos import DEMOS_ARTIFACT, collect_demos
 from urbanexp.pipelines.evaluate import evaluate_jobs
 from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.plan import waves
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import SuiteSpec
-from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
+from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train, train_from_demos
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
@@ -41,10 +43,32 @@ class SuiteResult:
 # the interrupted run's checkpoint folder (or None), ``policy`` the checkpoint of the job's policy_from (or None),
 # ``context`` the records' suite columns.
 Runner = Callable[[JobSpec, Tracker, str, Progress, Path, Path | None, Path | None, dict], Path]
+
+
+def _train(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """A train job: online on the rollout workers, or (an agent that ``learns_from_demos``) on a demos dataset:
+    the folder ``demos_dir`` or the output of its ``demos_from`` job (``upstream``)."""
+    if AGENTS.get(job.agent["name"]).learns_from_demos:
+        demos = Path(job.demos_dir) if job.demos_dir else upstream
+        return train_from_demos(job, tracker, run_id, progress, workdir, demos)
+    return train(job, tracker, run_id, progress, workdir, resume)
+
+
+def _demos(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """Collect the demos job's episodes into ``workdir``, log the dataset and its outcome shares to the run."""
+    folder = workdir / DEMOS_ARTIFACT
+    summary = collect_demos(job, folder, progress)
+    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
+    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
+    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
+    tracker.log_metrics(run_id, metrics, step=0)
+    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
+    return folder
+
+
 RUNNERS: dict[str, Runner] = {
-    "train": lambda job, tracker, run_id, progress, workdir, resume, policy, context: train(
-        job, tracker, run_id, progress, workdir, resume
-    ),
+    "train": _train,
+    "demos": _demos,
     "adapt": lambda job, tracker, run_id, progress, workdir, resume, policy, context: adapt(
         job, tracker, run_id, progress, workdir, policy, context
     )[1],
@@ -101,9 +125,8 @@ def run_suite(
                     elif job.produces_policy:
                         folder = Path(tmp) / job.job_id
                         folder.mkdir(parents=True, exist_ok=True)
-                        checkpoints[job.job_id] = tracker.download(
-                            finished[job.job_id], f"checkpoint/{CHECKPOINT}", folder
-                        )
+                        output = DEMOS_ARTIFACT if job.kind == "demos" else f"checkpoint/{CHECKPOINT}"
+                        checkpoints[job.job_id] = tracker.download(finished[job.job_id], output, folder)
                 _skipped(wave, todo, progress)
                 if not todo:
                     continue
@@ -166,6 +189,18 @@ def _run_policy_job(
         tracker.end_run(run_id, _stopped_status(exc))
         raise
     tracker.end_run(run_id)
+
+
+def _demos(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path) -> Path:
+    """Collect the demos job's episodes into ``workdir``, log the dataset and its outcome shares to the run."""
+    folder = workdir / DEMOS_ARTIFACT
+    summary = collect_demos(job, folder, progress)
+    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
+    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
+    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
+    tracker.log_metrics(run_id, metrics, step=0)
+    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
+    return folder
 
 
 def _stopped_status(exc: BaseException) -> str:

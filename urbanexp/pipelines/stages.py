@@ -13,6 +13,7 @@ import itertools
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
@@ -172,9 +173,20 @@ def eval_spec(
 
 
 def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
-    within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
-    within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.agent is not None, where, "a train job needs an agent")
+    from_demos = job.agent.name in AGENTS and AGENTS.get(job.agent.name).learns_from_demos
+    if from_demos:
+        require(
+            (job.demos_from is None) != (job.demos_dir is None),
+            where,
+            f"agent '{job.agent.name}' learns from demonstrations: give exactly one of 'demos_from' (a demos job) "
+            "or 'demos_dir' (a folder of `urbanexp demos collect`)",
+        )
+        require(job.total_steps == 0, where, f"agent '{job.agent.name}' trains on demos: its budget is in its params")
+    else:
+        require(job.demos_from is None and job.demos_dir is None, where, f"agent '{job.agent.name}' learns online")
+        within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
+        within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
     agent = ctx.agent(job.agent, job.name, "train", where)
     if agent is None:
@@ -186,6 +198,15 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         f"agent '{job.agent.name}' does not learn; "
         f"trainable agents: {', '.join(n for n in AGENTS.names() if AGENTS.get(n).trainable)}",
     )
+    demos = ctx.jobs.get(job.demos_from) if job.demos_from else None
+    if job.demos_from is not None:
+        found = [n for n, j in ctx.jobs.items() if j.kind == "demos"]
+        require(
+            demos is not None and demos.kind == "demos",
+            where,
+            f"demos_from '{job.demos_from}' must name an earlier demos job; demos jobs so far: "
+            f"{', '.join(found) or '(none)'}",
+        )
     scenario = ctx.suite_scenario(job.scenario)
     steps_per_env = job.total_steps // (ctx.workers * ctx.envs_per_worker)
     scenario = scheduled_curriculum(scenario, steps_per_env, f"{where}.scenario")
@@ -211,9 +232,38 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
             workers=ctx.workers,
             envs_per_worker=ctx.envs_per_worker,
             total_steps=job.total_steps,
-            rollout_steps=job.rollout_steps,
+            rollout_steps=job.rollout_steps if job.total_steps else 0,
+            depends_on=demos.job_id if demos else None,
+            demos_from=job.demos_from,
+            demos_dir=str(Path(job.demos_dir).resolve()) if job.demos_dir else None,
             stage="train",
             validation=validation,
+            group=job.name,
+        )
+    ]
+
+
+def expand_demos(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    """Expert episodes recorded as a demonstration dataset (pipelines/demos.py) for the agents that imitate."""
+    within(job.episodes, MAX_EPISODES, where, "episodes")
+    require(job.agent is not None, where, "a demos job needs an (expert) agent")
+    require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
+    agent = ctx.agent(job.agent, job.name, "demos", where)
+    if agent is None:
+        return []
+    scenario = ctx.suite_scenario(job.scenario)
+    return [
+        JobSpec(
+            name=job.name,
+            kind="demos",
+            agent=agent,
+            scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+            seed=ctx.seed if job.seed is None else job.seed,
+            workers=ctx.workers,
+            envs_per_worker=ctx.envs_per_worker,
+            episodes=job.episodes,
+            deterministic=job.deterministic,
+            stage="demos",
             group=job.name,
         )
     ]
@@ -368,8 +418,12 @@ class Stage:
 _EVAL_FIELDS = {"scenario", "episodes", "deterministic"}
 STAGES: dict[str, Stage] = {
     "train": Stage(
-        frozenset({"agent", "scenario", "total_steps", "rollout_steps", "seed", "validation"}), expand_train
+        frozenset(
+            {"agent", "scenario", "total_steps", "rollout_steps", "seed", "validation", "demos_from", "demos_dir"}
+        ),
+        expand_train,
     ),
+    "demos": Stage(frozenset({"agent", "scenario", "episodes", "deterministic", "seed"}), expand_demos),
     "evaluate": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "grid"}), expand_evaluate),
     "transfer": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "towns"}), expand_transfer),
     "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),

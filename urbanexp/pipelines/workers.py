@@ -10,7 +10,7 @@ import numpy as np
 
 from urbanexp.agents import AgentSpec, Rollout, build_agent
 from urbanexp.envs import ScenarioSpec, make_env
-from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, collect, run_episodes
+from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, Trajectory, collect, record_episodes, run_episodes
 from urbanexp.platform.config import stable_id
 from urbanexp.platform.seeding import child_seeds, endless_seeds
 
@@ -92,6 +92,10 @@ class RolloutWorker:
     def validate(self, weights: dict, scenario: dict[str, Any], seeds: list[int]) -> list[FinishedEpisode]:
         """Validation episodes of the current weights on another scenario (a held-out town), on this actor's CPU."""
         return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True)
+
+    def record(self, seeds: list[int], deterministic: bool = True) -> list[Trajectory]:
+        """The episodes of ``seeds`` with every step kept (demonstrations)."""
+        return record_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
 
 
 def concat_rollouts(parts: list[Rollout]) -> Rollout:
