@@ -12,7 +12,7 @@ from urbanexp.agents import load_agent
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
 from urbanexp.pipelines.suite import JobSpec
-from urbanexp.pipelines.train import remote_workers
+from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
 from urbanexp.platform.records import EPISODES_ARTIFACT, METRIC_UNITS
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
@@ -36,22 +36,18 @@ def evaluate(
 
     seeds = episode_seeds(job)
     weights = ray.put(load_agent(checkpoint).get_weights()) if checkpoint else None
-    workers = remote_workers(job, "evaluate", count=min(job.workers, len(seeds)))
+    pool = WorkerPool(job, "evaluate", count=min(job.workers, len(seeds)))
     chunk = job.envs_per_worker
-    pending = {}
-    for i in range(0, len(seeds), chunk):
-        worker = workers[(i // chunk) % len(workers)]
-        pending[worker.evaluate.remote(weights, seeds[i : i + chunk], job.deterministic)] = i
+    calls = [(weights, seeds[i : i + chunk], job.deterministic) for i in range(0, len(seeds), chunk)]
     progress.job_started(job.name, len(seeds), "episodes")
     finished, started = [], time.perf_counter()
-    while pending:
-        ready, _ = ray.wait(list(pending), num_returns=1)
-        for ref in ready:
-            pending.pop(ref)
-            finished.extend(ray.get(ref))
+
+    def arrived(_, episodes) -> None:
+        finished.extend(episodes)
         progress.job_advanced(job.name, len(finished), len(finished) / (time.perf_counter() - started))
-    for w in workers:
-        ray.kill(w)
+
+    pool.run("evaluate", calls, on_result=arrived)
+    pool.kill()
     order = {s: i for i, s in enumerate(seeds)}
     finished.sort(key=lambda e: order[e.seed])
     frame = episodes_frame(
@@ -62,6 +58,7 @@ def evaluate(
     tracker.log_artifact(run_id, path)
     summary = {f"eval/{m}": float(frame[m].mean()) for m in METRIC_UNITS}
     summary["eval/episode_return"] = float(frame["episode_return"].mean())
+    summary[RESTARTS_METRIC] = pool.restarts
     tracker.log_metrics(run_id, summary, step=0)
     progress.job_finished(job.name, f"success {np.mean(frame['success']):.2f} over {len(frame)} episodes")
     return frame

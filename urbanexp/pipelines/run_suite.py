@@ -10,9 +10,10 @@ from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.evaluate import evaluate
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import JobSpec, SuiteSpec
-from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train
+from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, checkpoint_is_whole, train
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
+from urbanexp.platform.locks import suite_lock
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
@@ -32,18 +33,33 @@ def run_suite(
     progress: Progress | None = None,
     fresh: bool = False,
 ) -> SuiteResult:
-    """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run."""
+    """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run.
+
+    The driver holds the suite's lock throughout (sqlite stores, ``platform/locks.py``), so what a rerun
+    finds RUNNING was left by a driver that was killed: it is marked KILLED, and resumed or run again.
+    """
     progress = progress or SilentProgress()
     tracker = Tracker(tracking_uri)
+    with suite_lock(tracker.uri, suite.suite_id, suite.name):
+        return _run_suite(suite, tracker, address, progress, fresh)
+
+
+def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress: Progress, fresh: bool) -> SuiteResult:
     parent = None if fresh else tracker.find_suite_run(suite.suite_id)
     if parent is None:
         parent = tracker.start_run(
             f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id, TAG_KIND: "suite"}
         )
-        tracker.log_params(parent, {**suite.to_dict(), "split": SPLIT})
     else:
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
+        stale = tracker.mark_stale_runs_killed(parent)
+        if stale:
+            progress.message(
+                f"marked {len(stale)} run(s) left RUNNING by a killed driver as KILLED: {', '.join(stale)}"
+            )
+    if not tracker.client.get_run(parent).data.params:  # new, or its driver was killed before it logged them
+        tracker.log_params(parent, {**suite.to_dict(), "split": SPLIT})
     finished = tracker.finished_job_runs(parent)
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
@@ -84,10 +100,16 @@ def _run_job(
 ) -> None:
     resume = None
     if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
-        run_id = interrupted_run
-        tracker.client.update_run(run_id, status="RUNNING")
         (workdir / "resume").mkdir(parents=True, exist_ok=True)
-        resume = Path(tracker.download(run_id, "checkpoint", workdir / "resume"))
+        resume = Path(tracker.download(interrupted_run, "checkpoint", workdir / "resume"))
+        if not checkpoint_is_whole(resume):
+            progress.message(
+                f"{job.name}: the checkpoint of run {interrupted_run} was cut short while written: starts over"
+            )
+            resume = None
+    if resume is not None:
+        run_id = interrupted_run
+        tracker.resume(run_id)  # steps it logged past the checkpoint are not logged again
     else:
         run_id = tracker.start_run(
             job.name,
@@ -101,10 +123,7 @@ def _run_job(
         else:
             evaluate(job, tracker, run_id, progress, workdir, checkpoints.get(job.depends_on), context)
     except BaseException as exc:
-        if job.kind == "train" and stopped_on_purpose(exc):
-            # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
-            tracker.discard(run_id)
-        tracker.end_run(run_id, _stopped_status(exc))
+        tracker.end_run(run_id, _stopped_status(exc))  # writes what is buffered: a resume skips those steps
         raise
     tracker.end_run(run_id)
 

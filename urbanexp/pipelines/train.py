@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -11,7 +12,8 @@ import numpy as np
 from urbanexp.agents import build_agent, load_agent
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.suite import JobSpec
-from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
+from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
+from urbanexp.pipelines.workers import concat_rollouts
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
@@ -19,16 +21,6 @@ from urbanexp.platform.tracking import Tracker
 CHECKPOINT = "checkpoint.pt"
 PROGRESS = "progress.json"
 CHECKPOINT_SHARE = 0.1  # a checkpoint every tenth of the iterations
-
-
-def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_done: int = 0):
-    """``count`` (default ``job.workers``) rollout actors; ``steps_done`` of training already run, when resuming."""
-    import ray
-
-    actor = ray.remote(num_cpus=1)(RolloutWorker)
-    seeds = child_seeds(job.seed, count or job.workers, purpose)
-    per_env = steps_done // (job.workers * job.envs_per_worker)
-    return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s, per_env) for s in seeds]
 
 
 def train(
@@ -46,8 +38,9 @@ def train(
     if resume is not None:
         state = json.loads((resume / PROGRESS).read_text())
         start_iteration, done = state["iteration"] + 1, state["steps"]
-    workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
-    observation_space, action_space = ray.get(workers[0].spaces.remote())
+    pool = WorkerPool(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
+    restarts_before = int(tracker.client.get_run(run_id).data.metrics.get(RESTARTS_METRIC, 0))  # of a resumed run
+    observation_space, action_space = pool.run("spaces", [()])[0]
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:
         agent.load_state(load_agent(resume / CHECKPOINT).state())
@@ -59,12 +52,13 @@ def train(
     for iteration in range(start_iteration, job.iterations):
         t0 = time.perf_counter()
         weights = ray.put(agent.get_weights())
-        results = ray.get([w.sample.remote(weights, job.rollout_steps) for w in workers])
+        results = pool.run("sample", [(weights, job.rollout_steps)] * pool.count)
         t1 = time.perf_counter()
         rollout = concat_rollouts([r[0] for r in results])
         stats = agent.learn(rollout)
         t2 = time.perf_counter()
         done += rollout.steps
+        pool.steps_done = done
         episodes = [e for r in results for e in r[1]]
         metrics = {
             **stats,
@@ -74,6 +68,7 @@ def train(
             "perf/steps_per_s": rollout.steps / (t2 - t0),
             "charts/iteration": iteration,
             "charts/reward_mean": float(rollout.rewards.mean()),
+            RESTARTS_METRIC: restarts_before + pool.restarts,
         }
         if episodes:
             metrics.update(
@@ -91,8 +86,7 @@ def train(
         if (iteration + 1) % every == 0 and iteration + 1 < job.iterations:
             _checkpoint(agent, tracker, run_id, workdir, iteration, done)
         progress.job_advanced(job.name, done, (done - done_at_start) / (time.perf_counter() - started))
-    for w in workers:
-        ray.kill(w)
+    pool.kill()
     path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done)
     progress.job_finished(job.name, f"{done} steps")
     return path
@@ -100,10 +94,26 @@ def train(
 
 def _checkpoint(agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int) -> Path:
     """The agent and how far training got, as the run's ``checkpoint/`` artifacts (metrics flushed first,
-    so the run's curves never run ahead of its checkpoint)."""
+    so the store holds every step up to the checkpoint). ``progress.json`` goes last and names the
+    checkpoint's SHA-256, so a driver killed while writing them leaves a pair that ``checkpoint_is_whole``
+    rejects."""
     tracker.flush(run_id)
     path = agent.save(workdir / CHECKPOINT)
-    (workdir / PROGRESS).write_text(json.dumps({"iteration": iteration, "steps": steps}))
+    state = {"iteration": iteration, "steps": steps, "sha256": _sha256(path)}
+    (workdir / PROGRESS).write_text(json.dumps(state))
     tracker.log_artifact(run_id, path, "checkpoint")
     tracker.log_artifact(run_id, workdir / PROGRESS, "checkpoint")
     return path
+
+
+def checkpoint_is_whole(folder: Path) -> bool:
+    """Whether ``folder`` holds a checkpoint and the ``progress.json`` written with it (same SHA-256)."""
+    try:
+        state = json.loads((folder / PROGRESS).read_text())
+        return _sha256(folder / CHECKPOINT) == state["sha256"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()

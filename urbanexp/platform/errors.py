@@ -1,4 +1,4 @@
-"""The error family that the CLI turns into one readable line and exit code 2."""
+"""The error family that the CLI turns into one readable line: exit code 2 for a user mistake, 1 where noted."""
 
 from __future__ import annotations
 
@@ -27,3 +27,9 @@ class UnknownNameError(UrbanexpError):
         super().__init__(message + (f" {hint}" if hint else ""))
         self.name = name
         self.known = known
+
+
+class WorkerFailedError(UrbanexpError):
+    """A rollout worker kept dying (the machine, not the suite, is at fault): one line, exit code 1."""
+
+    exit_code = 1

@@ -8,6 +8,7 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from urbanexp.platform import reaper
 from urbanexp.platform.errors import UrbanexpError
 
 # Workers build torch models and numpy arrays: one thread each, so N actors use N cores, not N².
@@ -55,7 +56,11 @@ def stopped_on_purpose(exc: BaseException) -> bool:
 
 @contextmanager
 def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[None]:
-    """Join ``address`` (an existing cluster) or start a local Ray with ``num_cpus``; shut down what we started."""
+    """Join ``address`` (an existing cluster) or start a local Ray with ``num_cpus``; shut down what we started.
+
+    A local Ray's processes carry this driver's mark and a reaper kills them when the driver ends, kill -9
+    included; leftovers of an earlier driver whose reaper died too are stopped first (``platform/reaper.py``).
+    """
     import ray
 
     if ray.is_initialized():
@@ -63,6 +68,12 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
         return
     on_main_thread = threading.current_thread() is threading.main_thread()
     sigterm = signal.getsignal(signal.SIGTERM) if on_main_thread else None
+    watcher = None
+    if address is None:
+        reaper.stop_orphans()
+        token = reaper.owner_token()
+        watcher = reaper.start_reaper(token)
+        os.environ[reaper.OWNER_ENV] = token  # inherited by every process ray.init starts, and theirs
     try:
         ray.init(
             address=address,
@@ -78,12 +89,18 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
             "Start one with `ray start --head` or leave --address out for a local Ray."
         ) from None
     finally:
+        os.environ.pop(reaper.OWNER_ENV, None)  # the driver's later subprocesses are not Ray's
         if sigterm is not None:  # ray.init installs its own SIGTERM handler (sys.exit); the caller's stays in force
             signal.signal(signal.SIGTERM, sigterm)
+    if watcher is not None:
+        reaper.watch_session(watcher, token, ray._private.worker._global_node.get_session_dir_path())
     try:
         yield
     finally:
         ray.shutdown()
+        if watcher is not None:  # sets the reaper off: whatever ray.shutdown left behind is killed
+            watcher.stdin.close()
+            watcher.wait(timeout=30)
 
 
 def available_cpus() -> int:

@@ -16,6 +16,7 @@ from typing import Any
 
 from urbanexp.platform.config import flatten
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.locks import SQLITE_PREFIX, sqlite_path, store_lock
 
 EXPERIMENT = "urbanexp"
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
@@ -27,8 +28,6 @@ TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
     "urbanexp.kind",
 )
 
-
-SQLITE_PREFIX = "sqlite:///"
 PARENT_RUN_TAG = "mlflow.parentRunId"  # MLflow's own tag for nested runs
 
 
@@ -50,11 +49,6 @@ def filter_literal(value: str, what: str = "value") -> str:
 def resolve_tracking_uri(uri: str | None) -> str:
     """``--tracking-uri``, else ``MLFLOW_TRACKING_URI``, else an sqlite file in the working directory."""
     return uri or os.environ.get("MLFLOW_TRACKING_URI") or f"{SQLITE_PREFIX}{Path.cwd() / 'mlflow.db'}"
-
-
-def sqlite_path(uri: str) -> Path | None:
-    """The database file of an ``sqlite:///`` tracking URI; None for any other store."""
-    return Path(uri[len(SQLITE_PREFIX) :]) if uri.startswith(SQLITE_PREFIX) else None
 
 
 def find_run(client, run_id: str):
@@ -80,25 +74,35 @@ def child_runs(client, experiment_id: str, parent_run_id: str, newest_first: boo
 
 
 class Tracker:
+    """Buffers metrics per run and writes them in batches; a resumed run never logs a step twice.
+
+    ``resume(run_id)`` reads the last step the store holds for each of the run's metrics; from then on a
+    metric at or below that step is dropped. So a training job resumed from a checkpoint before its last
+    flush (a kill -9 after the 10-second flush, a crash, Ctrl-C) keeps the values first logged for those
+    steps and logs only the steps after them.
+    """
+
     def __init__(self, tracking_uri: str | None = None, experiment: str = EXPERIMENT, flush_every: int = 500) -> None:
         from mlflow.tracking import MlflowClient  # imported here: the CLI's --help must not pay for MLflow
 
         logging.getLogger("mlflow").setLevel(logging.WARNING)  # no INFO lines about creating database tables
         self.uri = resolve_tracking_uri(tracking_uri)
         self.client = MlflowClient(tracking_uri=self.uri)
-        found = self.client.get_experiment_by_name(experiment)
-        if found is None:
-            location = None
-            database = sqlite_path(self.uri)
-            if database is not None:  # keep artifacts beside the database, not in the cwd
-                location = (database.parent / "mlartifacts").resolve().as_uri()
-            self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
-        else:
-            self.experiment_id = found.experiment_id
+        with store_lock(self.uri):  # the first access creates the schema; the lock makes that one process's job
+            found = self.client.get_experiment_by_name(experiment)
+            if found is None:
+                location = None
+                database = sqlite_path(self.uri)
+                if database is not None:  # keep artifacts beside the database, not in the cwd
+                    location = (database.parent / "mlartifacts").resolve().as_uri()
+                self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
+            else:
+                self.experiment_id = found.experiment_id
         self.flush_every = flush_every
         self.flush_seconds = 10.0  # so the MLflow UI shows a running job's curves while it trains
         self._metrics: dict[str, list] = {}
         self._flushed_at: dict[str, float] = {}
+        self._logged_up_to: dict[str, dict[str, int]] = {}  # run -> metric -> last step in the store (resumed runs)
 
     def start_run(self, name: str, tags: dict[str, str], parent_run_id: str | None = None) -> str:
         tags = dict(tags)
@@ -121,7 +125,8 @@ class Tracker:
 
         now = int(time.time() * 1000)
         buf = self._metrics.setdefault(run_id, [])
-        buf.extend(Metric(k, float(v), now, int(step)) for k, v in metrics.items())
+        floor = self._logged_up_to.get(run_id, {})
+        buf.extend(Metric(k, float(v), now, int(step)) for k, v in metrics.items() if int(step) > floor.get(k, -1))
         # A run's first metrics are written at once (whatever the machine's uptime: monotonic time starts
         # at boot), then every flush_every metrics or flush_seconds.
         last = self._flushed_at.get(run_id)
@@ -134,9 +139,13 @@ class Tracker:
         for i in range(0, len(buf), 1000):
             self.client.log_batch(run_id, metrics=buf[i : i + 1000])
 
-    def discard(self, run_id: str) -> None:
-        """Drop the run's metrics not yet written (those a resume logs again)."""
-        self._metrics.pop(run_id, None)
+    def resume(self, run_id: str) -> dict[str, int]:
+        """Mark ``run_id`` RUNNING again and return (and from now on respect) its last logged step per metric."""
+        run = self.client.get_run(run_id)
+        floor = {key: max(m.step for m in self.client.get_metric_history(run_id, key)) for key in run.data.metrics}
+        self._logged_up_to[run_id] = floor
+        self.client.update_run(run_id, status="RUNNING")
+        return floor
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)
@@ -176,6 +185,14 @@ class Tracker:
             for r in runs
             if r.info.status == "FINISHED" and TAG_JOB_ID in r.data.tags
         }
+
+    def mark_stale_runs_killed(self, parent_run_id: str) -> list[str]:
+        """Mark the nested runs still RUNNING as KILLED and return their names: called by a driver that holds the
+        suite's lock (``platform/locks.py``), such a run was left by a driver that was killed (kill -9, a crash)."""
+        stale = [r for r in child_runs(self.client, self.experiment_id, parent_run_id) if r.info.status == "RUNNING"]
+        for r in stale:
+            self.client.set_terminated(r.info.run_id, status="KILLED")
+        return sorted(r.info.run_name for r in stale)
 
     def interrupted_job_runs(self, parent_run_id: str, marker: str) -> dict[str, str]:
         """job id -> run id of the latest unfinished nested run that logged the artifact ``marker``."""
