@@ -75,3 +75,31 @@ def test_params_are_flattened_batched_and_long_values_shortened(tracker, run, tm
     assert len(logged["long"]) == PARAM_VALUE_LIMIT and logged["long"].endswith("...")
     config = json.loads(tracker.download(run, "config.json", tmp_path).read_text())
     assert config["long"] == long  # the artifact keeps the whole value
+
+
+def test_a_resumed_run_never_logs_a_step_twice(tracker, run):
+    """Steps 1-5 reached the store before the driver died; the resume (from a checkpoint at step 2) logs
+    steps 3-8 again: the store keeps the first value of 3-5 and gains 6-8, each step once."""
+    for step in range(1, 6):
+        tracker.log_metrics(run, {"a": float(step), "b": float(step)}, step=step)
+    tracker.flush(run)
+    again = Tracker(tracker.uri)
+    assert again.resume(run) == {"a": 5, "b": 5}
+    assert again.client.get_run(run).info.status == "RUNNING"
+    for step in range(3, 9):
+        again.log_metrics(run, {"a": 10.0 * step, "b": 10.0 * step}, step=step)
+    again.end_run(run)
+    history = stored(tracker, run, keys=("a",))
+    assert [s for _, s, _ in history] == list(range(1, 9))
+    assert [v for _, _, v in history] == [1.0, 2.0, 3.0, 4.0, 5.0, 60.0, 70.0, 80.0]
+
+
+def test_runs_left_running_under_a_suite_are_marked_killed(tracker):
+    parent = tracker.start_run("suite:x", {})
+    left = tracker.start_run("train", {}, parent_run_id=parent)
+    done = tracker.start_run("eval", {}, parent_run_id=parent)
+    tracker.end_run(done)
+    assert tracker.mark_stale_runs_killed(parent) == ["train"]
+    assert tracker.client.get_run(left).info.status == "KILLED"
+    assert tracker.client.get_run(done).info.status == "FINISHED"
+    assert tracker.mark_stale_runs_killed(parent) == []

@@ -1,0 +1,63 @@
+"""The processes a driver's Ray starts die with the driver, kill -9 included (real processes, no Ray)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from urbanexp.platform import reaper
+
+# A stand-in driver: marks its environment as ray_session does, starts a reaper and a marked child (as
+# ray.init starts the GCS and raylet), then waits to be killed.
+DRIVER = """
+import os, subprocess, sys, time
+from urbanexp.platform import reaper
+token = reaper.owner_token()
+{start}
+child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"],
+                         env={{**os.environ, reaper.OWNER_ENV: token}})
+print(child.pid, flush=True)
+time.sleep(120)
+"""
+
+
+def start_driver(with_reaper: bool):
+    start = "watcher = reaper.start_reaper(token)" if with_reaper else ""
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER.format(start=start)], stdout=subprocess.PIPE, text=True)
+    child = int(driver.stdout.readline())
+    assert alive(child) and reaper.marked_processes()[child] == reaper.owner_token(driver.pid)
+    return driver, child
+
+
+def alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has ended
+    except OSError:
+        return False
+
+
+def wait_dead(pid: int, seconds: float = 15.0) -> None:
+    deadline = time.monotonic() + seconds
+    while alive(pid):
+        assert time.monotonic() < deadline, f"process {pid} still alive after {seconds} s"
+        time.sleep(0.1)
+
+
+def test_the_reaper_kills_a_killed_drivers_processes():
+    driver, child = start_driver(with_reaper=True)
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait()
+    wait_dead(child)
+
+
+def test_the_next_start_stops_what_a_killed_driver_left_without_a_reaper():
+    driver, child = start_driver(with_reaper=False)
+    reaper.stop_orphans()
+    assert alive(child)  # its driver is alive: the child is not an orphan
+    os.kill(driver.pid, signal.SIGKILL)
+    driver.wait()
+    assert alive(child)  # nobody reaped it
+    assert reaper.stop_orphans() >= 1
+    wait_dead(child)
