@@ -87,8 +87,8 @@ class Tracker:
 
         logging.getLogger("mlflow").setLevel(logging.WARNING)  # no INFO lines about creating database tables
         self.uri = resolve_tracking_uri(tracking_uri)
-        self.client = MlflowClient(tracking_uri=self.uri)
-        with store_lock(self.uri):  # the first access creates the schema; the lock makes that one process's job
+        with store_lock(self.uri):  # creating the client creates the schema: the lock makes that one process's job
+            self.client = MlflowClient(tracking_uri=self.uri)
             found = self.client.get_experiment_by_name(experiment)
             if found is None:
                 location = None
