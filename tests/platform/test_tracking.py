@@ -103,3 +103,14 @@ def test_runs_left_running_under_a_suite_are_marked_killed(tracker):
     assert tracker.client.get_run(left).info.status == "KILLED"
     assert tracker.client.get_run(done).info.status == "FINISHED"
     assert tracker.mark_stale_runs_killed(parent) == []
+
+
+def test_a_new_store_appears_whole_or_not_at_all(tmp_path):
+    """MLflow creates its schema in many transactions: the store is made beside the database and moved into
+    place, so a driver killed halfway leaves only the half-made file, which the next start replaces."""
+    (tmp_path / "mlflow.db.creating").write_bytes(b"half a schema")
+    tracker = Tracker(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mlflow.db", "mlflow.db.locks"]
+    assert tracker.client.get_experiment(tracker.experiment_id).artifact_location == (
+        (tmp_path / "mlartifacts").resolve().as_uri()
+    )

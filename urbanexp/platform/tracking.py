@@ -87,14 +87,14 @@ class Tracker:
 
         logging.getLogger("mlflow").setLevel(logging.WARNING)  # no INFO lines about creating database tables
         self.uri = resolve_tracking_uri(tracking_uri)
+        database = sqlite_path(self.uri)
         with store_lock(self.uri):  # creating the client creates the schema: the lock makes that one process's job
+            if database is not None and not database.exists():
+                _create_sqlite_store(database, experiment)
             self.client = MlflowClient(tracking_uri=self.uri)
             found = self.client.get_experiment_by_name(experiment)
-            if found is None:
-                location = None
-                database = sqlite_path(self.uri)
-                if database is not None:  # keep artifacts beside the database, not in the cwd
-                    location = (database.parent / "mlartifacts").resolve().as_uri()
+            if found is None:  # a server store, or an sqlite one made by another tool
+                location = None if database is None else _artifact_location(database)
                 self.experiment_id = self.client.create_experiment(experiment, artifact_location=location)
             else:
                 self.experiment_id = found.experiment_id
@@ -209,6 +209,24 @@ class Tracker:
 
     def download(self, run_id: str, artifact: str, dst: str | Path) -> Path:
         return Path(self.client.download_artifacts(run_id, artifact, str(dst)))
+
+
+def _artifact_location(database: Path) -> str:
+    """Artifacts beside the database, not in the working directory."""
+    return (database.parent / "mlartifacts").resolve().as_uri()
+
+
+def _create_sqlite_store(database: Path, experiment: str) -> None:
+    """Create the store and its experiment in a file beside ``database``, then move it into place: MLflow's
+    schema creation takes many transactions, and a driver killed halfway would leave a store no run opens."""
+    from mlflow.tracking import MlflowClient
+
+    making = database.with_name(database.name + ".creating")
+    making.unlink(missing_ok=True)  # what a driver killed while creating left (the caller holds the store lock)
+    MlflowClient(tracking_uri=f"{SQLITE_PREFIX}{making}").create_experiment(
+        experiment, artifact_location=_artifact_location(database)
+    )
+    os.replace(making, database)
 
 
 def _param_value(value: Any) -> str:
