@@ -96,9 +96,12 @@ class WorkerPool:
 
 
 def death_cause(exc: BaseException) -> str:
-    """One line from Ray's many-line actor-death message: its exit detail where it gives one."""
+    """The first sentence of Ray's many-line actor-death message that says why: its exit detail where it
+    gives one (e.g. "Worker unexpectedly exits with a connection error code 2", a killed process)."""
     text = str(exc)
     for marker in ("Worker exit detail:", "The actor died because", "The actor is dead because"):
         if marker in text:
-            return text[text.index(marker) :].splitlines()[0].strip().rstrip(".")
-    return text.strip().splitlines()[0].rstrip(".") if text.strip() else type(exc).__name__
+            text = text[text.index(marker) + (len(marker) if marker.endswith(":") else 0) :]
+            break
+    line = text.strip().splitlines()[0] if text.strip() else type(exc).__name__
+    return line.split(". ")[0].strip().rstrip(".")
