@@ -37,7 +37,7 @@ from urbanexp.pipelines.suite import load_suite  # noqa: E402
 from urbanexp.pipelines.train import CHECKPOINT_SHARE  # noqa: E402
 from urbanexp.platform import reaper  # noqa: E402
 
-# One worker, 40 iterations of 10 steps (a checkpoint every 4), then one evaluation episode.
+# One worker, iterations of 10 steps (a checkpoint every tenth of them), then one evaluation episode.
 SUITE = """
 name: chaos
 workers: 1
@@ -141,12 +141,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--min-delay", type=float, default=1.0, help="seconds after the driver's first line, at least")
     parser.add_argument("--max-delay", type=float, default=20.0, help="seconds after the driver's first line, at most")
-    parser.add_argument("--steps", type=int, default=400, help="the training job's budget [env steps]")
+    parser.add_argument(
+        "--steps", type=int, default=None, help="the training job's budget [env steps]; default 100 per kill, >= 200"
+    )
     parser.add_argument("--dir", type=Path, default=None, help="where the store goes (default: a temporary folder)")
     args = parser.parse_args(argv)
     folder = args.dir or Path(tempfile.mkdtemp(prefix="urbanexp-chaos-"))
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "suite.yaml").write_text(SUITE.format(steps=args.steps))
+    steps = args.steps or max(200, 100 * args.kills)  # enough work that the kills land before it is done
+    (folder / "suite.yaml").write_text(SUITE.format(steps=steps))
     suite = load_suite(str(folder / "suite.yaml"))
     rng = random.Random(args.seed)
     tokens: set[str] = set()
@@ -188,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     log_text = (folder / "drivers.log").read_text(errors="replace")
     summary = {
         "kills": kills,
+        "train_steps": steps,
         "kill_delays_s": delays,
         "driver_starts": starts,
         "resumed_training": log_text.count("resuming from step"),
