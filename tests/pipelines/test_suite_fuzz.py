@@ -8,6 +8,7 @@ import dataclasses
 import math
 from importlib import resources
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -117,3 +118,11 @@ def test_validation_raises_only_the_projects_own_error(tmp_path, mutations, scen
         load_suite(str(path))
     except UrbanexpError as error:
         assert "\n" not in str(error), str(error)
+
+
+def test_what_the_property_found_is_a_one_line_error(tmp_path):
+    """Found by the property test: an infinite noise level crashed the validation itself (int(inf))."""
+    path = tmp_path / "suite.yaml"
+    path.write_text(yaml.safe_dump(override(SMOKE, [("suite", "noise.level.camera", math.inf)], [])))
+    with pytest.raises(UrbanexpError, match="level.camera must be an integer 0-7, got inf"):
+        load_suite(str(path))

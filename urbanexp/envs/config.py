@@ -182,7 +182,7 @@ class NoiseConfig:
         for name in ("lidar", "camera", "telemetry"):
             level = getattr(self.level, name)
             require(
-                level == int(level) and 0 <= level < SEVERITY_LEVELS,
+                0 <= level < SEVERITY_LEVELS and level == int(level),  # the range first: int() of inf raises
                 where,
                 f"level.{name} must be an integer 0-7, got {level}",
             )
