@@ -26,6 +26,10 @@ def start_driver(with_reaper: bool):
     start = "watcher = reaper.start_reaper(token)" if with_reaper else ""
     driver = subprocess.Popen([sys.executable, "-c", DRIVER.format(start=start)], stdout=subprocess.PIPE, text=True)
     child = int(driver.stdout.readline())
+    deadline = time.monotonic() + 15
+    while reaper.marked_processes().get(child) is None:  # until the child has exec'd (before, /proc shows the parent's)
+        assert time.monotonic() < deadline, "the child never showed its mark"
+        time.sleep(0.05)
     assert alive(child) and reaper.marked_processes()[child] == reaper.owner_token(driver.pid)
     return driver, child
 

@@ -86,11 +86,12 @@ def kill_marked(token: str, sessions: list[str] = (), timeout: float = 10.0) -> 
     """SIGKILL every process marked with ``token`` or holding a file in one of the Ray ``sessions`` until none
     is left (a dying raylet may start one more); returns how many were killed."""
     killed: set[int] = set()
-    deadline = time.monotonic() + timeout
+    deadline, empty_passes = time.monotonic() + timeout, 0
     while time.monotonic() < deadline:
         pids = {pid for pid, value in marked_processes().items() if value == token} | holding_files_in(list(sessions))
         pids.discard(int(token.partition(".")[0]))  # the driver holds Ray's files too: a live one is not Ray's to stop
-        if not pids:
+        empty_passes = 0 if pids else empty_passes + 1
+        if empty_passes == 2:  # twice: a process forked but not yet exec'd shows its parent's environment
             break
         for pid in pids:
             try:
