@@ -207,7 +207,8 @@ class Context:
         """The suite's scenario with a job's overrides. A job that turns randomization on itself leaves out
         the suite's params that its sampler draws anyway (DRAWN_PARAMS: traffic density, weather, ...)."""
         params = self.scenario.params
-        if any(o.get("randomize", {}).get("enabled") for o in overrides) and not params.get("randomize"):
+        turns_on = any(isinstance(o.get("randomize"), dict) and o["randomize"].get("enabled") for o in overrides)
+        if turns_on and not params.get("randomize"):  # a wrong randomize block is the scenario's own error
             params = {k: v for k, v in params.items() if k not in DRAWN_PARAMS}
         for o in overrides:
             params = deep_merge(params, o)

@@ -21,9 +21,10 @@ from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.plan import waves
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import SuiteSpec
-from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, train, train_from_demos
+from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, checkpoint_is_whole, train, train_from_demos
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
+from urbanexp.platform.locks import suite_lock
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
@@ -82,22 +83,37 @@ def run_suite(
     progress: Progress | None = None,
     fresh: bool = False,
 ) -> SuiteResult:
-    """Run every job of ``suite`` in job-graph order; a rerun of the same suite resumes its last parent run."""
+    """Run every job of ``suite`` in order; a rerun of the same suite resumes its last parent run.
+
+    The driver holds the suite's lock throughout (sqlite stores, ``platform/locks.py``), so what a rerun
+    finds RUNNING was left by a driver that was killed: it is marked KILLED, and resumed or run again.
+    """
     progress = progress or SilentProgress()
     tracker = Tracker(tracking_uri)
+    with suite_lock(tracker.uri, suite.suite_id, suite.name):
+        return _run_suite(suite, tracker, address, progress, fresh)
+
+
+def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress: Progress, fresh: bool) -> SuiteResult:
     parent = None if fresh else tracker.find_suite_run(suite.suite_id)
     if parent is None:
         parent = tracker.start_run(
             f"suite:{suite.name}", {TAG_SUITE: suite.name, TAG_SUITE_ID: suite.suite_id, TAG_KIND: "suite"}
         )
-        # The suite's own settings as params; every resolved job (a paper suite has over a thousand) in suite.json.
-        summary = {k: v for k, v in suite.to_dict().items() if k != "jobs"}
-        tracker.log_params(parent, {**summary, "job_count": len(suite.jobs), "split": SPLIT})
         tracker.log_dict(parent, suite.to_dict(), SUITE_ARTIFACT)
         tracker.log_dict(parent, [to_dict(m) for m in suite.missing], MISSING_ARTIFACT)
     else:
         tracker.client.update_run(parent, status="RUNNING")
         progress.message(f"resuming suite run {parent}: finished jobs are skipped (--fresh starts anew)")
+        stale = tracker.mark_stale_runs_killed(parent)
+        if stale:
+            progress.message(
+                f"marked {len(stale)} run(s) left RUNNING by a killed driver as KILLED: {', '.join(stale)}"
+            )
+    if not tracker.client.get_run(parent).data.params:  # new, or its driver was killed before it logged them
+        # The suite's own settings as params; every resolved job (a paper suite has over a thousand) in suite.json.
+        summary = {k: v for k, v in suite.to_dict().items() if k != "jobs"}
+        tracker.log_params(parent, {**summary, "job_count": len(suite.jobs), "split": SPLIT})
     for m in suite.missing:
         progress.message(f"missing: {m.job} ({m.stage}): {m.reason}")
     finished = tracker.finished_job_runs(parent)
@@ -172,35 +188,26 @@ def _run_policy_job(
     workdir = tmp / job.job_id
     workdir.mkdir(parents=True, exist_ok=True)
     resume = None
-    if interrupted_run is not None:  # go on where the interrupted run stopped
-        run_id = interrupted_run
-        tracker.client.update_run(run_id, status="RUNNING")
+    if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
         (workdir / "resume").mkdir(parents=True, exist_ok=True)
-        resume = Path(tracker.download(run_id, "checkpoint", workdir / "resume"))
+        resume = Path(tracker.download(interrupted_run, "checkpoint", workdir / "resume"))
+        if not checkpoint_is_whole(resume):
+            progress.message(
+                f"{job.name}: the checkpoint of run {interrupted_run} was cut short while written: starts over"
+            )
+            resume = None
+    if resume is not None:
+        run_id = interrupted_run
+        tracker.resume(run_id)  # steps it logged past the checkpoint are not logged again
     else:
         run_id = start_run(job)
     try:
         policy = checkpoints.get(job.depends_on) if job.depends_on else None
         checkpoints[job.job_id] = RUNNERS[job.kind](job, tracker, run_id, progress, workdir, resume, policy, context)
     except BaseException as exc:
-        if stopped_on_purpose(exc):
-            # Still buffered, so from after the last checkpoint (which flushes first): the resume logs them again.
-            tracker.discard(run_id)
-        tracker.end_run(run_id, _stopped_status(exc))
+        tracker.end_run(run_id, _stopped_status(exc))  # writes what is buffered: a resume skips those steps
         raise
     tracker.end_run(run_id)
-
-
-def _demos(job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path) -> Path:
-    """Collect the demos job's episodes into ``workdir``, log the dataset and its outcome shares to the run."""
-    folder = workdir / DEMOS_ARTIFACT
-    summary = collect_demos(job, folder, progress)
-    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
-    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
-    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
-    tracker.log_metrics(run_id, metrics, step=0)
-    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
-    return folder
 
 
 def _stopped_status(exc: BaseException) -> str:

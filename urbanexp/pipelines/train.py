@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ from urbanexp.agents import build_agent, load_agent
 from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
+from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
 from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
@@ -51,8 +53,9 @@ def train(
         state = json.loads((resume / PROGRESS).read_text())
         start_iteration, done = state["iteration"] + 1, state["steps"]
         stopper.load_state(state.get("validation", {}))
-    workers = remote_workers(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
-    observation_space, action_space = ray.get(workers[0].spaces.remote())
+    pool = WorkerPool(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
+    restarts_before = int(tracker.client.get_run(run_id).data.metrics.get(RESTARTS_METRIC, 0))  # of a resumed run
+    observation_space, action_space = pool.run("spaces", [()])[0]
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:
         agent.load_state(load_agent(resume / CHECKPOINT).state())
@@ -64,12 +67,13 @@ def train(
     for iteration in range(start_iteration, job.iterations):
         t0 = time.perf_counter()
         weights = ray.put(agent.get_weights())
-        results = ray.get([w.sample.remote(weights, job.rollout_steps) for w in workers])
+        results = pool.run("sample", [(weights, job.rollout_steps)] * pool.count)
         t1 = time.perf_counter()
         rollout = concat_rollouts([r[0] for r in results])
         stats = agent.learn(rollout)
         t2 = time.perf_counter()
         done += rollout.steps
+        pool.steps_done = done
         episodes = [e for r in results for e in r[1]]
         metrics = {
             **stats,
@@ -79,6 +83,7 @@ def train(
             "perf/steps_per_s": rollout.steps / (t2 - t0),
             "charts/iteration": iteration,
             "charts/reward_mean": float(rollout.rewards.mean()),
+            RESTARTS_METRIC: restarts_before + pool.restarts,
         }
         if episodes:
             metrics.update(
@@ -95,7 +100,7 @@ def train(
                 metrics["charts/curriculum_level"] = float(np.mean(levels))
         stop = False
         if stopper.due(done):
-            stop = stopper.record(validate(job, workers, agent.get_weights()), done)
+            stop = stopper.record(validate(job, pool.actors, agent.get_weights()), done)
             metrics.update(stopper.metrics)
         tracker.log_metrics(run_id, metrics, step=done)
         if stop:
@@ -105,8 +110,7 @@ def train(
         if (iteration + 1) % every == 0 and iteration + 1 < job.iterations:
             _checkpoint(agent, tracker, run_id, workdir, iteration, done, stopper.state())
         progress.job_advanced(job.name, done, (done - done_at_start) / (time.perf_counter() - started))
-    for w in workers:
-        ray.kill(w)
+    pool.kill()
     path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done, stopper.state())
     progress.job_finished(job.name, f"{done} steps")
     return path
@@ -148,11 +152,26 @@ def _checkpoint(
     agent, tracker: Tracker, run_id: str, workdir: Path, iteration: int, steps: int, validation: dict
 ) -> Path:
     """The agent and how far training got, as the run's ``checkpoint/`` artifacts (metrics flushed first,
-    so the run's curves never run ahead of its checkpoint)."""
+    so the store holds every step up to the checkpoint). ``progress.json`` goes last and names the
+    checkpoint's SHA-256, so a driver killed while writing them leaves a pair that ``checkpoint_is_whole``
+    rejects."""
     tracker.flush(run_id)
     path = agent.save(workdir / CHECKPOINT)
-    state = {"iteration": iteration, "steps": steps, "validation": validation}
+    state = {"iteration": iteration, "steps": steps, "validation": validation, "sha256": _sha256(path)}
     (workdir / PROGRESS).write_text(json.dumps(state))
     tracker.log_artifact(run_id, path, "checkpoint")
     tracker.log_artifact(run_id, workdir / PROGRESS, "checkpoint")
     return path
+
+
+def checkpoint_is_whole(folder: Path) -> bool:
+    """Whether ``folder`` holds a checkpoint and the ``progress.json`` written with it (same SHA-256)."""
+    try:
+        state = json.loads((folder / PROGRESS).read_text())
+        return _sha256(folder / CHECKPOINT) == state["sha256"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()

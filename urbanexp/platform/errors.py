@@ -34,3 +34,9 @@ class StoreError(UrbanexpError):
     environment the command runs in, not of what the user asked for, so the CLI exits 1."""
 
     exit_code = 1
+
+
+class WorkerFailedError(UrbanexpError):
+    """A rollout worker kept dying (the machine, not the suite, is at fault): one line, exit code 1."""
+
+    exit_code = 1
