@@ -41,7 +41,9 @@ def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypat
     assert "checkpoint" in [a.path for a in client.list_artifacts(train["run_id"])]
 
     episodes = load_episodes(client, client.get_run(parent_id))
-    assert list(episodes.columns) == EPISODE_COLUMNS and set(episodes["suite_run_id"]) == {parent_id}
+    assert [c for c in episodes.columns if c in EPISODE_COLUMNS] == EPISODE_COLUMNS
+    assert set(episodes.columns) - set(EPISODE_COLUMNS) <= {"run_id", "group", "condition_cell"}  # the loader's
+    assert set(episodes["suite_run_id"]) == {parent_id}
     assert set(episodes["stage"]) == {"evaluate", "grid", "transfer", "ablation"}
     assert set(episodes.loc[episodes["stage"] == "ablation", "variant"]) == set(VARIANTS)
     trained = episodes[episodes["agent"] == "ppo-gnn"]

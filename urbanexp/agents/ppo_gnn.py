@@ -33,13 +33,18 @@ class PPOConfig:
     reached 5/20 held-out successes at 135 steps/s, 4 epochs of 256 (rollouts of 256) 0/20 at 212 steps/s;
     the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256."""
     minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
-    value_coef: float = 0.5
+    value_coef: float = 1.0
+    """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
+    Measured on the ladder's grid rung (61k steps, seed 0, without the auxiliary heads and return
+    normalization): 0.5 reached 5/40 held-out successes, 1.0 9/40 (docs/learning.md)."""
     entropy_coef: float = 0.0
     max_grad_norm: float = 0.5
     init_log_std: float = -0.5
-    actor_output_gain: float = 0.01
-    """Orthogonal-init gain of the actor's output layer (CleanRL's 0.01: every initial mean near 0); 0 keeps
-    torch's default initialisation, as SB3 PPO with ``ortho_init=False`` (bench/sb3_extractor.py) does."""
+    actor_output_gain: float = 0.0
+    """Orthogonal-init gain of the actor's output layer (CleanRL uses 0.01: every initial mean near 0); 0 keeps
+    torch's default initialisation, as SB3 PPO with ``ortho_init=False`` does. Measured on the grid rung (as
+    ``value_coef``, with value_coef 1.0): gain 0.01 reached 9/40, torch's default 19/40, as SB3 PPO with this
+    network (21/40; 0/40 with training seed 1, so read single seeds with care)."""
     head_sizes: tuple[int, ...] = (256, 128, 64)
     use_graph: bool = True  # ablation: False drops the GNN pathway g_t ("no GNN")
     use_camera: bool = True  # ablation: False drops the camera CNN

@@ -89,6 +89,12 @@ class RolloutWorker:
         rollout, finished = collect(self._train_loop, steps)
         return rollout, finished, rollout.steps / max(time.perf_counter() - start, 1e-9)
 
+    def evaluate(self, weights: dict | None, seeds: list[int], deterministic: bool) -> list[FinishedEpisode]:
+        """Episodes of ``seeds`` on this actor's own envs (adapt's before and after, between its rollouts)."""
+        if weights is not None:
+            self.agent.set_weights(weights)
+        return run_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
+
     def validate(self, weights: dict, scenario: dict[str, Any], seeds: list[int]) -> list[FinishedEpisode]:
         """Validation episodes of the current weights on another scenario (a held-out town), on this actor's CPU."""
         return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True)
