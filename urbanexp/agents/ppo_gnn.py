@@ -51,7 +51,9 @@ class PPOConfig:
     use_lidar: bool = True  # ablation: False drops the LiDAR encoder (with use_camera False: "no multimodal")
     use_aux: bool = True
     """The paper's auxiliary objectives (agents/auxiliary.py): predict a collision within ``aux_horizon`` steps
-    and the nearest vehicles' next positions, from the shared encoder; False is the "no aux" ablation."""
+    and the nearest vehicles' next positions, from the shared encoder; False is the "no aux" ablation. On the
+    ladder's grid rung (seed 0) the agent with both these heads and ``normalize_returns`` reached 1/40, without
+    both 13/40: quick and town-ppo train without them until more seeds say which one costs (docs/learning.md)."""
     aux_coef: float = 0.1  # weight of each auxiliary loss in the total loss
     aux_horizon: int = 10  # [policy steps] of the collision prediction (2 s at 5 Hz)
     normalize_returns: bool = True

@@ -15,9 +15,12 @@ scenario:
     traffic_density: 1.5
 optional_agents: [hrl, sota-drl, bc, resnet-sl]
 jobs:
+  # Without the auxiliary heads and return normalization: on this distribution (the ladder's grid rung, seed
+  # 0) that reached 13/40 held-out successes, the full agent 1/40 (docs/learning.md). The ablation below
+  # keeps the full agent as its base.
   - name: train-ppo-gnn
     kind: train
-    agent: {name: ppo-gnn}
+    agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false}}
     total_steps: 61440
     rollout_steps: 256
   # Figures 3 and 4(a, c); a collision does not end the episode (collisions per episode are a count).
