@@ -31,7 +31,7 @@ from torch import nn
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.networks import to_tensors
 from urbanexp.agents.options import OPTIONS, OptionController, OptionSettings
-from urbanexp.agents.ppo_gnn import ActorCritic, PPOConfig, ReturnScaler
+from urbanexp.agents.ppo_gnn import ActorCritic, ActorCriticState, PPOConfig, ReturnScaler
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
@@ -57,7 +57,7 @@ class HRLConfig(PPOConfig):
 
 
 @register_agent("hrl")
-class HRLAgent(Agent):
+class HRLAgent(ActorCriticState, Agent):
     config_class = HRLConfig
     trainable = True
 
@@ -220,21 +220,3 @@ class HRLAgent(Agent):
             terms["kl_approx"] = ((ratio - 1) - log_ratio).mean()
             terms["clip_fraction"] = ((ratio - 1).abs() > cfg.clip_range).float().mean()
         return {"loss": loss, **terms}
-
-    def get_weights(self) -> dict:
-        return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
-
-    def set_weights(self, weights: dict) -> None:
-        self.model.load_state_dict(weights)
-
-    def state(self) -> dict:
-        state = {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
-        if self.return_scaler is not None:
-            state["return_scaler"] = self.return_scaler.state()
-        return state
-
-    def load_state(self, state: dict) -> None:
-        self.set_weights(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        if self.return_scaler is not None and "return_scaler" in state:
-            self.return_scaler.load_state(state["return_scaler"])

@@ -190,8 +190,31 @@ def gae(
     return advantages, advantages + values
 
 
+class ActorCriticState:
+    """Weights and checkpoint state of an agent with an actor-critic ``model``, an ``optimizer`` and an optional
+    ``return_scaler`` (ppo-gnn, and agents built like it such as hrl): tensors and plain data only."""
+
+    def get_weights(self) -> dict:
+        return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
+
+    def set_weights(self, weights: dict) -> None:
+        self.model.load_state_dict(weights)
+
+    def state(self) -> dict:
+        state = {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
+        if self.return_scaler is not None:
+            state["return_scaler"] = self.return_scaler.state()
+        return state
+
+    def load_state(self, state: dict) -> None:
+        self.set_weights(state["model"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        if self.return_scaler is not None and "return_scaler" in state:
+            self.return_scaler.load_state(state["return_scaler"])
+
+
 @register_agent("ppo-gnn")
-class PPOGNNAgent(Agent):
+class PPOGNNAgent(ActorCriticState, Agent):
     config_class = PPOConfig
     trainable = True
 
@@ -332,24 +355,6 @@ class PPOGNNAgent(Agent):
         """The mean action, clipped (or tanh-squashed with ``squash``), from the observation arrays in
         agents/export.py's key order (for ONNX export)."""
         return DeterministicActor(self.model, self.observation_space, self.config.squash).cpu()
-
-    def get_weights(self) -> dict:
-        return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
-
-    def set_weights(self, weights: dict) -> None:
-        self.model.load_state_dict(weights)
-
-    def state(self) -> dict:
-        state = {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
-        if self.return_scaler is not None:
-            state["return_scaler"] = self.return_scaler.state()
-        return state
-
-    def load_state(self, state: dict) -> None:
-        self.set_weights(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        if self.return_scaler is not None and "return_scaler" in state:
-            self.return_scaler.load_state(state["return_scaler"])
 
 
 class DeterministicActor(nn.Module):
