@@ -172,6 +172,24 @@ def eval_spec(
     )
 
 
+def job_spec(
+    ctx: Context, job: JobConfig, kind: str, agent: dict[str, Any], scenario: ScenarioSpec, where: str, **fields
+) -> JobSpec:
+    """A resolved job of the suite-file ``job`` that runs as ``kind``: its name, the suite's workers, the job's
+    seed (or the suite's) and ``scenario`` resolved, and the kind's own ``fields``."""
+    return JobSpec(
+        name=job.name,
+        kind=kind,
+        agent=agent,
+        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        seed=ctx.seed if job.seed is None else job.seed,
+        workers=ctx.workers,
+        envs_per_worker=ctx.envs_per_worker,
+        group=job.name,
+        **fields,
+    )
+
+
 def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     require(job.agent is not None, where, "a train job needs an agent")
     from_demos = job.agent.name in AGENTS and AGENTS.get(job.agent.name).learns_from_demos
@@ -222,25 +240,10 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
                 for t in v.towns
             },
         }
-    return [
-        JobSpec(
-            name=job.name,
-            kind="train",
-            agent=agent,
-            scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
-            seed=ctx.seed if job.seed is None else job.seed,
-            workers=ctx.workers,
-            envs_per_worker=ctx.envs_per_worker,
-            total_steps=job.total_steps,
-            rollout_steps=job.rollout_steps if job.total_steps else 0,
-            depends_on=demos.job_id if demos else None,
-            demos_from=job.demos_from,
-            demos_dir=str(Path(job.demos_dir).resolve()) if job.demos_dir else None,
-            stage="train",
-            validation=validation,
-            group=job.name,
-        )
-    ]
+    fields = {"total_steps": job.total_steps, "rollout_steps": job.rollout_steps if job.total_steps else 0}
+    fields.update(depends_on=demos.job_id if demos else None, demos_from=job.demos_from)
+    fields["demos_dir"] = str(Path(job.demos_dir).resolve()) if job.demos_dir else None
+    return [job_spec(ctx, job, "train", agent, scenario, where, stage="train", validation=validation, **fields)]
 
 
 def expand_demos(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
@@ -252,21 +255,8 @@ def expand_demos(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     if agent is None:
         return []
     scenario = ctx.suite_scenario(job.scenario)
-    return [
-        JobSpec(
-            name=job.name,
-            kind="demos",
-            agent=agent,
-            scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
-            seed=ctx.seed if job.seed is None else job.seed,
-            workers=ctx.workers,
-            envs_per_worker=ctx.envs_per_worker,
-            episodes=job.episodes,
-            deterministic=job.deterministic,
-            stage="demos",
-            group=job.name,
-        )
-    ]
+    fields = {"episodes": job.episodes, "deterministic": job.deterministic, "stage": "demos"}
+    return [job_spec(ctx, job, "demos", agent, scenario, where, **fields)]
 
 
 def expand_evaluate(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
@@ -386,25 +376,10 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         "loss; adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
     )
     scenario = ctx.suite_scenario(job.scenario)
-    return [
-        JobSpec(
-            name=job.name,
-            kind="adapt",
-            agent=upstream.agent,
-            scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
-            seed=ctx.seed,
-            workers=ctx.workers,
-            envs_per_worker=ctx.envs_per_worker,
-            episodes=job.episodes,
-            deterministic=job.deterministic,
-            policy_from=upstream.name,
-            depends_on=upstream.job_id,
-            stage="adapt",
-            train_seed=upstream.seed,
-            adapt=to_dict(from_dict(AdaptConfig, job.adapt, f"{where}.adapt")),
-            group=job.name,
-        )
-    ]
+    fields = {"episodes": job.episodes, "deterministic": job.deterministic, "stage": "adapt"}
+    fields.update(policy_from=upstream.name, depends_on=upstream.job_id, train_seed=upstream.seed)
+    fields["adapt"] = to_dict(from_dict(AdaptConfig, job.adapt, f"{where}.adapt"))
+    return [job_spec(ctx, job, "adapt", upstream.agent, scenario, where, **fields)]
 
 
 @dataclass(frozen=True)
