@@ -1,10 +1,10 @@
-# ppo-gnn's learning result on the town it is judged on, with three training seeds (about 45 minutes on
+# ppo-gnn's learning result on the town it is judged on, with three training seeds (about 30 minutes on
 # 2 cores): each seed trains on town-grid's distribution (traffic 1.5 vehicles per km of lane, 60 s
 # episodes) and is evaluated on the same 100 seeded episodes as astar and random; seed 0 and astar also on
 # 50 episodes of the held-out 4x4 grid (a larger town training never saw). A benchmark, not a test.
 # ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md).
 name: town-ppo
-description: ppo-gnn trained on town-grid's distribution with three training seeds, then each seed, astar and random on the same 100 seeded town-grid episodes (about 45 minutes on 2 cores).
+description: ppo-gnn trained on town-grid's distribution with three training seeds, then each seed, astar and random on the same 100 seeded town-grid episodes (about 30 minutes on 2 cores).
 seed: 0
 workers: 2
 envs_per_worker: 2
