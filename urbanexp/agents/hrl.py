@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-from torch import nn
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.networks import to_tensors
@@ -177,20 +176,8 @@ class HRLAgent(ActorCriticState, Agent):
         }
         b = {k: torch.as_tensor(v, dtype=torch.float32, device=self.device) for k, v in arrays.items()}
         b["option"] = b["option"].long()
-        stats: dict[str, list[float]] = {}
         total = len(t)
-        for _ in range(cfg.epochs):
-            order = torch.randperm(total, generator=self._generator)
-            for start in range(0, total, cfg.minibatch_size):
-                mb = order[start : start + cfg.minibatch_size].to(self.device)
-                terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
-                self.optimizer.zero_grad()
-                terms["loss"].backward()
-                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-                self.optimizer.step()
-                for k, v in terms.items():
-                    stats.setdefault(k, []).append(float(v.detach()))
-        out = {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
+        out = self._epochs(b_obs, b, total)
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/decisions"] = float(total)

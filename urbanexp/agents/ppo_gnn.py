@@ -192,7 +192,25 @@ def gae(
 
 class ActorCriticState:
     """Weights and checkpoint state of an agent with an actor-critic ``model``, an ``optimizer`` and an optional
-    ``return_scaler`` (ppo-gnn, and agents built like it such as hrl): tensors and plain data only."""
+    ``return_scaler`` (ppo-gnn, and agents built like it such as hrl): tensors and plain data only; and the
+    minibatch epochs of their PPO update over ``self._loss``."""
+
+    def _epochs(self, b_obs: dict, b: dict[str, torch.Tensor], total: int) -> dict[str, float]:
+        """``config.epochs`` passes of clipped-gradient minibatch steps; the mean of each loss term."""
+        cfg = self.config
+        stats: dict[str, list[float]] = {}
+        for _ in range(cfg.epochs):
+            order = torch.randperm(total, generator=self._generator)
+            for start in range(0, total, cfg.minibatch_size):
+                mb = order[start : start + cfg.minibatch_size].to(self.device)
+                terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
+                self.optimizer.zero_grad()
+                terms["loss"].backward()
+                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+                self.optimizer.step()
+                for k, v in terms.items():
+                    stats.setdefault(k, []).append(float(v.detach()))
+        return {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
@@ -273,7 +291,6 @@ class PPOGNNAgent(ActorCriticState, Agent):
         return advantages, returns, values, dones
 
     def learn(self, rollout: Rollout) -> dict[str, float]:
-        cfg = self.config
         advantages, returns, values, dones = self.advantages(rollout)
         total = rollout.steps
         flat = lambda a: a.reshape(total, *a.shape[2:])  # noqa: E731
@@ -287,19 +304,7 @@ class PPOGNNAgent(ActorCriticState, Agent):
         }
         b = {k: torch.as_tensor(flat(v), dtype=torch.float32, device=self.device) for k, v in arrays.items()}
 
-        stats: dict[str, list[float]] = {}
-        for _ in range(cfg.epochs):
-            order = torch.randperm(total, generator=self._generator)
-            for start in range(0, total, cfg.minibatch_size):
-                mb = order[start : start + cfg.minibatch_size].to(self.device)
-                terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
-                self.optimizer.zero_grad()
-                terms["loss"].backward()
-                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-                self.optimizer.step()
-                for k, v in terms.items():
-                    stats.setdefault(k, []).append(float(v.detach()))
-        out = {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
+        out = self._epochs(b_obs, b, total)
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/action_std"] = float(self.model.log_std.detach().exp().mean())
