@@ -141,7 +141,7 @@ def test_policy_jobs_run_alone_and_independent_evaluations_together(tmp_path):
         (
             "  - {name: t, kind: transfer, agent: {name: astar}, episodes: 1, towns: [town-grid]}\n",
             ConfigError,
-            r"transfer towns must be held out, got town-grid",
+            r"towns must be held out, got town-grid",
         ),
         (
             "  - {name: a, kind: ablation, base: train, episodes: 1, variants: [no-gpu]}\n",
@@ -185,3 +185,15 @@ def test_no_curriculum_needs_a_randomized_base(tmp_path):
     )
     with pytest.raises(ConfigError, match="no-curriculum needs a base job that trains with randomize.enabled"):
         load_suite(str(path))
+
+
+def test_an_adapt_job_runs_once_per_held_out_town_in_that_towns_scenario(tmp_path):
+    suite = load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [bridge, five-way], episodes: 2}\n")
+    adapts = {j.name: j for j in suite.jobs if j.kind == "adapt"}
+    assert sorted(adapts) == ["a/bridge", "a/five-way"]
+    assert {j.scenario["name"] for j in adapts.values()} == {"bridge", "five-way"}
+    assert all(j.depends_on == suite.jobs[0].job_id and j.stage == "adapt" for j in adapts.values())
+    single = load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [bridge], episodes: 2}\n")
+    assert [j.name for j in single.jobs if j.kind == "adapt"] == ["a"]
+    with pytest.raises(ConfigError, match=r"towns must be held out, got town-grid"):
+        load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [town-grid], episodes: 2}\n")

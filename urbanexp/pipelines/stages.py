@@ -275,18 +275,23 @@ def expand_evaluate(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     return specs
 
 
-def expand_transfer(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
-    within(job.episodes, MAX_EPISODES, where, "episodes")
-    towns = job.towns or HELD_OUT_TOWNS
+def check_towns(towns, where: str) -> None:
+    """Transfer and adapt towns: registered, held out from training, each named once."""
     for town in towns:
         check_scenario_name(town)
     bad = [t for t in towns if t not in HELD_OUT_TOWNS]
     require(
         not bad,
         f"{where}.towns",
-        f"transfer towns must be held out, got {', '.join(bad)}; held-out towns: {', '.join(HELD_OUT_TOWNS)}",
+        f"towns must be held out, got {', '.join(bad)}; held-out towns: {', '.join(HELD_OUT_TOWNS)}",
     )
     require(len(set(towns)) == len(towns), f"{where}.towns", "each town may be named once")
+
+
+def expand_transfer(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
+    within(job.episodes, MAX_EPISODES, where, "episodes")
+    towns = job.towns or HELD_OUT_TOWNS
+    check_towns(towns, where)
     found, named = methods(job, ctx, "transfer", where)
     return [
         eval_spec(
@@ -375,11 +380,24 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         f"policy_from '{job.policy_from}' trains '{upstream.agent['name']}', which cannot be fine-tuned with the PPO "
         "loss; adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
     )
-    scenario = ctx.suite_scenario(job.scenario)
     fields = {"episodes": job.episodes, "deterministic": job.deterministic, "stage": "adapt"}
     fields.update(policy_from=upstream.name, depends_on=upstream.job_id, train_seed=upstream.seed)
     fields["adapt"] = to_dict(from_dict(AdaptConfig, job.adapt, f"{where}.adapt"))
-    return [job_spec(ctx, job, "adapt", upstream.agent, scenario, where, **fields)]
+    if not job.towns:
+        return [job_spec(ctx, job, "adapt", upstream.agent, ctx.suite_scenario(job.scenario), where, **fields)]
+    check_towns(job.towns, where)
+    return [
+        job_spec(
+            ctx,
+            dataclasses.replace(job, name=job_name(job.name, "" if len(job.towns) == 1 else town)),
+            "adapt",
+            upstream.agent,
+            ctx.town_scenario(town, job.scenario),
+            f"{where} town {town}",
+            **fields,
+        )
+        for town in job.towns
+    ]
 
 
 @dataclass(frozen=True)
@@ -402,7 +420,7 @@ STAGES: dict[str, Stage] = {
     "evaluate": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "grid"}), expand_evaluate),
     "transfer": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "towns"}), expand_transfer),
     "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),
-    "adapt": Stage(frozenset(_EVAL_FIELDS | {"policy_from", "adapt"}), expand_adapt),
+    "adapt": Stage(frozenset(_EVAL_FIELDS | {"policy_from", "adapt", "towns"}), expand_adapt),
 }
 COMMON_FIELDS = {"name", "kind", "after"}
 FIELD_HINTS = {"seed": " (seed is for train jobs: every evaluation runs the suite's episode seeds)"}
