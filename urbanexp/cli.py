@@ -9,9 +9,11 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from urbanexp.cli_common import RichProgress, TrackingUri, console, fail
+from urbanexp.cli_demos import demos_app
+from urbanexp.cli_scenarios import scenarios_app
 from urbanexp.platform.errors import UrbanexpError
 
 app = typer.Typer(
@@ -20,44 +22,6 @@ app = typer.Typer(
     rich_markup_mode=None,
     help="Deep-RL urban driving experiments: run suites on Ray, track them in MLflow, build reports.",
 )
-console = Console(stderr=True)
-
-TrackingUri = Annotated[
-    str | None,
-    typer.Option(
-        "--tracking-uri", help="MLflow tracking URI. Default: $MLFLOW_TRACKING_URI, else sqlite:///mlflow.db here."
-    ),
-]
-
-
-class RichProgress:
-    """Jobs, steps and steps/s as rich progress bars."""
-
-    def __init__(self, progress: Progress) -> None:
-        self.progress = progress
-        self.tasks: dict[str, int] = {}
-
-    def job_started(self, job: str, total: int, unit: str) -> None:
-        self.tasks[job] = self.progress.add_task(job, total=total, unit=unit, rate="")
-
-    def job_advanced(self, job: str, done: int, rate: float) -> None:
-        unit = self.progress.tasks[self.tasks[job]].fields["unit"]
-        self.progress.update(self.tasks[job], completed=done, rate=f"{rate:,.1f} {unit}/s")
-
-    def job_finished(self, job: str, note: str) -> None:
-        if job in self.tasks:
-            task = self.tasks[job]
-            self.progress.update(task, completed=self.progress.tasks[task].total, rate=note)
-        else:
-            self.progress.console.print(f"{job}: {note}")
-
-    def message(self, text: str) -> None:
-        self.progress.console.print(text)
-
-
-def _fail(error: UrbanexpError) -> typer.Exit:
-    typer.echo(f"error: {error}", err=True)
-    return typer.Exit(error.exit_code)
 
 
 def _stopped(suite: str, terminated: bool) -> typer.Exit:
@@ -115,7 +79,7 @@ def run_suite_command(
                 raise UrbanexpError(f"--cluster-cpus must be a positive integer, got {cluster_cpus}")
             typer.echo(format_plan(load_suite(suite), available_cpus(), cluster_cpus))
         except UrbanexpError as error:
-            raise _fail(error) from None
+            raise fail(error) from None
         return
     from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
@@ -145,11 +109,11 @@ def run_suite_command(
                 console.print(line)
             page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
-        raise _fail(error) from None
+        raise fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
         cause = getattr(exc, "cause", None)
         if isinstance(cause, UrbanexpError):
-            raise _fail(cause) from None
+            raise fail(cause) from None
         if sigterm.received:  # SIGTERM sent to the whole process group: Ray's workers died first
             raise _stopped(suite, terminated=True) from None
         raise
@@ -187,7 +151,7 @@ def report_command(
             console.print(line)
         page = build_report(suite, uri, out)
     except UrbanexpError as error:
-        raise _fail(error) from None
+        raise fail(error) from None
     console.print(f"report: {page} and {page.with_name('report.pdf')}")
 
 
@@ -207,7 +171,7 @@ def ui_command(
         # a tracking server serves its own UI: say so, rather than probe it
         args = ui_arguments(uri if uri.startswith(("http://", "https://")) else _existing_store(uri), port)
     except UrbanexpError as error:
-        raise _fail(error) from None
+        raise fail(error) from None
     console.print(f"MLflow UI on http://127.0.0.1:{port} (Ctrl-C stops it)")
     os.execv(args[0], args)
 
@@ -232,7 +196,7 @@ def export_policy_command(
 
         path, error = export_policy(run_id, out, _existing_store(tracking_uri))
     except UrbanexpError as error:
-        raise _fail(error) from None
+        raise fail(error) from None
     console.print(f"policy: {path} (max |onnx - torch| action difference {error:.1e} on recorded observations)")
 
 
@@ -270,7 +234,7 @@ def adapt_command(
                 progress=RichProgress(bars),
             )
     except UrbanexpError as error:
-        raise _fail(error) from None
+        raise fail(error) from None
     for town, child, s in results:
         console.print(
             f"{town}: success {s['adapt/success_before']:.2f} [{s['adapt/success_before_low']:.2f}, "
@@ -296,135 +260,15 @@ def agents_command() -> None:
 
     for name in AGENTS.names():
         cls = AGENTS.get(name)
-        typer.echo(f"{name}: {(cls.__module__.split('.')[-1])}{' (trainable)' if cls.trainable else ''}")
+        # Its own summary, not one inherited from the agent it builds on, else its docstring's first line.
+        summary = cls.__dict__.get("summary") or ((cls.__doc__ or "").strip().splitlines() or ["(no summary)"])[0]
+        how = "not trained" if not cls.trainable else "trained online"
+        how = "trained on demonstrations" if cls.learns_from_demos else how
+        typer.echo(f"{name} ({how}): {summary}")
 
 
-demos_app = typer.Typer(
-    no_args_is_help=True, rich_markup_mode=None, help="Record an expert's episodes as demonstrations, and show them."
-)
 app.add_typer(demos_app, name="demos")
-
-
-@demos_app.command("collect")
-def demos_collect(
-    out: Annotated[str, typer.Option(help="The dataset folder (a Minari dataset); rerun on it to resume.")],
-    agent: Annotated[str, typer.Option(help="The expert: a registered agent name.")] = "astar",
-    episodes: Annotated[int, typer.Option(help="Seeded episodes in all (those already in --out are skipped).")] = 20,
-    scenario: Annotated[str, typer.Option(help="A registered scenario name.")] = "town-grid",
-    scenario_params: Annotated[
-        str, typer.Option(help="Scenario overrides as a YAML mapping, e.g. '{traffic_density: 1.5}'.")
-    ] = "{}",
-    seed: Annotated[int, typer.Option(help="Base seed of the episode seeds.")] = 0,
-    workers: Annotated[int, typer.Option(help="Ray rollout actors.")] = 2,
-    envs_per_worker: Annotated[int, typer.Option(help="Envs per actor.")] = 1,
-    address: Annotated[str | None, typer.Option(help="Join this Ray cluster instead of starting a local Ray.")] = None,
-) -> None:
-    """Record seeded expert episodes (every observation modality, action, reward, termination, context)."""
-    import yaml
-
-    from urbanexp.pipelines.demos import collect_demos, demos_job, format_summary
-    from urbanexp.platform.errors import ConfigError
-    from urbanexp.platform.execution import ray_session
-
-    try:
-        params = yaml.safe_load(scenario_params)
-        if not isinstance(params, dict):
-            raise ConfigError(f"--scenario-params must be a YAML mapping, got {scenario_params!r}")
-        job = demos_job(agent, episodes, scenario, params, seed, workers, envs_per_worker)
-        columns = [
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"),
-        ]
-        with Progress(*columns, TimeElapsedColumn(), console=console) as bars, ray_session(address, workers):
-            summary = collect_demos(job, out, RichProgress(bars))
-    except UrbanexpError as error:
-        raise _fail(error) from None
-    for line in format_summary(summary):
-        typer.echo(line)
-
-
-@demos_app.command("show")
-def demos_show(folder: Annotated[str, typer.Argument(help="A folder written by `urbanexp demos collect`.")]) -> None:
-    """Counts and outcome shares of a demonstration dataset."""
-    from urbanexp.pipelines.demos import format_summary, summarize
-
-    try:
-        lines = format_summary(summarize(folder))
-    except UrbanexpError as error:
-        raise _fail(error) from None
-    for line in lines:
-        typer.echo(line)
-
-
-scenarios_app = typer.Typer(
-    no_args_is_help=True, rich_markup_mode=None, help="List, inspect and draw the registered scenarios."
-)
 app.add_typer(scenarios_app, name="scenarios")
-
-
-@scenarios_app.command("list")
-def scenarios_list() -> None:
-    """Every registered scenario: name, family and main parameters."""
-    from rich.table import Table
-
-    from urbanexp.pipelines.scenario_views import scenario_rows
-
-    table = Table("name", "family", "parameters")
-    for row in scenario_rows():
-        table.add_row(row["name"], row["family"], row["parameters"])
-    Console().print(table)
-
-
-@scenarios_app.command("show")
-def scenarios_show(name: Annotated[str, typer.Argument(help="A registered scenario name.")]) -> None:
-    """The scenario's full resolved config, as YAML (every key can be overridden in a suite's params)."""
-    import yaml
-
-    from urbanexp.pipelines.scenario_views import scenario_config
-
-    try:
-        typer.echo(yaml.safe_dump(scenario_config(name), sort_keys=False))
-    except UrbanexpError as error:
-        raise _fail(error) from None
-
-
-@scenarios_app.command("render")
-def scenarios_render(
-    name: Annotated[str, typer.Argument(help="A registered scenario name.")],
-    out: Annotated[
-        str, typer.Option(help="Output file: .png for the town, .gif for an episode (with --agent).")
-    ] = "town.png",
-    seed: Annotated[int, typer.Option(help="Episode seed: town traffic, route and obstacles.")] = 0,
-    agent: Annotated[str | None, typer.Option(help="Drive an episode with this agent and write a GIF.")] = None,
-    steps: Annotated[int, typer.Option(help="At most this many policy steps in the GIF.")] = 300,
-) -> None:
-    """Draw the scenario top-down (town, route, traffic, obstacles), or an episode of an agent as a GIF."""
-    from urbanexp.pipelines.scenario_views import render
-
-    try:
-        path = render(name, seed, out, agent, steps)
-    except UrbanexpError as error:
-        raise _fail(error) from None
-    console.print(f"wrote {path}")
-
-
-@scenarios_app.command("import-nuscenes")
-def scenarios_import_nuscenes(
-    dataroot: Annotated[str, typer.Argument(help="The nuScenes dataroot: the folder that holds VERSION/.")],
-    out: Annotated[str, typer.Option(help="Scenario-statistics JSON to write.")] = "nuscenes-stats.json",
-    version: Annotated[str, typer.Option(help="The table folder under the dataroot.")] = "v1.0-mini",
-) -> None:
-    """Agent counts (moving and parked vehicles apart), speeds, hard braking and night/rain shares from a
-    nuScenes-format dataroot, for randomize.statistics."""
-    from urbanexp.envs.tools.nuscenes_stats import write_statistics
-
-    try:
-        path = write_statistics(dataroot, out, version)
-    except UrbanexpError as error:
-        raise _fail(error) from None
-    console.print(f"wrote {path}")
 
 
 def main() -> None:

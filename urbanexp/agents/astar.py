@@ -96,6 +96,7 @@ def astar_path(graph: nx.DiGraph, start: str, goal: str) -> list[str]:
 @register_agent("astar")
 class AStarAgent(Agent):
     config_class = AStarConfig
+    summary = "A* route planning on the road graph, pure-pursuit following, TTC braking and junction gap acceptance"
 
     def __init__(self, observation_space, action_space, config: AStarConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)

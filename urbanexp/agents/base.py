@@ -62,6 +62,8 @@ class Agent(abc.ABC):
 
     config_class: ClassVar[type]
     trainable: ClassVar[bool] = False
+    # One line for `urbanexp agents`: what the agent is (without its own, its docstring's first line is shown).
+    summary: ClassVar[str] = ""
     # Trained offline on demonstrations (agents/imitation.py ``fit``) instead of from its own rollouts.
     learns_from_demos: ClassVar[bool] = False
     # Per-step ``info`` scalars the rollout loop records into ``Rollout.infos`` for ``learn`` (e.g. "crashed").

@@ -42,6 +42,7 @@ class BCPolicy(nn.Module):
 @register_agent("bc")
 class BCAgent(ImitationAgent):
     config_class = BCConfig
+    summary = "Behaviour cloning: ppo-gnn's multimodal encoder, MSE on the tanh action of A* demonstrations"
 
     def build_model(self, observation_space, action_dim: int) -> nn.Module:
         return BCPolicy(observation_space, action_dim, self.config)

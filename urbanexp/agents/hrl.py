@@ -58,6 +58,7 @@ class HRLConfig(PPOConfig):
 @register_agent("hrl")
 class HRLAgent(ActorCriticState, Agent):
     config_class = HRLConfig
+    summary = "Hierarchical RL: a PPO high level picks one of six options every k steps, A*-based controllers"
     trainable = True
 
     def __init__(self, observation_space, action_space, config: HRLConfig, seed: int = 0) -> None:

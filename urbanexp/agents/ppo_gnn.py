@@ -234,6 +234,7 @@ class ActorCriticState:
 @register_agent("ppo-gnn")
 class PPOGNNAgent(ActorCriticState, Agent):
     config_class = PPOConfig
+    summary = "The paper's agent: PPO actor-critic over CNN (LiDAR, camera), GNN (road, vehicles) and telemetry"
     trainable = True
 
     def __init__(self, observation_space, action_space, config: PPOConfig, seed: int = 0) -> None:

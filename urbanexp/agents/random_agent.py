@@ -18,6 +18,7 @@ class RandomConfig:
 @register_agent("random")
 class RandomAgent(Agent):
     config_class = RandomConfig
+    summary = "Uniform random actions: the floor every agent must beat"
 
     def __init__(self, observation_space, action_space, config: RandomConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)

@@ -107,6 +107,7 @@ class ResNetPolicy(nn.Module):
 @register_agent("resnet-sl")
 class ResNetSLAgent(ImitationAgent):
     config_class = ResNetSLConfig
+    summary = "End-to-end supervised: a ResNet-18-style camera net plus telemetry on A* demonstrations; no graph"
 
     def build_model(self, observation_space, action_dim: int) -> nn.Module:
         return ResNetPolicy(observation_space, action_dim, self.config)

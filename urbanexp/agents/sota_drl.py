@@ -135,6 +135,7 @@ class SotaDRLAgent(PPOGNNAgent):
     """ppo-gnn's PPO learner over an ego-attention encoder (see the module docstring)."""
 
     config_class = SotaDRLConfig
+    summary = "PPO over ego-attention on surrounding vehicles (Leurent & Mercat 2019, highway-env's benchmark)"
 
     def build_model(self, observation_space, action_dim: int, config: SotaDRLConfig) -> ActorCritic:
         return ActorCritic(
