@@ -105,7 +105,7 @@ class AStarAgent(Agent):
         self._tel = dict(zip(tel.names, range(tel.size), strict=True))
         node = schema.node_layout().check_size(observation_space["graph"]["nodes"].shape[-1])
         self._node = dict(zip(node.names, range(node.size), strict=True))
-        self._telemetry_flag = schema.validity_index("telemetry")
+        self.telemetry_flag = schema.validity_index("telemetry")
         self._info: dict[int, dict] = {}
         self._plans: dict[int, _Plan] = {}
         self._last: dict[int, _Pose] = {}
@@ -121,14 +121,59 @@ class AStarAgent(Agent):
         valid = observations.get("valid")
         actions = np.zeros((len(tel), 2), dtype=np.float32)
         for slot in range(len(tel)):
-            telemetry_valid = valid is None or valid[slot, self._telemetry_flag] > 0
-            pose = self._pose(tel[slot]) if telemetry_valid else self._dead_reckoning(slot)
-            if slot not in self._info or pose is None:  # no reset info or no reading yet: brake, keep straight
+            pose = self.current_pose(slot, tel[slot], valid is None or valid[slot, self.telemetry_flag] > 0)
+            if pose is None:  # no reset info or no reading yet: brake, keep straight
                 actions[slot] = (-1.0, 0.0)
                 continue
-            self._last[slot] = pose
             actions[slot] = self._control(slot, pose, nodes[slot][mask[slot] > 0])
         return ActResult(actions)
+
+    def current_pose(self, slot: int, telemetry: np.ndarray, telemetry_valid: bool) -> _Pose | None:
+        """The ego's pose from ``telemetry`` (dead-reckoned from the last one while it is blanked), remembered
+        for the next step; None before the slot's reset info or its first reading."""
+        pose = self._pose(telemetry) if telemetry_valid else self._dead_reckoning(slot)
+        if slot not in self._info or pose is None:
+            return None
+        self._last[slot] = pose
+        return pose
+
+    def plan_for(self, slot: int, pose: _Pose) -> _Plan:
+        """The slot's A* plan of its route (made on the first call of an episode)."""
+        return self._plans.get(slot) or self._plan(slot, pose.position, pose.heading)
+
+    def steering_towards(self, slot: int, pose: _Pose, target: np.ndarray) -> float:
+        """Pure pursuit: the steering angle [rad] whose arc from ``pose`` passes through ``target``."""
+        c, s = np.cos(pose.heading), np.sin(pose.heading)
+        dx, dy = target - pose.position
+        curvature = 2.0 * (-s * dx + c * dy) / max(dx * dx + dy * dy, 1e-6)
+        # highway-env's kinematic bicycle turns about the rear axle with the vehicle length as wheelbase.
+        return float(np.arctan(self._info[slot]["ego_size"]["length"] * curvature))
+
+    def junction_and_goal_gap(
+        self, slot: int, plan: _Plan, here: float, nodes: np.ndarray, pose: _Pose, gap: float, lead_speed: float
+    ) -> tuple[float, float]:
+        """The IDM gap [m] and lead speed [m/s] after the rules that stop the car: wait before a junction other
+        vehicles occupy (at most ``max_wait`` s), and come to rest near the goal, not past it."""
+        cfg = self.config
+        gap_to_stop = self._yield_gap(plan, here, nodes, pose.position, pose.heading)
+        if gap_to_stop is not None:
+            plan.waited += self._info[slot]["policy_dt"]
+            if plan.waited < cfg.max_wait and gap_to_stop < gap:
+                gap, lead_speed = gap_to_stop, 0.0
+        else:
+            plan.waited = 0.0
+        remaining = plan.s[-1] - here
+        if remaining < gap:
+            gap, lead_speed = remaining + cfg.min_gap, 0.0
+        return gap, lead_speed
+
+    def lead(self, nodes: np.ndarray, slot: int) -> tuple[float, float]:
+        """Gap [m] to the vehicle ahead in the ego's lane and its speed [m/s] (inf, 0 when there is none)."""
+        return self._lead(nodes, self._info[slot]["ego_size"])
+
+    def idm(self, speed: float, desired: float, gap: float, lead_speed: float) -> float:
+        """The IDM acceleration [m/s^2] towards ``desired`` speed behind a lead ``gap`` metres ahead."""
+        return self._idm(speed, desired, gap, lead_speed)
 
     def _pose(self, tel: np.ndarray) -> _Pose:
         i = self._tel
@@ -148,17 +193,12 @@ class AStarAgent(Agent):
     def _control(self, slot: int, pose: _Pose, nodes: np.ndarray) -> np.ndarray:
         cfg, info = self.config, self._info[slot]
         speed, heading, position, limit = pose.speed, pose.heading, pose.position, pose.speed_limit
-        plan = self._plans.get(slot) or self._plan(slot, position, heading)
+        plan = self.plan_for(slot, pose)
         d2 = np.sum((plan.path - position) ** 2, axis=1)
         here = float(plan.s[int(np.argmin(d2))])
         lookahead = max(cfg.lookahead_min, cfg.lookahead_time * speed)
         target = np.array([np.interp(here + lookahead, plan.s, plan.path[:, i]) for i in range(2)])
-        c, s = np.cos(heading), np.sin(heading)
-        dx, dy = target - position
-        local_y = -s * dx + c * dy
-        curvature = 2.0 * local_y / max(dx * dx + dy * dy, 1e-6)
-        # highway-env's kinematic bicycle turns about the rear axle with the vehicle length as wheelbase.
-        steering = np.arctan(info["ego_size"]["length"] * curvature)
+        steering = self.steering_towards(slot, pose, target)
 
         desired = min(cfg.cruise_speed, limit)
         if any(a - 10.0 <= here <= b for a, b in plan.turn_s):
@@ -172,16 +212,7 @@ class AStarAgent(Agent):
                 emergency = ttc < cfg.ttc_emergency
                 if distance < gap:
                     gap, lead_speed = distance, along
-        gap_to_stop = self._yield_gap(plan, here, nodes, position, heading)
-        if gap_to_stop is not None:
-            plan.waited += info["policy_dt"]
-            if plan.waited < cfg.max_wait and gap_to_stop < gap:
-                gap, lead_speed = gap_to_stop, 0.0
-        else:
-            plan.waited = 0.0
-        remaining = plan.s[-1] - here
-        if remaining < gap:
-            gap, lead_speed = remaining + cfg.min_gap, 0.0  # come to rest near the goal, not past it
+        gap, lead_speed = self.junction_and_goal_gap(slot, plan, here, nodes, pose, gap, lead_speed)
         acc = self._idm(speed, desired, gap, lead_speed)
         if cfg.reactive:
             side_gap, side_speed = self._lead(nodes, info["ego_size"], adjacent=True)

@@ -53,9 +53,11 @@ class OptionController:
         self.settings = settings
         self.planner = AStarAgent(observation_space, action_space, settings.planner)
         self._lanes: dict[int, _Lane] = {}
+        self._infos: dict[int, dict] = {}
 
     def on_episode_start(self, slot: int, info: dict) -> None:
         self.planner.on_episode_start(slot, info)
+        self._infos[slot] = info
         lanes = [d["lanes"] for _, _, d in info["road_graph"].edges(data=True) if d["kind"] == "road"]
         self._lanes[slot] = _Lane(count=max(lanes, default=1))
 
@@ -79,17 +81,13 @@ class OptionController:
         """(2,) action of ``option`` for one slot's observation (unbatched arrays)."""
         planner, cfg = self.planner, self.settings.planner
         valid = observation.get("valid")
-        if valid is None or valid[planner._telemetry_flag] > 0:
-            pose = planner._pose(observation["telemetry"])
-        else:
-            pose = planner._dead_reckoning(slot)
-        if slot not in planner._info or pose is None:
+        pose = planner.current_pose(slot, observation["telemetry"], valid is None or valid[planner.telemetry_flag] > 0)
+        if pose is None:
             return np.array([-1.0, 0.0], dtype=np.float32)
-        planner._last[slot] = pose
-        info = planner._info[slot]
+        info = self._infos[slot]
         g = observation["graph"]
         nodes = g["nodes"][g["mask"] > 0]
-        plan = planner._plans.get(slot) or planner._plan(slot, pose.position, pose.heading)
+        plan = planner.plan_for(slot, pose)
         here, offset = self._where(plan, pose.position)
         lane = self._lanes[slot]
         if lane.index < 0:  # the first reading: the lane the ego is in
@@ -98,31 +96,23 @@ class OptionController:
 
         lookahead = max(cfg.lookahead_min, cfg.lookahead_time * pose.speed)
         target = _offset_point(plan, here + lookahead, lane.index * self.settings.lane_width)
-        c, s = np.cos(pose.heading), np.sin(pose.heading)
-        dx, dy = target - pose.position
-        curvature = 2.0 * (-s * dx + c * dy) / max(dx * dx + dy * dy, 1e-6)
-        steering = np.arctan(info["ego_size"]["length"] * curvature)
+        steering = planner.steering_towards(slot, pose, target)
 
         scale = info["action_scale"]
         if option == "stop":  # brake to rest and hold it (a negative acceleration at rest would reverse)
             acc = -min(cfg.comfortable_deceleration, pose.speed / info["policy_dt"])
             return np.clip([acc / scale["acceleration"], steering / scale["steering"]], -1.0, 1.0)
         desired = min(self.settings.slow_speed if option == "follow-slow" else cfg.cruise_speed, pose.speed_limit)
-        gap, lead_speed = planner._lead(nodes, info["ego_size"])
-        if option == "turn":
+        gap, lead_speed = planner.lead(nodes, slot)
+        if option == "turn":  # the astar agent's rules: slow through curves, wait before an occupied junction
             if any(a - 10.0 <= here <= b for a, b in plan.turn_s):
                 desired = min(desired, cfg.turn_speed)
-            gap_to_stop = planner._yield_gap(plan, here, nodes, pose.position, pose.heading)
-            if gap_to_stop is not None:
-                plan.waited += info["policy_dt"]
-                if plan.waited < cfg.max_wait and gap_to_stop < gap:
-                    gap, lead_speed = gap_to_stop, 0.0
-            else:
-                plan.waited = 0.0
-        remaining = plan.s[-1] - here
-        if remaining < gap:
-            gap, lead_speed = remaining + cfg.min_gap, 0.0  # come to rest near the goal, not past it
-        acc = planner._idm(pose.speed, desired, gap, lead_speed)
+            gap, lead_speed = planner.junction_and_goal_gap(slot, plan, here, nodes, pose, gap, lead_speed)
+        else:
+            remaining = plan.s[-1] - here
+            if remaining < gap:
+                gap, lead_speed = remaining + cfg.min_gap, 0.0  # come to rest near the goal, not past it
+        acc = planner.idm(pose.speed, desired, gap, lead_speed)
         return np.clip([acc / scale["acceleration"], steering / scale["steering"]], -1.0, 1.0)
 
     @staticmethod
