@@ -80,11 +80,26 @@ def test_curves_average_over_seeds_per_variant():
                 "value": 9.0,
             }
         ]
-    )  # another agent's curve is left out
+        + [
+            {
+                "run_id": "main",
+                "job": "train-ppo-gnn",
+                "agent": "ppo-gnn",
+                "variant": "",
+                "train_seed": 0,
+                "step": 100,
+                "metric": "charts/route_completion",
+                "value": 0.99,
+            }
+        ]
+    )  # another agent's curve and a training job outside the ablation are left out
     data = curve_data(histories).set_index(["variant", "step"])
     assert data.loc[("full", 100), "mean"] == pytest.approx(0.6) and data.loc[("full", 100), "seeds"] == 3
     assert data.loc[("no-gnn", 200), "mean"] == pytest.approx(0.4)
     assert data.loc[("full", 100), "low"] <= 0.6 <= data.loc[("full", 100), "high"]
+    assert set(data.index.get_level_values("variant")) == {"full", "no-gnn"}
+    alone = curve_data(histories[histories["run_id"] == "main"])  # no ablation: one curve per training job
+    assert list(alone["variant"]) == ["train-ppo-gnn"] and alone["mean"].iloc[0] == pytest.approx(0.99)
 
 
 def test_ablation_safety_and_planning_kpis(records):

@@ -30,8 +30,12 @@ def variants(names) -> list[str]:
 
 def curve_data(histories: pd.DataFrame) -> pd.DataFrame:
     """Per variant and logged step: mean route efficiency over training seeds with a 95% bootstrap CI over
-    seeds (``seeds`` counts them), from ppo-gnn's training runs."""
+    seeds (``seeds`` counts them), from ppo-gnn's training runs of an ablation stage. Training jobs outside
+    an ablation (trained for other budgets) never join a variant's curve; without an ablation they are drawn
+    one curve per job, labelled by the job's name."""
     rows = histories[histories["agent"] == PAPER_AGENT]
+    ablated = rows["variant"] != ""
+    rows = rows[ablated] if ablated.any() else rows.assign(variant=rows["job"])
     metric = next((m for m in CURVE_METRICS if (rows["metric"] == m).any()), None)
     if metric is None:
         return pd.DataFrame(columns=["variant", "step", "mean", "low", "high", "seeds", "metric"])

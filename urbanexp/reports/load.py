@@ -99,7 +99,7 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
 
 def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
     """The training curves of the suite's training runs: one row per logged point, with the run's agent,
-    ablation ``variant`` ("full" where none is logged) and ``train_seed`` from its params."""
+    ablation ``variant`` ("" for a training job outside an ablation) and ``train_seed`` from its params."""
     rows = []
     for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
         if run.data.tags.get(TAG_KIND) != "train":
@@ -109,7 +109,7 @@ def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
             "run_id": run.info.run_id,
             "job": run.data.tags.get(TAG_JOB, ""),
             "agent": params.get("agent.name", ""),
-            "variant": params.get("variant") or "full",
+            "variant": params.get("variant") or "",
             "train_seed": int(params.get("seed", -1)),
         }
         for metric in metrics:
