@@ -28,7 +28,7 @@ import numpy as np
 import torch
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
-from urbanexp.agents.networks import to_tensors
+from urbanexp.agents.networks import adam, to_tensors
 from urbanexp.agents.options import OPTIONS, OptionController, OptionSettings
 from urbanexp.agents.ppo_gnn import ActorCritic, ActorCriticState, PPOConfig, ReturnScaler
 from urbanexp.agents.registry import register_agent
@@ -67,7 +67,7 @@ class HRLAgent(ActorCriticState, Agent):
         use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
         self.device = torch.device("cuda" if use_cuda else "cpu")
         self.model = ActorCritic(observation_space, len(config.options), config).to(self.device)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, eps=1e-5)
+        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
         self.controller = OptionController(observation_space, action_space, config.controller)

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations
-from urbanexp.agents.networks import to_tensors
+from urbanexp.agents.networks import adam, to_tensors
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import FILTERS, read_episodes, select_episodes
 
@@ -91,7 +91,7 @@ class ImitationAgent(Agent):
         use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
         self.device = torch.device("cuda" if use_cuda else "cpu")
         self.model = self.build_model(observation_space, action_space.shape[0]).to(self.device)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate)
+        self.optimizer = adam(self.model.parameters(), config.learning_rate)
         self._generator = torch.Generator().manual_seed(seed)
 
     @abc.abstractmethod

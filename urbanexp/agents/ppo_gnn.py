@@ -17,7 +17,7 @@ from torch import nn
 from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losses, collision_within, next_positions
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
-from urbanexp.agents.networks import MultimodalEncoder, mlp, to_tensors
+from urbanexp.agents.networks import MultimodalEncoder, adam, mlp, to_tensors
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
@@ -198,7 +198,7 @@ class ActorCriticState:
     def _epochs(self, b_obs: dict, b: dict[str, torch.Tensor], total: int) -> dict[str, float]:
         """``config.epochs`` passes of clipped-gradient minibatch steps; the mean of each loss term."""
         cfg = self.config
-        stats: dict[str, list[float]] = {}
+        stats: dict[str, list[torch.Tensor]] = {}
         for _ in range(cfg.epochs):
             order = torch.randperm(total, generator=self._generator)
             for start in range(0, total, cfg.minibatch_size):
@@ -206,11 +206,11 @@ class ActorCriticState:
                 terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
                 self.optimizer.zero_grad()
                 terms["loss"].backward()
-                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
+                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
                 self.optimizer.step()
                 for k, v in terms.items():
-                    stats.setdefault(k, []).append(float(v.detach()))
-        return {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
+                    stats.setdefault(k, []).append(v.detach())
+        return {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
@@ -243,7 +243,7 @@ class PPOGNNAgent(ActorCriticState, Agent):
         use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
         self.device = torch.device("cuda" if use_cuda else "cpu")
         self.model = self.build_model(observation_space, action_space.shape[0], config).to(self.device)
-        self.optimizer = torch.optim.Adam(self.model.parameters(), lr=config.learning_rate, eps=1e-5)
+        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
 

@@ -13,8 +13,9 @@ from urbanexp.platform.errors import ConfigError
 
 # Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
 # Training: ppo-gnn, 2 workers x 2 envs, 256-step rollouts, 10 epochs of 64 (quick's train job: 61,440 steps
-# in about 12 minutes). It is taken to scale with min(workers, CPUs) / 2, an upper bound: the learner is serial.
-TRAIN_STEPS_PER_S = 85.0  # [env steps/s] with 2 workers
+# in 351 s with the Nature-DQN camera encoder). It is taken to scale with min(workers, CPUs) / 2, an upper
+# bound: the learner is serial.
+TRAIN_STEPS_PER_S = 175.0  # [env steps/s] with 2 workers
 TRAIN_REFERENCE_WORKERS = 2
 # Evaluation: env steps per second per CPU (two envs in lockstep, one agent), town-grid with 1.5 vehicles/km.
 EVAL_STEPS_PER_S = {"ppo-gnn": 96.0, "astar": 220.0, "random": 170.0}

@@ -1,10 +1,11 @@
 # The default suite, sized to finish in under 20 minutes on 2 cores (`urbanexp run-suite quick --plan` says
 # how the time is spent). The main comparison trains and evaluates on one distribution (town-grid, traffic
 # 1.5 vehicles per km of lane, 60 s episodes), so it judges what the training saw; every other stage runs at
-# small budgets so that each panel of the report has data. Baselines from other work (hrl, sota-drl) are
-# optional: while they are not registered their jobs are left out and listed in missing_jobs.json.
+# small budgets so that each panel of the report has data. Beside astar and random the main comparison has
+# two baselines at small budgets: sota-drl (20,480 env steps) and bc (30 A* demonstrations); the full
+# comparison of all six agents is the `baselines` suite (about an hour).
 name: quick
-description: ppo-gnn trained briefly on town-grid's distribution, then every stage (main comparison, hazards, grids, conditions, transfer, ablation) at small budgets, under 20 minutes on 2 cores.
+description: ppo-gnn trained briefly on town-grid's distribution, bc and sota-drl at small budgets, then every stage (main comparison, hazards, grids, conditions, transfer, ablation) at small budgets, under 20 minutes on 2 cores.
 seed: 0
 workers: 2
 envs_per_worker: 2
@@ -13,7 +14,6 @@ scenario:
   params:
     duration: 60.0
     traffic_density: 1.5
-optional_agents: [hrl, sota-drl, bc, resnet-sl]
 jobs:
   # Without the auxiliary heads and return normalization: on this distribution (the ladder's grid rung, seed
   # 0) that reached 13/40 held-out successes, the full agent 1/40 (docs/learning.md). The ablation below
@@ -23,10 +23,25 @@ jobs:
     agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false}}
     total_steps: 61440
     rollout_steps: 256
+  - name: train-sota-drl
+    kind: train
+    agent: {name: sota-drl}
+    total_steps: 20480
+    rollout_steps: 256
+  # A* demonstrations on their own seeds (never the evaluation's); bc learns from the successful,
+  # collision-free ones.
+  - name: demos-astar
+    kind: demos
+    agent: {name: astar}
+    episodes: 30
+  - name: train-bc
+    kind: train
+    agent: {name: bc, params: {max_epochs: 20, patience: 4}}
+    demos_from: demos-astar
   # Figures 3 and 4(a, c); a collision does not end the episode (collisions per episode are a count).
   - name: main
     kind: evaluate
-    policy_from: [train-ppo-gnn]
+    policy_from: [train-ppo-gnn, train-sota-drl, train-bc]
     agents: [{name: astar}, {name: random}]
     scenario: {collision_ends_episode: false}
     episodes: 40
@@ -56,7 +71,7 @@ jobs:
     episodes: 5
   - name: transfer
     kind: transfer
-    policy_from: [train-ppo-gnn]
+    policy_from: [train-ppo-gnn, train-sota-drl, train-bc]
     agents: [{name: astar}, {name: random}]
     towns: [roundabout-town, bridge, skewed-crossing, five-way]
     episodes: 4
