@@ -38,12 +38,14 @@ from urbanexp.reports.load import client_for, load_episodes, resolve_suite_run
 from urbanexp.reports.plotting import ordered
 from urbanexp.reports.stats import bootstrap_ci
 
+MAIN_JOB = "main"  # the suite-file job of the main comparison on the training distribution
 SUFFIXES = (("mean", ""), ("low", "_low"), ("high", "_high"))  # adapt's logged success and its interval
 
 
 def interval(values) -> dict[str, float]:
-    mean, low, high = bootstrap_ci(np.asarray(values, dtype=np.float64))
-    return {"mean": mean, "low": low, "high": high, "n": int(len(values))}
+    values = np.asarray(values, dtype=np.float64)
+    mean, low, high = bootstrap_ci(values)
+    return {"mean": mean, "low": low, "high": high, "n": int(np.isfinite(values).sum())}
 
 
 def outcome(rows: pd.DataFrame) -> dict[str, dict[str, float]]:
@@ -55,7 +57,11 @@ def training_costs(client, suite_run) -> dict[str, dict]:
     """Per agent trained in the suite: steps (or demos and epochs), wall seconds, from its train run."""
     costs = {}
     runs = child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id)
-    demos = {r.data.tags.get(TAG_JOB): r for r in runs if r.data.tags.get(TAG_KIND) == "demos"}
+    demos = {
+        r.data.tags.get(TAG_JOB): r
+        for r in runs
+        if r.data.tags.get(TAG_KIND) == "demos" and r.info.status == "FINISHED"
+    }
     for run in runs:
         if run.data.tags.get(TAG_KIND) != "train" or run.info.status != "FINISHED":
             continue
@@ -98,6 +104,8 @@ def summarize(tracking_uri: str, suite: str) -> dict:
     suite_run = resolve_suite_run(client, suite)
     frame = load_episodes(client, suite_run)
     main, transfer = stage_rows(frame, "evaluate"), stage_rows(frame, "transfer")
+    if (main["group"] == MAIN_JOB).any():  # the suite's main comparison, not its other evaluation jobs
+        main = main[main["group"] == MAIN_JOB]
     costs = training_costs(client, suite_run)
     agents = {}
     for agent in ordered(list(main["agent"]) + list(transfer["agent"])):
@@ -121,9 +129,10 @@ def training_cell(cost: dict | None) -> str:
         return "none (no training)"
     if "env_steps" in cost:
         return f"{cost['env_steps']:,} env steps, {cost['wall_s']:.0f} s"
+    collect = f"{cost['demo_collection_s']:.0f} s" if np.isfinite(cost["demo_collection_s"]) else "-"
     return (
-        f"{cost['demo_episodes_kept']} of {cost['demo_episodes']} A* demos ({cost['demo_samples']:,} samples, "
-        f"{cost['demo_collection_s']:.0f} s to collect), {cost['epochs']} epochs, {cost['wall_s']:.0f} s"
+        f"{cost['demo_episodes_kept']} of {cost['demo_episodes']} demos ({cost['demo_samples']:,} samples, "
+        f"{collect} to collect), {cost['epochs']} epochs, {cost['wall_s']:.0f} s"
     )
 
 
@@ -132,7 +141,7 @@ def markdown(summary: dict) -> str:
         f"suite run {summary['suite_run']}",
         "",
         "| agent | success, town-grid | completion time s, town-grid | success, held-out | "
-        "completion time s, held-out | training |",
+        "completion time s, held-out | training (wall: the run's elapsed time) |",
         "|---|---|---|---|---|---|",
     ]
     for agent, row in summary["agents"].items():

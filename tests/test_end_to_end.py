@@ -12,7 +12,7 @@ from urbanexp.cli import app
 from urbanexp.pipelines.stages import VARIANTS
 from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.records import EPISODE_COLUMNS
-from urbanexp.reports.load import load_episodes
+from urbanexp.reports.load import load_episodes, load_histories
 
 
 @pytest.mark.slow
@@ -46,6 +46,13 @@ def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypat
     assert set(episodes["suite_run_id"]) == {parent_id}
     assert set(episodes["stage"]) == {"evaluate", "grid", "transfer", "ablation"}
     assert set(episodes.loc[episodes["stage"] == "ablation", "variant"]) == set(VARIANTS)
+    # Fig. 6(a)'s curves: the ablation's base job is its `full` variant; a job outside the ablation is none.
+    variants = load_histories(client, client.get_run(parent_id)).groupby("job")["variant"].first()
+    assert (variants["train-ppo-gnn"], variants["ablation/no-gnn/train"], variants["train-hrl"]) == (
+        "full",
+        "no-gnn",
+        "",
+    )
     trained = episodes[episodes["agent"] == "ppo-gnn"]
     assert (
         set(trained["policy_job"]) >= {"train-ppo-gnn", "ablation/no-gnn/train"} and (trained["train_seed"] == 0).all()

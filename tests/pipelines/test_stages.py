@@ -193,6 +193,7 @@ def test_an_adapt_job_runs_once_per_held_out_town_in_that_towns_scenario(tmp_pat
     assert sorted(adapts) == ["a/bridge", "a/five-way"]
     assert {j.scenario["name"] for j in adapts.values()} == {"bridge", "five-way"}
     assert all(j.depends_on == suite.jobs[0].job_id and j.stage == "adapt" for j in adapts.values())
+    assert {j.group for j in adapts.values()} == {"a"} and len({j.job_id for j in adapts.values()}) == 2
     single = load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [bridge], episodes: 2}\n")
     assert [j.name for j in single.jobs if j.kind == "adapt"] == ["a"]
     with pytest.raises(ConfigError, match=r"towns must be held out, got town-grid"):

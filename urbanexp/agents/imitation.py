@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations
-from urbanexp.agents.networks import adam, to_tensors
+from urbanexp.agents.networks import adam, load_adam_state, to_tensors
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import FILTERS, read_episodes, select_episodes
 
@@ -190,7 +190,7 @@ class ImitationAgent(Agent):
 
     def load_state(self, state: dict) -> None:
         self.set_weights(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        load_adam_state(self.optimizer, state["optimizer"])
 
 
 def _map(obs: dict, fn) -> dict:

@@ -25,6 +25,13 @@ def adam(parameters, learning_rate: float, eps: float = 1e-8) -> torch.optim.Ada
     return torch.optim.Adam(parameters, lr=learning_rate, eps=eps, fused=True)
 
 
+def load_adam_state(optimizer: torch.optim.Adam, state: dict) -> None:
+    """Restore an Adam state, keeping the fused kernel (a checkpoint from before it carries ``fused: None``)."""
+    optimizer.load_state_dict(state)
+    for group in optimizer.param_groups:
+        group["fused"] = True
+
+
 def mlp(sizes: Sequence[int], activate_last: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
     for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:], strict=False)):

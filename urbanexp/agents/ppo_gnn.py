@@ -17,7 +17,7 @@ from torch import nn
 from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losses, collision_within, next_positions
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
-from urbanexp.agents.networks import MultimodalEncoder, adam, mlp, to_tensors
+from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, mlp, to_tensors
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
@@ -226,7 +226,7 @@ class ActorCriticState:
 
     def load_state(self, state: dict) -> None:
         self.set_weights(state["model"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        load_adam_state(self.optimizer, state["optimizer"])
         if self.return_scaler is not None and "return_scaler" in state:
             self.return_scaler.load_state(state["return_scaler"])
 

@@ -88,7 +88,7 @@ class JobConfig:
     seed: int | None = None  # train: this job's own seed (training seeds within one suite); default the suite's
     validation: ValidationConfig | None = None  # train: early stopping on held-out towns
     grid: dict[str, Any] = field(default_factory=dict)  # evaluate: axis -> values ("0..7" is a range), one job a cell
-    towns: tuple[str, ...] = ()  # transfer: held-out scenarios (default all of them)
+    towns: tuple[str, ...] = ()  # transfer: held-out scenarios (default all); adapt: one job per named town
     base: str | None = None  # ablation: the train job whose variants are trained
     variants: tuple[str, ...] = ()  # ablation: which (default all)
     seeds: tuple[int, ...] = ()  # ablation: training seeds (default the base job's)

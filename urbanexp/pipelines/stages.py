@@ -308,8 +308,9 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
 
 
 def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
-    """A trained policy taken to the suite's scenario (with the job's overrides: a held-out town) and fine-tuned
-    there from a prioritized replay buffer (the paper's Eq. 12, pipelines/adapt.py)."""
+    """A trained policy taken to each held-out town of ``towns`` (one job each, named ``<job>/<town>`` when there
+    are several), or without towns to the suite's scenario with the job's overrides, and fine-tuned there from
+    a prioritized replay buffer (the paper's Eq. 12, pipelines/adapt.py)."""
     within(job.episodes, MAX_EPISODES, where, "episodes")
     require(isinstance(job.policy_from, str), where, "an adapt job takes its policy from one train job: policy_from")
     upstream = ctx.policy(job.policy_from, job.name, "adapt", where)
@@ -328,14 +329,17 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         return [job_spec(ctx, job, "adapt", upstream.agent, ctx.suite_scenario(job.scenario), where, **fields)]
     check_towns(job.towns, where)
     return [
-        job_spec(
-            ctx,
-            dataclasses.replace(job, name=job_name(job.name, "" if len(job.towns) == 1 else town)),
-            "adapt",
-            upstream.agent,
-            ctx.town_scenario(town, job.scenario),
-            f"{where} town {town}",
-            **fields,
+        dataclasses.replace(
+            job_spec(
+                ctx,
+                job,
+                "adapt",
+                upstream.agent,
+                ctx.town_scenario(town, job.scenario),
+                f"{where} town {town}",
+                **fields,
+            ),
+            name=job_name(job.name, "" if len(job.towns) == 1 else town),
         )
         for town in job.towns
     ]

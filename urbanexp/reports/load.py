@@ -99,17 +99,26 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
 
 def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
     """The training curves of the suite's training runs: one row per logged point, with the run's agent,
-    ablation ``variant`` ("" for a training job outside an ablation) and ``train_seed`` from its params."""
+    ablation ``variant`` and ``train_seed`` from its params. An ablation's ``full`` variant may be its base
+    train job itself (no variant logged; ablation evaluations name it as their policy): it is "full" too;
+    a training job outside any ablation has variant ""."""
     rows = []
-    for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
+    runs = child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id)
+    full_bases = {
+        r.data.params.get("policy_from")
+        for r in runs
+        if r.data.params.get("stage") == "ablation" and r.data.params.get("variant") == "full"
+    }
+    for run in runs:
         if run.data.tags.get(TAG_KIND) != "train":
             continue
         params = run.data.params
+        job = run.data.tags.get(TAG_JOB, "")
         context = {
             "run_id": run.info.run_id,
-            "job": run.data.tags.get(TAG_JOB, ""),
+            "job": job,
             "agent": params.get("agent.name", ""),
-            "variant": params.get("variant") or "",
+            "variant": params.get("variant") or ("full" if job in full_bases else ""),
             "train_seed": int(params.get("seed", -1)),
         }
         for metric in metrics:
