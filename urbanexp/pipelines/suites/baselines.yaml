@@ -1,5 +1,5 @@
 # The paper's comparison: ppo-gnn and its five baselines (astar, bc, resnet-sl, hrl, sota-drl) with random as
-# the floor, all under one protocol (about an hour on 2 cores; `urbanexp run-suite baselines --plan`).
+# the floor, all under one protocol (1,881 s measured on 2 cores; `urbanexp run-suite baselines --plan`).
 # - Training distribution = judging distribution: town-grid with traffic (1.5 vehicles per km of lane, 60 s
 #   episodes). The online agents (ppo-gnn, hrl, sota-drl) train 61,440 env steps each, seed 0; bc and
 #   resnet-sl learn from 100 A* demonstrations (their own seeds, never the evaluation's), keeping the
@@ -12,7 +12,7 @@
 # ResNet-18's size. ppo-gnn runs without the auxiliary heads and return normalization, as in quick and
 # town-ppo (docs/learning.md). bench/baselines.py runs this suite and prints its table.
 name: baselines
-description: ppo-gnn and the five baselines (astar, bc, resnet-sl, hrl, sota-drl) plus random on the same 100 seeded town-grid episodes and four held-out towns, and ppo-gnn adapted to a held-out town (about an hour on 2 cores).
+description: ppo-gnn and the five baselines (astar, bc, resnet-sl, hrl, sota-drl) plus random on the same 100 seeded town-grid episodes and four held-out towns, and ppo-gnn adapted to a held-out town (about 30 minutes on 2 cores).
 seed: 0
 workers: 2
 envs_per_worker: 2
