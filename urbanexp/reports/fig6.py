@@ -61,7 +61,10 @@ def curve_plot(data: pd.DataFrame):
     fig, ax = new_figure("Fig. 6(a): route efficiency over training (mean and 95% CI over seeds)")
     for variant in variants(data["variant"]):
         rows, color = data[data["variant"] == variant], variant_color(variant)
-        ax.plot(rows["step"], rows["mean"], color=color, label=f"{variant} ({rows['seeds'].max()} seeds)")
+        seeds = int(rows["seeds"].max())
+        label = f"{variant} ({seeds} seed{'s' if seeds != 1 else ''})"
+        # Markers: a run logged once (a short ablation) is a point, which a bare line would not show.
+        ax.plot(rows["step"], rows["mean"], color=color, marker="o", markersize=3, label=label)
         ax.fill_between(rows["step"], rows["low"], rows["high"], color=color, alpha=0.2)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(data["metric"].iloc[0].split("/")[-1].replace("_", " "))
