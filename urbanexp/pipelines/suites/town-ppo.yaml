@@ -2,8 +2,9 @@
 # 2 cores, inside the 45 the issue allows): each seed trains 102,400 env steps on town-grid's distribution
 # (traffic 1.5 vehicles per km of lane, 60 s episodes) and is evaluated on the same 100 seeded episodes as
 # astar and random; seed 0 and astar also on 50 episodes of the held-out 4x4 grid (a larger town training
-# never saw). A benchmark, not a test. At 61,440 steps per seed the three seeds reached 0.88, 0.71 and 0.28
-# (docs/learning.md); the longer budget is the first lever against that spread.
+# never saw). A benchmark, not a test (2,081 s measured). At 61,440 steps per seed the three seeds reached
+# 0.88, 0.71 and 0.28, at 102,400 0.26, 0.27 and 0.89 (docs/learning.md): the spread over seeds, not the
+# budget, is what stands between ppo-gnn and the issue's goal.
 # ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md).
 name: town-ppo
 description: ppo-gnn trained on town-grid's distribution with three training seeds (102,400 steps each), then each seed, astar and random on the same 100 seeded town-grid episodes (about 40 minutes on 2 cores).
