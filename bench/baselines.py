@@ -53,10 +53,13 @@ def outcome(rows: pd.DataFrame) -> dict[str, dict[str, float]]:
     return {"success": interval(rows["success"]), "completion_time_s": interval(done["completion_time"])}
 
 
-def training_costs(client, suite_run) -> dict[str, dict]:
+def elapsed_s(run) -> float:
+    return (run.info.end_time - run.info.start_time) / 1000.0
+
+
+def training_costs(client, runs) -> dict[str, dict]:
     """Per agent trained in the suite: steps (or demos and epochs), wall seconds, from its train run."""
     costs = {}
-    runs = child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id)
     demos = {
         r.data.tags.get(TAG_JOB): r
         for r in runs
@@ -66,7 +69,7 @@ def training_costs(client, suite_run) -> dict[str, dict]:
         if run.data.tags.get(TAG_KIND) != "train" or run.info.status != "FINISHED":
             continue
         metrics, params = run.data.metrics, run.data.params
-        cost = {"job": run.data.tags.get(TAG_JOB), "wall_s": (run.info.end_time - run.info.start_time) / 1000.0}
+        cost = {"job": run.data.tags.get(TAG_JOB), "wall_s": elapsed_s(run)}
         if "demos/episodes_kept" in metrics:
             source = demos.get(params.get("demos_from", ""))
             cost.update(
@@ -74,7 +77,7 @@ def training_costs(client, suite_run) -> dict[str, dict]:
                 demo_episodes_kept=int(metrics["demos/episodes_kept"]),
                 demo_samples=int(metrics["demos/train_samples"]),
                 epochs=int(metrics.get("train/epochs_run", 0)),
-                demo_collection_s=(source.info.end_time - source.info.start_time) / 1000.0 if source else math.nan,
+                demo_collection_s=elapsed_s(source) if source else math.nan,
             )
         else:
             history = client.get_metric_history(run.info.run_id, "perf/steps_per_s")
@@ -83,9 +86,9 @@ def training_costs(client, suite_run) -> dict[str, dict]:
     return costs
 
 
-def adapt_results(client, suite_run) -> list[dict]:
+def adapt_results(runs) -> list[dict]:
     rows = []
-    for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
+    for run in runs:
         if run.data.tags.get(TAG_KIND) != "adapt" or run.info.status != "FINISHED":
             continue
         m = run.data.metrics
@@ -94,7 +97,7 @@ def adapt_results(client, suite_run) -> list[dict]:
             row[phase] = {k: m[f"adapt/success_{phase}{s}"] for k, s in SUFFIXES}
         row["new_town_steps"] = int(m["adapt/new_town_steps"])
         row["dropped_at_steps"] = int(m["adapt/dropped_at_steps"])
-        row["wall_s"] = (run.info.end_time - run.info.start_time) / 1000.0
+        row["wall_s"] = elapsed_s(run)
         rows.append(row)
     return rows
 
@@ -106,7 +109,8 @@ def summarize(tracking_uri: str, suite: str) -> dict:
     main, transfer = stage_rows(frame, "evaluate"), stage_rows(frame, "transfer")
     if (main["group"] == MAIN_JOB).any():  # the suite's main comparison, not its other evaluation jobs
         main = main[main["group"] == MAIN_JOB]
-    costs = training_costs(client, suite_run)
+    runs = child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id)
+    costs = training_costs(client, runs)
     agents = {}
     for agent in ordered(list(main["agent"]) + list(transfer["agent"])):
         agents[agent] = {
@@ -115,7 +119,7 @@ def summarize(tracking_uri: str, suite: str) -> dict:
             "held_out_towns": sorted(set(transfer.loc[transfer["agent"] == agent, "scenario"])),
             "training": costs.get(agent),
         }
-    return {"suite_run": suite_run.info.run_id, "agents": agents, "adapt": adapt_results(client, suite_run)}
+    return {"suite_run": suite_run.info.run_id, "agents": agents, "adapt": adapt_results(runs)}
 
 
 def cell(stat: dict) -> str:

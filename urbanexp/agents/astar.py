@@ -149,31 +149,34 @@ class AStarAgent(Agent):
         # highway-env's kinematic bicycle turns about the rear axle with the vehicle length as wheelbase.
         return float(np.arctan(self._info[slot]["ego_size"]["length"] * curvature))
 
-    def junction_and_goal_gap(
+    def episode_info(self, slot: int) -> dict:
+        """The reset info of the slot's episode (road graph, route, ego size, policy step, action scale)."""
+        return self._info[slot]
+
+    def junction_wait(
         self, slot: int, plan: _Plan, here: float, nodes: np.ndarray, pose: _Pose, gap: float, lead_speed: float
     ) -> tuple[float, float]:
-        """The IDM gap [m] and lead speed [m/s] after the rules that stop the car: wait before a junction other
-        vehicles occupy (at most ``max_wait`` s), and come to rest near the goal, not past it."""
-        cfg = self.config
+        """The IDM gap [m] and lead speed [m/s] after the yield rule: stop before a junction other vehicles
+        occupy, for at most ``max_wait`` s."""
         gap_to_stop = self._yield_gap(plan, here, nodes, pose.position, pose.heading)
         if gap_to_stop is not None:
             plan.waited += self._info[slot]["policy_dt"]
-            if plan.waited < cfg.max_wait and gap_to_stop < gap:
+            if plan.waited < self.config.max_wait and gap_to_stop < gap:
                 gap, lead_speed = gap_to_stop, 0.0
         else:
             plan.waited = 0.0
+        return gap, lead_speed
+
+    def rest_at_goal(self, plan: _Plan, here: float, gap: float, lead_speed: float) -> tuple[float, float]:
+        """The IDM gap [m] and lead speed [m/s] that bring the car to rest near the goal, not past it."""
         remaining = plan.s[-1] - here
         if remaining < gap:
-            gap, lead_speed = remaining + cfg.min_gap, 0.0
+            gap, lead_speed = remaining + self.config.min_gap, 0.0
         return gap, lead_speed
 
     def lead(self, nodes: np.ndarray, slot: int) -> tuple[float, float]:
         """Gap [m] to the vehicle ahead in the ego's lane and its speed [m/s] (inf, 0 when there is none)."""
         return self._lead(nodes, self._info[slot]["ego_size"])
-
-    def idm(self, speed: float, desired: float, gap: float, lead_speed: float) -> float:
-        """The IDM acceleration [m/s^2] towards ``desired`` speed behind a lead ``gap`` metres ahead."""
-        return self._idm(speed, desired, gap, lead_speed)
 
     def _pose(self, tel: np.ndarray) -> _Pose:
         i = self._tel
@@ -212,17 +215,19 @@ class AStarAgent(Agent):
                 emergency = ttc < cfg.ttc_emergency
                 if distance < gap:
                     gap, lead_speed = distance, along
-        gap, lead_speed = self.junction_and_goal_gap(slot, plan, here, nodes, pose, gap, lead_speed)
-        acc = self._idm(speed, desired, gap, lead_speed)
+        gap, lead_speed = self.junction_wait(slot, plan, here, nodes, pose, gap, lead_speed)
+        gap, lead_speed = self.rest_at_goal(plan, here, gap, lead_speed)
+        acc = self.idm(speed, desired, gap, lead_speed)
         if cfg.reactive:
             side_gap, side_speed = self._lead(nodes, info["ego_size"], adjacent=True)
-            acc = min(acc, self._idm(speed, desired, side_gap, side_speed, cfg.adjacent_headway))
+            acc = min(acc, self.idm(speed, desired, side_gap, side_speed, cfg.adjacent_headway))
         scale = info["action_scale"]
         if emergency:
             acc = -scale["acceleration"]
         return np.clip([acc / scale["acceleration"], steering / scale["steering"]], -1.0, 1.0)
 
-    def _idm(self, speed: float, desired: float, gap: float, lead_speed: float, headway: float | None = None) -> float:
+    def idm(self, speed: float, desired: float, gap: float, lead_speed: float, headway: float | None = None) -> float:
+        """The IDM acceleration [m/s^2] towards ``desired`` speed behind a lead ``gap`` metres ahead."""
         cfg = self.config
         a, b = cfg.max_acceleration, cfg.comfortable_deceleration
         free = 1.0 - (speed / max(desired, 0.1)) ** 4

@@ -28,9 +28,9 @@ import numpy as np
 import torch
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
-from urbanexp.agents.networks import adam, to_tensors
+from urbanexp.agents.networks import to_tensors
 from urbanexp.agents.options import OPTIONS, OptionController, OptionSettings
-from urbanexp.agents.ppo_gnn import ActorCritic, ActorCriticState, PPOConfig, ReturnScaler
+from urbanexp.agents.ppo_gnn import ActorCritic, ActorCriticState, PPOConfig
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
@@ -63,13 +63,7 @@ class HRLAgent(ActorCriticState, Agent):
 
     def __init__(self, observation_space, action_space, config: HRLConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
-        torch.manual_seed(seed)
-        use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
-        self.device = torch.device("cuda" if use_cuda else "cpu")
-        self.model = ActorCritic(observation_space, len(config.options), config).to(self.device)
-        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
-        self._generator = torch.Generator().manual_seed(seed)
-        self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
+        self._build_learner(config, seed, lambda: ActorCritic(observation_space, len(config.options), config))
         self.controller = OptionController(observation_space, action_space, config.controller)
         self._option: dict[int, int] = {}  # slot -> index into config.options of the running option
         self._left: dict[int, int] = {}  # slot -> policy steps the running option still holds

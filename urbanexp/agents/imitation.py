@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations
-from urbanexp.agents.networks import adam, load_adam_state, to_tensors
+from urbanexp.agents.networks import adam, load_adam_state, to_tensors, torch_device
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import FILTERS, read_episodes, select_episodes
 
@@ -88,8 +88,7 @@ class ImitationAgent(Agent):
     def __init__(self, observation_space, action_space, config: ImitationConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
         torch.manual_seed(seed)
-        use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
-        self.device = torch.device("cuda" if use_cuda else "cpu")
+        self.device = torch_device(config.device)
         self.model = self.build_model(observation_space, action_space.shape[0]).to(self.device)
         self.optimizer = adam(self.model.parameters(), config.learning_rate)
         self._generator = torch.Generator().manual_seed(seed)

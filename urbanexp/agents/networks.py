@@ -18,6 +18,11 @@ from torch import nn
 from urbanexp.platform import observations as schema
 
 
+def torch_device(name: str) -> torch.device:
+    """The device a config names: "cpu", "cuda", or "auto" (a GPU where one is visible, else the CPU)."""
+    return torch.device("cuda" if name == "cuda" or (name == "auto" and torch.cuda.is_available()) else "cpu")
+
+
 def adam(parameters, learning_rate: float, eps: float = 1e-8) -> torch.optim.Adam:
     """Adam with torch's fused kernel: one pass over all parameters per step instead of several per tensor.
     Measured on ppo-gnn's update (1,024 samples, 10 epochs of 64, one thread): about 13% less time than the

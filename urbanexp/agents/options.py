@@ -53,11 +53,9 @@ class OptionController:
         self.settings = settings
         self.planner = AStarAgent(observation_space, action_space, settings.planner)
         self._lanes: dict[int, _Lane] = {}
-        self._infos: dict[int, dict] = {}
 
     def on_episode_start(self, slot: int, info: dict) -> None:
         self.planner.on_episode_start(slot, info)
-        self._infos[slot] = info
         lanes = [d["lanes"] for _, _, d in info["road_graph"].edges(data=True) if d["kind"] == "road"]
         self._lanes[slot] = _Lane(count=max(lanes, default=1))
 
@@ -84,7 +82,7 @@ class OptionController:
         pose = planner.current_pose(slot, observation["telemetry"], valid is None or valid[planner.telemetry_flag] > 0)
         if pose is None:
             return np.array([-1.0, 0.0], dtype=np.float32)
-        info = self._infos[slot]
+        info = planner.episode_info(slot)
         g = observation["graph"]
         nodes = g["nodes"][g["mask"] > 0]
         plan = planner.plan_for(slot, pose)
@@ -107,11 +105,8 @@ class OptionController:
         if option == "turn":  # the astar agent's rules: slow through curves, wait before an occupied junction
             if any(a - 10.0 <= here <= b for a, b in plan.turn_s):
                 desired = min(desired, cfg.turn_speed)
-            gap, lead_speed = planner.junction_and_goal_gap(slot, plan, here, nodes, pose, gap, lead_speed)
-        else:
-            remaining = plan.s[-1] - here
-            if remaining < gap:
-                gap, lead_speed = remaining + cfg.min_gap, 0.0  # come to rest near the goal, not past it
+            gap, lead_speed = planner.junction_wait(slot, plan, here, nodes, pose, gap, lead_speed)
+        gap, lead_speed = planner.rest_at_goal(plan, here, gap, lead_speed)
         acc = planner.idm(pose.speed, desired, gap, lead_speed)
         return np.clip([acc / scale["acceleration"], steering / scale["steering"]], -1.0, 1.0)
 

@@ -17,7 +17,7 @@ from torch import nn
 from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losses, collision_within, next_positions
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
-from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, mlp, to_tensors
+from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, mlp, to_tensors, torch_device
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
@@ -195,6 +195,16 @@ class ActorCriticState:
     ``return_scaler`` (ppo-gnn, and agents built like it such as hrl): tensors and plain data only; and the
     minibatch epochs of their PPO update over ``self._loss``."""
 
+    def _build_learner(self, config: PPOConfig, seed: int, make_model) -> None:
+        """The device, the model (``make_model()``, built after seeding torch), Adam, the minibatch generator
+        and, with ``normalize_returns``, the return scaler."""
+        torch.manual_seed(seed)
+        self.device = torch_device(config.device)
+        self.model = make_model().to(self.device)
+        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
+        self._generator = torch.Generator().manual_seed(seed)
+        self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
+
     def _epochs(self, b_obs: dict, b: dict[str, torch.Tensor], total: int) -> dict[str, float]:
         """``config.epochs`` passes of clipped-gradient minibatch steps; the mean of each loss term."""
         cfg = self.config
@@ -239,13 +249,7 @@ class PPOGNNAgent(ActorCriticState, Agent):
 
     def __init__(self, observation_space, action_space, config: PPOConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
-        torch.manual_seed(seed)
-        use_cuda = config.device == "cuda" or (config.device == "auto" and torch.cuda.is_available())
-        self.device = torch.device("cuda" if use_cuda else "cpu")
-        self.model = self.build_model(observation_space, action_space.shape[0], config).to(self.device)
-        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
-        self._generator = torch.Generator().manual_seed(seed)
-        self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
+        self._build_learner(config, seed, lambda: self.build_model(observation_space, action_space.shape[0], config))
 
     def build_model(self, observation_space, action_dim: int, config: PPOConfig) -> ActorCritic:
         """The actor-critic; a subclass with another encoder overrides this."""
