@@ -14,13 +14,15 @@ from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
 from urbanexp.pipelines.suite import load_suite
 
-# 20 iterations of 10 steps, a checkpoint every second one (steps 20, 40, ...).
+# 20 iterations of 10 steps, a checkpoint every second one (steps 20, 40, ...); the learning rate falls linearly
+# over the 200 steps.
 SUITE = """
 name: resume
 workers: 1
 scenario: {name: straight-road}
 jobs:
-  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 200, rollout_steps: 10}
+  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1, learning_rate_schedule: linear}},
+     total_steps: 200, rollout_steps: 10}
   - {name: eval, kind: evaluate, policy_from: train, episodes: 1}
 """
 
@@ -62,6 +64,9 @@ def test_an_interrupted_training_resumes_where_it_stopped(tmp_path):
     client = mlflow.tracking.MlflowClient(uri)
     steps = [m.step for m in client.get_metric_history(train.iloc[0]["run_id"], "losses/loss_critic")]
     assert steps == list(range(10, 210, 10))  # step 70, logged before the stop, is not there twice
+    rates = {m.step: m.value for m in client.get_metric_history(train.iloc[0]["run_id"], "charts/learning_rate")}
+    # each update's rate from the steps learned before it, across the resume too (the schedule is checkpointed)
+    assert rates == pytest.approx({step: 3e-4 * (1 - (step - 10) / 200) for step in steps})
     assert set(runs[runs["tags.mlflow.parentRunId"] == result.run_id]["status"]) == {"FINISHED"}
 
 

@@ -93,6 +93,10 @@ class Agent(abc.ABC):
     def on_episode_start(self, slot: int, info: dict[str, Any]) -> None:  # noqa: B027 (an optional hook)
         """Called by the rollout loop when env slot ``slot`` starts an episode (``info`` from reset)."""
 
+    def plan_training(self, total_steps: int) -> None:  # noqa: B027 (an optional hook)
+        """Called by the training loop before the first update with the job's whole budget in env steps (a
+        resumed job passes the same budget): what a learning-rate schedule runs over."""
+
     def learn(self, rollout: Rollout) -> dict[str, float]:
         """Update from a rollout; returns named diagnostics. Agents that do not learn return nothing."""
         return {}

@@ -172,7 +172,8 @@ class HRLAgent(ActorCriticState, Agent):
         b = {k: torch.as_tensor(v, dtype=torch.float32, device=self.device) for k, v in arrays.items()}
         b["option"] = b["option"].long()
         total = len(t)
-        out = self._epochs(b_obs, b, total)
+        out = self._advance_schedule(rollout.steps)
+        out.update(self._epochs(b_obs, b, total))
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/decisions"] = float(total)

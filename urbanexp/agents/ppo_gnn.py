@@ -21,10 +21,15 @@ from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, m
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform.config import require
 
+LEARNING_RATE_SCHEDULES = ("constant", "linear")
+
 
 @dataclass(frozen=True)
 class PPOConfig:
     learning_rate: float = 3e-4
+    learning_rate_schedule: str = "constant"
+    """"constant", or "linear": from ``learning_rate`` down to zero over the training job's budget (CleanRL's
+    default annealing; the training loop tells the agent its budget through ``Agent.plan_training``)."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
@@ -74,6 +79,12 @@ class PPOConfig:
         require(0 < self.learning_rate <= 1, where, f"learning_rate must be in (0, 1], got {self.learning_rate:g}")
         require(
             0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]"
+        )
+        require(
+            self.learning_rate_schedule in LEARNING_RATE_SCHEDULES,
+            where,
+            f"learning_rate_schedule must be one of {', '.join(LEARNING_RATE_SCHEDULES)}, "
+            f"got {self.learning_rate_schedule!r}",
         )
         require(self.epochs >= 1 and self.minibatch_size >= 1, where, "epochs and minibatch_size must be >= 1")
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
@@ -204,6 +215,23 @@ class ActorCriticState:
         self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
+        self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
+        self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
+
+    def plan_training(self, total_steps: int) -> None:
+        self.budget = total_steps
+
+    def _advance_schedule(self, env_steps: int) -> dict[str, float]:
+        """Set this update's learning rate (``learning_rate_schedule`` over the budget), then count the rollout's
+        ``env_steps`` as learned; returns the rate as a chart."""
+        cfg = self.config
+        rate = cfg.learning_rate
+        if cfg.learning_rate_schedule == "linear" and self.budget:
+            rate *= max(1.0 - self.steps_learned / self.budget, 0.0)
+        for group in self.optimizer.param_groups:
+            group["lr"] = rate
+        self.steps_learned += env_steps
+        return {"charts/learning_rate": rate}
 
     def _epochs(self, b_obs: dict, b: dict[str, torch.Tensor], total: int) -> dict[str, float]:
         """``config.epochs`` passes of clipped-gradient minibatch steps; the mean of each loss term."""
@@ -229,7 +257,11 @@ class ActorCriticState:
         self.model.load_state_dict(weights)
 
     def state(self) -> dict:
-        state = {"model": self.get_weights(), "optimizer": self.optimizer.state_dict()}
+        state = {
+            "model": self.get_weights(),
+            "optimizer": self.optimizer.state_dict(),
+            "steps_learned": self.steps_learned,
+        }
         if self.return_scaler is not None:
             state["return_scaler"] = self.return_scaler.state()
         return state
@@ -237,6 +269,7 @@ class ActorCriticState:
     def load_state(self, state: dict) -> None:
         self.set_weights(state["model"])
         load_adam_state(self.optimizer, state["optimizer"])
+        self.steps_learned = int(state.get("steps_learned", 0))
         if self.return_scaler is not None and "return_scaler" in state:
             self.return_scaler.load_state(state["return_scaler"])
 
@@ -309,7 +342,8 @@ class PPOGNNAgent(ActorCriticState, Agent):
         }
         b = {k: torch.as_tensor(flat(v), dtype=torch.float32, device=self.device) for k, v in arrays.items()}
 
-        out = self._epochs(b_obs, b, total)
+        out = self._advance_schedule(total)
+        out.update(self._epochs(b_obs, b, total))
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/action_std"] = float(self.model.log_std.detach().exp().mean())

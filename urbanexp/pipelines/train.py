@@ -61,6 +61,7 @@ def train(
         agent.load_state(load_agent(resume / CHECKPOINT).state())
         progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
     steps_per_iteration = job.rollout_steps * job.workers * job.envs_per_worker
+    agent.plan_training(job.iterations * steps_per_iteration)
     every = max(1, round(job.iterations * CHECKPOINT_SHARE))
     progress.job_started(job.name, job.iterations * steps_per_iteration, "steps")
     started, done_at_start = time.perf_counter(), done

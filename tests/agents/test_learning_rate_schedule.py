@@ -1,0 +1,40 @@
+"""ppo-gnn's learning-rate schedule: linear annealing over the budget the training loop plans, resumable."""
+
+import pytest
+
+from urbanexp.agents import AgentSpec, build_agent, load_agent
+from urbanexp.envs import make_env
+from urbanexp.pipelines.rollout import RolloutLoop, collect
+from urbanexp.platform.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def env():
+    return make_env("straight-road")
+
+
+@pytest.mark.parametrize("name", ["ppo-gnn", "hrl"])
+def test_linear_schedule_falls_to_zero_over_the_planned_budget_and_resumes_where_it_was(name, env, tmp_path):
+    params = {"epochs": 1, "learning_rate": 1e-3, "learning_rate_schedule": "linear"}
+    agent = build_agent(AgentSpec(name, params), env.observation_space, env.action_space, seed=0)
+    agent.plan_training(32)
+    loop = RolloutLoop([env], agent, iter(range(100)))
+    rates = []
+    for _ in range(2):
+        rollout, _ = collect(loop, 8)
+        rates.append(agent.learn(rollout)["charts/learning_rate"])
+    assert rates == pytest.approx([1e-3, 0.75e-3])
+    resumed = load_agent(agent.save(tmp_path / "agent.pt"))
+    resumed.plan_training(32)
+    rollout, _ = collect(loop, 8)
+    assert resumed.learn(rollout)["charts/learning_rate"] == pytest.approx(0.5e-3)
+    assert resumed.optimizer.param_groups[0]["lr"] == pytest.approx(0.5e-3)
+
+
+def test_constant_schedule_keeps_the_rate_and_a_bad_name_is_refused(env):
+    agent = build_agent(AgentSpec("ppo-gnn", {"epochs": 1}), env.observation_space, env.action_space, seed=0)
+    agent.plan_training(8)
+    rollout, _ = collect(RolloutLoop([env], agent, iter(range(100))), 8)
+    assert agent.learn(rollout)["charts/learning_rate"] == pytest.approx(3e-4)
+    with pytest.raises(ConfigError, match="learning_rate_schedule must be one of constant, linear, got 'cosine'"):
+        build_agent(AgentSpec("ppo-gnn", {"learning_rate_schedule": "cosine"}), env.observation_space, env.action_space)
