@@ -25,6 +25,8 @@ def test_linear_schedule_falls_to_zero_over_the_planned_budget_and_resumes_where
         rates.append(agent.learn(rollout)["charts/learning_rate"])
     assert rates == pytest.approx([1e-3, 0.75e-3])
     resumed = load_agent(agent.save(tmp_path / "agent.pt"))
+    # a loaded agent's optimizer holds the config's rate, not the last scheduled one (adapt fine-tunes with it)
+    assert resumed.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
     resumed.plan_training(32)
     rollout, _ = collect(loop, 8)
     assert resumed.learn(rollout)["charts/learning_rate"] == pytest.approx(0.5e-3)

@@ -149,9 +149,10 @@ class HRLAgent(ActorCriticState, Agent):
 
     def learn(self, rollout: Rollout) -> dict[str, float]:
         cfg = self.config
+        schedule = self._advance_schedule(rollout.steps)  # the rollout's env steps count, decisions or not
         seg = self.option_segments(rollout)
         if len(seg["t"]) == 0:
-            return {"charts/decisions": 0.0}
+            return {"charts/decisions": 0.0, **schedule}
         t, n = seg["t"], seg["slot"]
         values = rollout.extras["value"][t, n].astype(np.float64)
         delta = seg["reward"] + seg["discount"] * seg["next_value"] - values
@@ -172,8 +173,7 @@ class HRLAgent(ActorCriticState, Agent):
         b = {k: torch.as_tensor(v, dtype=torch.float32, device=self.device) for k, v in arrays.items()}
         b["option"] = b["option"].long()
         total = len(t)
-        out = self._advance_schedule(rollout.steps)
-        out.update(self._epochs(b_obs, b, total))
+        out = {**schedule, **self._epochs(b_obs, b, total)}
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/decisions"] = float(total)

@@ -36,15 +36,22 @@ class PPOConfig:
     epochs: int = 10
     """Passes over each rollout. Measured on the ladder's empty town-grid rung at 20k steps: 10 epochs of 64
     reached 5/20 held-out successes at 135 steps/s, 4 epochs of 256 (rollouts of 256) 0/20 at 212 steps/s;
-    the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256."""
+    the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256. On
+    town-grid with traffic at equal wall time (three seeds, docs/learning.md): 5 epochs of 128 (92,160 steps,
+    learner 1.5 s per update against 4 s) reached 0.38 pooled success, 10 of 64 (61,440 steps) 0.55."""
     minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
     value_coef: float = 1.0
     """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
     Measured on the ladder's grid rung (61k steps, seed 0, without the auxiliary heads and return
     normalization): 0.5 reached 5/40 held-out successes, 1.0 9/40 (docs/learning.md)."""
     entropy_coef: float = 0.0
+    """Weight of the entropy bonus (estimated as -log π of a fresh sample, so it is the squashed policy's with
+    ``squash``). On town-grid with traffic (three seeds, 61,440 steps) 0.01 kept the action std near 0.55
+    where it decays to 0.35 without, and reached 0.60, 0.26 and 0.80: the same spread as 0 (docs/learning.md)."""
     max_grad_norm: float = 0.5
     init_log_std: float = -0.5
+    """Initial log of the (state-independent) action std: -0.5 is a std of 0.61. -1.2 (std 0.30) left seed 0
+    on town-grid with traffic at zero training successes over 61,440 steps (docs/learning.md)."""
     actor_output_gain: float = 0.0
     """Orthogonal-init gain of the actor's output layer (CleanRL uses 0.01: every initial mean near 0); 0 keeps
     torch's default initialisation, as SB3 PPO with ``ortho_init=False`` does. Measured on the grid rung (as
@@ -270,6 +277,8 @@ class ActorCriticState:
         self.set_weights(state["model"])
         load_adam_state(self.optimizer, state["optimizer"])
         self.steps_learned = int(state.get("steps_learned", 0))
+        for group in self.optimizer.param_groups:  # not the last scheduled rate: fine-tuning starts from the config's
+            group["lr"] = self.config.learning_rate
         if self.return_scaler is not None and "return_scaler" in state:
             self.return_scaler.load_state(state["return_scaler"])
 
