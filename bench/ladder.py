@@ -52,6 +52,7 @@ def climb(
         return climb_sb3(rung, steps, envs, rollout, episodes, params, seed, learner)
     batch = [make_env(spec) for _ in range(envs)]
     agent = build_agent(AgentSpec("ppo-gnn", params), batch[0].observation_space, batch[0].action_space, seed=seed)
+    agent.plan_training(steps)  # what a learning-rate schedule runs over
     loop = RolloutLoop(batch, agent, endless_seeds(seed))
     start, done, curve = time.perf_counter(), 0, []
     while done < steps:

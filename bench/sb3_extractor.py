@@ -96,7 +96,10 @@ def sb3_ppo_kwargs(config: PPOConfig) -> dict:
     return {
         "batch_size": config.minibatch_size,
         "n_epochs": config.epochs,
-        "learning_rate": config.learning_rate,
+        # SB3 calls a schedule with the share of training left, counted after each rollout (see DIFFERENCES)
+        "learning_rate": (lambda left: config.learning_rate * left)
+        if config.learning_rate_schedule == "linear"
+        else config.learning_rate,
         "gamma": config.gamma,
         "gae_lambda": config.gae_lambda,
         "clip_range": config.clip_range,
@@ -109,6 +112,8 @@ def sb3_ppo_kwargs(config: PPOConfig) -> dict:
 # What still differs between the two PPO runs of the bench, printed with its result. The update itself does not:
 # tests/agents/test_ppo_vs_sb3.py gives both the same weights and rollout and gets the same parameters back.
 DIFFERENCES = (
+    "a linear learning_rate_schedule: SB3 counts the rollout just collected as learned, so its rate is one "
+    "rollout lower than ppo-gnn's at every update",
     "return normalization and the auxiliary heads: ppo-gnn's defaults, not in SB3",
     "the critic's loss: ppo-gnn value_coef x 1/2 MSE (CleanRL's form), SB3 vf_coef x MSE, with the same coefficient",
     "rollout and buffer code: ppo-gnn's RolloutLoop, SB3's DummyVecEnv and DictRolloutBuffer "

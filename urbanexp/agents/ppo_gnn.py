@@ -29,7 +29,8 @@ class PPOConfig:
     learning_rate: float = 3e-4
     learning_rate_schedule: str = "constant"
     """"constant", or "linear": from ``learning_rate`` down to zero over the training job's budget (CleanRL's
-    default annealing; the training loop tells the agent its budget through ``Agent.plan_training``)."""
+    default annealing; the training loop tells the agent its budget through ``Agent.plan_training``, and a
+    caller of ``learn`` that never does gets the constant rate). Fine-tuning (adapt) uses the constant rate."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
@@ -37,8 +38,9 @@ class PPOConfig:
     """Passes over each rollout. Measured on the ladder's empty town-grid rung at 20k steps: 10 epochs of 64
     reached 5/20 held-out successes at 135 steps/s, 4 epochs of 256 (rollouts of 256) 0/20 at 212 steps/s;
     the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256. On
-    town-grid with traffic at equal wall time (three seeds, docs/learning.md): 5 epochs of 128 (92,160 steps,
-    learner 1.5 s per update against 4 s) reached 0.38 pooled success, 10 of 64 (61,440 steps) 0.55."""
+    town-grid with traffic at equal wall time (three seeds, both with ``entropy_coef`` 0.01, docs/learning.md):
+    5 epochs of 128 (92,160 steps, learner 1.5 s per update against 4 s) reached 0.38 pooled success, 10 of 64
+    (61,440 steps) 0.55."""
     minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
     value_coef: float = 1.0
     """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
