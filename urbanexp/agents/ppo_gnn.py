@@ -30,7 +30,10 @@ class PPOConfig:
     learning_rate_schedule: str = "constant"
     """"constant", or "linear": from ``learning_rate`` down to zero over the training job's budget (CleanRL's
     default annealing; the training loop tells the agent its budget through ``Agent.plan_training``, and a
-    caller of ``learn`` that never does gets the constant rate). Fine-tuning (adapt) uses the constant rate."""
+    caller of ``learn`` that never does gets the constant rate). Fine-tuning (adapt) uses the constant rate.
+    Measured in town-ppo (three seeds of 102,400 steps on town-grid with traffic, 100 episodes each): constant
+    0.26, 0.27 and 0.89, linear 0.86, 0.57 and 0.81, with off-route ends down from 106 of 300 to 3
+    (docs/learning.md). town-ppo trains with "linear"; the default stays until quick is measured with it."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2
