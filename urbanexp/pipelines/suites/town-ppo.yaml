@@ -1,5 +1,5 @@
 # ppo-gnn's learning result on the town it is judged on, with three training seeds (about 50 minutes on
-# 2 cores: 3,130 s measured on 2026-12-17, on a machine that ran this job at 110-135 steps/s): each seed
+# 2 cores: 3,032 s measured on 2026-12-17, on a machine that ran this job at 110-135 steps/s): each seed
 # trains 102,400 env steps on town-grid's distribution (traffic 1.5 vehicles per km of lane, 60 s episodes)
 # with the learning rate annealed linearly to zero, and is evaluated on the same 100 seeded episodes as
 # astar and random; seed 0 and astar also on 50 episodes of the held-out 4x4 grid (a larger town training
