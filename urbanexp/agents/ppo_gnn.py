@@ -33,7 +33,8 @@ class PPOConfig:
     caller of ``learn`` that never does gets the constant rate). Fine-tuning (adapt) uses the constant rate.
     Measured in town-ppo (three seeds of 102,400 steps on town-grid with traffic, 100 episodes each): constant
     0.26, 0.27 and 0.89, linear 0.86, 0.57 and 0.81, with off-route ends down from 106 of 300 to 3
-    (docs/learning.md). town-ppo trains with "linear"; the default stays until quick is measured with it."""
+    (docs/learning.md); quick's job (one seed) 0.35 constant, 0.975 linear. town-ppo and quick train with
+    "linear"; the default stays constant until the other suites are measured with it."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip_range: float = 0.2

@@ -17,10 +17,11 @@ scenario:
 jobs:
   # Without the auxiliary heads and return normalization: on this distribution (the ladder's grid rung, seed
   # 0) that reached 13/40 held-out successes, the full agent 1/40 (docs/learning.md). The ablation below
-  # keeps the full agent as its base.
+  # keeps the full agent as its base. The learning rate annealed linearly: this job and `main` alone reached
+  # 0.975 [0.925, 1.0] success on main's 40 episodes, against 0.35 [0.20, 0.50] with a constant rate (one seed).
   - name: train-ppo-gnn
     kind: train
-    agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false}}
+    agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear}}
     total_steps: 61440
     rollout_steps: 256
   - name: train-sota-drl
