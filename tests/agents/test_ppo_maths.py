@@ -5,7 +5,8 @@ import pytest
 import torch
 from torch.distributions import Independent, Normal, TanhTransform, TransformedDistribution
 
-from urbanexp.agents.ppo_gnn import bootstrap_timeouts, gae, squashed_log_prob
+from urbanexp.agents.ppo_gnn import squashed_log_prob
+from urbanexp.agents.returns import bootstrap_timeouts, gae
 
 GAMMA, LAM = 0.9, 0.5
 # Two env slots over three steps; slot 1's episode ends (a terminal) at t = 1 and a new one starts.

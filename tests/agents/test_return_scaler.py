@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from urbanexp.agents.ppo_gnn import ReturnScaler
+from urbanexp.agents.returns import ReturnScaler
 
 
 def test_return_scaler_tracks_the_variance_of_discounted_returns_across_rollouts():
