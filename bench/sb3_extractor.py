@@ -106,6 +106,7 @@ def sb3_ppo_kwargs(config: PPOConfig) -> dict:
         "vf_coef": config.value_coef,
         "ent_coef": config.entropy_coef,
         "max_grad_norm": config.max_grad_norm,
+        "target_kl": config.target_kl,
     }
 
 

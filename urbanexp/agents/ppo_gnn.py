@@ -47,6 +47,10 @@ class PPOConfig:
     5 epochs of 128 (92,160 steps, learner 1.5 s per update against 4 s) reached 0.38 pooled success, 10 of 64
     (61,440 steps) 0.55."""
     minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
+    target_kl: float | None = None
+    """Early stopping of an update (SB3's ``target_kl``): the epochs end at the first minibatch whose approximate
+    KL divergence from the rollout's policy exceeds 1.5 x ``target_kl``, before its gradient step. None (the
+    default) always runs every epoch. ``losses/epochs_run`` logs how many epochs each update ran."""
     value_coef: float = 1.0
     """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
     Measured on the ladder's grid rung (61k steps, seed 0, without the auxiliary heads and return
@@ -101,6 +105,11 @@ class PPOConfig:
             f"got {self.learning_rate_schedule!r}",
         )
         require(self.epochs >= 1 and self.minibatch_size >= 1, where, "epochs and minibatch_size must be >= 1")
+        require(
+            self.target_kl is None or self.target_kl > 0,
+            where,
+            f"target_kl must be positive (or null: no early stopping), got {self.target_kl}",
+        )
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
 
 
@@ -185,21 +194,30 @@ class ActorCriticState:
         return {"charts/learning_rate": rate}
 
     def _epochs(self, b_obs: dict, b: dict[str, torch.Tensor], total: int) -> dict[str, float]:
-        """``config.epochs`` passes of clipped-gradient minibatch steps; the mean of each loss term."""
+        """``config.epochs`` passes of clipped-gradient minibatch steps (fewer where ``target_kl`` stops them); the
+        mean of each loss term over the steps taken, and the epochs run."""
         cfg = self.config
         stats: dict[str, list[torch.Tensor]] = {}
+        steps, per_epoch = 0, -(-total // cfg.minibatch_size)
         for _ in range(cfg.epochs):
             order = torch.randperm(total, generator=self._generator)
             for start in range(0, total, cfg.minibatch_size):
                 mb = order[start : start + cfg.minibatch_size].to(self.device)
                 terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
+                if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
+                    break
+                steps += 1
                 self.optimizer.zero_grad()
                 terms["loss"].backward()
                 nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
                 self.optimizer.step()
                 for k, v in terms.items():
                     stats.setdefault(k, []).append(v.detach())
-        return {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
+            else:
+                continue
+            break  # target_kl reached: no more epochs on this rollout
+        out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
+        return {**out, "losses/epochs_run": steps / per_epoch}
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
