@@ -50,7 +50,10 @@ class PPOConfig:
     target_kl: float | None = None
     """Early stopping of an update (SB3's ``target_kl``): the epochs end at the first minibatch whose approximate
     KL divergence from the rollout's policy exceeds 1.5 x ``target_kl``, before its gradient step. None (the
-    default) always runs every epoch. ``losses/epochs_run`` logs how many epochs each update ran."""
+    default) always runs every epoch. ``losses/epochs_run`` logs how many epochs each update ran. Measured on
+    town-ppo's settings (seed 0, 10 epochs of 64, docs/learning.md): 0.02 stopped most updates within half an
+    epoch (at the full rate each minibatch step adds about 0.004 of KL) and starved the critic; 0.05 cut one
+    update in five, and the seed's training success over its last 30 iterations was 0.03 against 0.71 without."""
     value_coef: float = 1.0
     """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
     Measured on the ladder's grid rung (61k steps, seed 0, without the auxiliary heads and return
@@ -82,7 +85,11 @@ class PPOConfig:
     normalize_returns: bool = True
     """Scale rewards by a running standard deviation of the discounted return (as SB3's VecNormalize and CleanRL
     do): returns here span -10 (a crash) to +100 (a long drive and the arrival bonus), and an unscaled critic's
-    loss swamps the policy gradient through the shared encoder."""
+    loss swamps the policy gradient through the shared encoder. That swamping also throttles the policy: with the
+    gradient norm clipped to ``max_grad_norm``, a large critic loss leaves the actor a small share of each step.
+    Measured on town-ppo's settings (seed 0, annealed rate, docs/learning.md): scaled, the approximate KL per
+    update rose from 0.016 to 0.041 and the clip fraction from 0.17 to 0.32, the action std fell to 0.35, and
+    training success over iterations 70-80 was 0.10 against 0.66 unscaled; quick and town-ppo train unscaled."""
     squash: bool = False
     """True: actions as tanh of a Gaussian (an exact log-probability inside [-1, 1]). False (the default): a
     Gaussian whose samples are clipped to [-1, 1] (Stable-Baselines3's default), its log-probability the
