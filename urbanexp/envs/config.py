@@ -106,6 +106,10 @@ class RewardConfig:
     arrival_bonus: float = 10.0
     collision_penalty: float = 10.0
     shaping: bool = True  # ablation ("no shaping"): False pays only the arrival bonus and the failure penalty
+    # True: r_efficiency pays at most 1 per step (the town's speed limit · dt), so driving over the limit earns
+    # no more progress and its legality cost makes speeding a loss. False (the default) pays every metre: at
+    # speed ratio s > 1 a step earns s - legality · (s - 1), more the faster the car goes.
+    progress_at_limit: bool = False
 
 
 @dataclass(frozen=True)

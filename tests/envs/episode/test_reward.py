@@ -5,7 +5,7 @@ import pytest
 
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.config import RewardConfig
-from urbanexp.envs.episode.reward import jerk, reward_terms
+from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
 from urbanexp.envs.sim.vehicles import EgoVehicle
 
 EMPTY = {"traffic_density": 0.0, "initial_heading_noise": 0.0}
@@ -89,3 +89,23 @@ def test_without_shaping_only_the_outcome_is_paid():
     assert infos[-1]["episode_metrics"]["success"] == 1.0  # straight on to the goal
     assert all(i["rewards"]["comfort"] == 0 and i["rewards"]["legality"] == 0 for i in infos)
     assert [i["rewards"]["efficiency"] for i in infos] == [0.0] * (len(infos) - 1) + [10.0]
+
+
+def test_progress_at_limit_makes_speeding_a_loss_where_the_default_pays_for_it():
+    step = dict(arrived=False, failed=False, near_miss=False, steering_change=0.0, jerk=0.0, wrong_way=False)
+
+    def reward(config, ratio):  # a step at `ratio` times the limit, all of it progress along the route
+        terms = reward_terms(config, progress_delta=ratio * 10.0, progress_scale=10.0, speed_ratio=ratio, **step)
+        return weighted_reward(config, terms), terms["efficiency"]
+
+    default, capped = RewardConfig(), RewardConfig(progress_at_limit=True)
+    assert reward(default, 1.5) == pytest.approx((1.5 - 0.5 * 0.5, 1.5))  # faster pays more by default ...
+    assert reward(default, 1.5)[0] > reward(default, 1.0)[0]
+    assert reward(capped, 1.5) == pytest.approx((1.0 - 0.5 * 0.5, 1.0))  # ... and less with the cap
+    assert reward(capped, 1.5)[0] < reward(capped, 1.0)[0] == pytest.approx(1.0)
+    assert reward(capped, 0.5) == reward(default, 0.5)  # below the limit nothing changes
+
+
+def test_progress_at_limit_reaches_the_env_from_scenario_params():
+    env = make_env(ScenarioSpec("straight-road", {"reward": {"progress_at_limit": True}}))
+    assert env.unwrapped.scenario.reward.progress_at_limit is True

@@ -34,8 +34,8 @@ def reward_terms(
 
     ``progress_delta`` [m]: how much the road distance to the goal shrank (towns/route.py ``GoalDistance``, a
     potential independent of the current plan), capped at the distance driven, over ``progress_scale`` [m]
-    (the distance at the speed limit in one step); ``steering_change`` as a share of the steering range;
-    ``speed_ratio`` speed over the limit.
+    (the distance at the speed limit in one step), and with ``config.progress_at_limit`` at most 1;
+    ``steering_change`` as a share of the steering range; ``speed_ratio`` speed over the limit.
     Without ``config.shaping`` only the sparse outcome is paid: the arrival bonus and the failure penalty.
     """
     if not config.shaping:
@@ -45,8 +45,11 @@ def reward_terms(
             "comfort": 0.0,
             "legality": 0.0,
         }
+    progress = progress_delta / progress_scale
+    if config.progress_at_limit:
+        progress = min(progress, 1.0)
     return {
-        "efficiency": progress_delta / progress_scale + config.arrival_bonus * arrived,
+        "efficiency": progress + config.arrival_bonus * arrived,
         "safety": -config.collision_penalty * failed - 1.0 * near_miss,
         "comfort": -(abs(steering_change) + jerk / JERK_SCALE),
         "legality": -(max(speed_ratio - 1.0, 0.0) + float(wrong_way)),
