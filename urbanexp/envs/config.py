@@ -108,7 +108,8 @@ class RewardConfig:
     shaping: bool = True  # ablation ("no shaping"): False pays only the arrival bonus and the failure penalty
     # True: r_efficiency pays at most 1 per step (the town's speed limit · dt), so driving over the limit earns
     # no more progress and its legality cost makes speeding a loss. False (the default) pays every metre: at
-    # speed ratio s > 1 a step earns s - legality · (s - 1), more the faster the car goes.
+    # speed ratio s > 1 a step earns s - legality · (s - 1), more the faster the car goes. Measured on town-ppo's
+    # seed 1 (docs/learning.md): True halved its time over the limit; its success fell from 0.57 to 0.39.
     progress_at_limit: bool = False
 
 
