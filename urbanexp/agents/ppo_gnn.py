@@ -205,26 +205,21 @@ class ActorCriticState:
         mean of each loss term over the steps taken, and the epochs run."""
         cfg = self.config
         stats: dict[str, list[torch.Tensor]] = {}
-        steps, per_epoch = 0, -(-total // cfg.minibatch_size)
-        for _ in range(cfg.epochs):
-            order = torch.randperm(total, generator=self._generator)
-            for start in range(0, total, cfg.minibatch_size):
-                mb = order[start : start + cfg.minibatch_size].to(self.device)
-                terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
-                if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
-                    break
-                steps += 1
-                self.optimizer.zero_grad()
-                terms["loss"].backward()
-                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
-                self.optimizer.step()
-                for k, v in terms.items():
-                    stats.setdefault(k, []).append(v.detach())
-            else:
-                continue
-            break  # target_kl reached: no more epochs on this rollout
+        orders = (torch.randperm(total, generator=self._generator) for _ in range(cfg.epochs))  # drawn per epoch
+        for mb in (order[i : i + cfg.minibatch_size] for order in orders for i in range(0, total, cfg.minibatch_size)):
+            mb = mb.to(self.device)
+            terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
+            if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
+                break  # too far from the rollout's policy: no more steps on this rollout
+            self.optimizer.zero_grad()
+            terms["loss"].backward()
+            nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
+            self.optimizer.step()
+            for k, v in terms.items():
+                stats.setdefault(k, []).append(v.detach())
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
-        return {**out, "losses/epochs_run": steps / per_epoch}
+        steps_per_epoch = -(-total // cfg.minibatch_size)
+        return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
