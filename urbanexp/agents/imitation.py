@@ -17,6 +17,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -90,8 +91,12 @@ class ImitationAgent(Agent):
         torch.manual_seed(seed)
         self.device = torch_device(config.device)
         self.model = self.build_model(observation_space, action_space.shape[0]).to(self.device)
-        self.optimizer = adam(self.model.parameters(), config.learning_rate)
         self._generator = torch.Generator().manual_seed(seed)
+
+    @cached_property
+    def optimizer(self) -> torch.optim.Adam:
+        """Adam over the model's parameters, built on first use (see networks.adam)."""
+        return adam(self.model.parameters(), self.config.learning_rate)
 
     @abc.abstractmethod
     def build_model(self, observation_space, action_dim: int) -> nn.Module:

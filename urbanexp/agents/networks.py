@@ -26,7 +26,11 @@ def torch_device(name: str) -> torch.device:
 def adam(parameters, learning_rate: float, eps: float = 1e-8) -> torch.optim.Adam:
     """Adam with torch's fused kernel: one pass over all parameters per step instead of several per tensor.
     Measured on ppo-gnn's update (1,024 samples, 10 epochs of 64, one thread): about 13% less time than the
-    per-tensor loop, the same arithmetic."""
+    per-tensor loop, the same arithmetic.
+
+    Agents build it on first use, not with the model: torch's first optimizer in a process imports
+    torch._dynamo (about 3 s here), and an agent that only acts (a rollout worker, an evaluation task)
+    never needs one (bench/worker_start.py measures the difference)."""
     return torch.optim.Adam(parameters, lr=learning_rate, eps=eps, fused=True)
 
 

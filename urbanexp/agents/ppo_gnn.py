@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import torch
@@ -174,16 +175,20 @@ class ActorCriticState:
     minibatch epochs of their PPO update over ``self._loss``."""
 
     def _build_learner(self, config: PPOConfig, seed: int, make_model) -> None:
-        """The device, the model (``make_model()``, built after seeding torch), Adam, the minibatch generator
-        and, with ``normalize_returns``, the return scaler."""
+        """The device, the model (``make_model()``, built after seeding torch), the minibatch generator and,
+        with ``normalize_returns``, the return scaler; Adam is built when first used (``optimizer``)."""
         torch.manual_seed(seed)
         self.device = torch_device(config.device)
         self.model = make_model().to(self.device)
-        self.optimizer = adam(self.model.parameters(), config.learning_rate, eps=1e-5)
         self._generator = torch.Generator().manual_seed(seed)
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
         self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
         self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
+
+    @cached_property
+    def optimizer(self) -> torch.optim.Adam:
+        """Adam over the model's parameters, built on first use (see networks.adam)."""
+        return adam(self.model.parameters(), self.config.learning_rate, eps=1e-5)
 
     def plan_training(self, total_steps: int) -> None:
         self.budget = total_steps
