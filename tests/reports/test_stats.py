@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from rliable import metrics as rly_metrics
 
 from urbanexp.reports.stats import bootstrap_ci, iqm, probability_of_improvement, ratio_ci, stratified_bootstrap
 
@@ -71,6 +72,35 @@ def test_probability_of_improvement_is_a_per_task_mann_whitney_average():
 def test_stratified_bootstrap_resamples_within_tasks_only():
     # Each task's runs are constant, so resampling within a task can never change the statistic.
     tasks = [np.full(5, 0.2), np.full(3, 0.8)]
-    assert stratified_bootstrap(lambda t: np.mean(np.concatenate(t)), tasks, resamples=100) == pytest.approx(
-        (0.425, 0.425, 0.425)
-    )
+    pooled_mean = lambda t: np.concatenate(t, axis=-1).mean(axis=-1)  # noqa: E731  (batched over leading axes)
+    assert stratified_bootstrap(pooled_mean, tasks, resamples=100) == pytest.approx((0.425, 0.425, 0.425))
+
+
+def test_the_batched_statistics_are_rliables_on_every_resample():
+    rng = np.random.default_rng(4)
+    sizes = (30, 7, 1)
+    x = [np.round(rng.random((50, n)), 1) for n in sizes]  # rounded, so that ties occur
+    y = [np.round(rng.random((50, n)), 1) for n in sizes]
+    y[1][3] = x[1][3]  # a resample where X's runs equal Y's: rliable's 0.5
+    want_iqm = [rly_metrics.aggregate_iqm(np.concatenate([t[r] for t in x])) for r in range(50)]
+    want_poi = [
+        np.mean(
+            [rly_metrics.probability_of_improvement(a[r][:, None], b[r][:, None]) for a, b in zip(x, y, strict=True)]
+        )
+        for r in range(50)
+    ]
+    assert np.allclose(iqm(x), want_iqm, rtol=0, atol=1e-12)
+    assert np.allclose(probability_of_improvement(x, y), want_poi, rtol=0, atol=1e-12)
+    assert probability_of_improvement([x[0][0]], [x[0][0]]) == 0.5
+
+
+def test_the_interval_is_the_one_a_loop_over_resamples_gives():
+    rng = np.random.default_rng(5)
+    x = [(rng.random(n) < 0.6).astype(float) for n in (20, 5)]
+    y = [(rng.random(n) < 0.4).astype(float) for n in (20, 5)]
+    draws_rng, draws = np.random.default_rng(0), []
+    for _ in range(300):
+        pick = [[t[draws_rng.integers(0, len(t), len(t))] for t in sample] for sample in (x, y)]
+        draws.append(probability_of_improvement(*pick))
+    point, low, high = stratified_bootstrap(probability_of_improvement, x, y, resamples=300, seed=0)
+    assert (low, high) == pytest.approx((np.quantile(draws, 0.025), np.quantile(draws, 0.975)), abs=1e-12)

@@ -1,10 +1,11 @@
 """Statistics over episode records: percentile-bootstrap intervals, and rliable's IQM and probability of
 improvement with stratified bootstrap intervals.
 
-rliable (Agarwal et al., 2021) gives the statistics themselves (``rliable.metrics``); its interval helper
-(``rliable.library``) imports ``arch``, whose releases that rliable accepts (< 8) do not import beside
-pandas 3, so the stratified bootstrap that library would run is done here: runs are resampled within
-each task, as rliable's ``StratifiedBootstrap`` does, and the percentile interval is taken.
+The statistics are rliable's (Agarwal et al., 2021; ``rliable.metrics``), written here over a batch of
+resamples at once: calling rliable once per resample took most of a report's build time (tests check the two
+agree). rliable's interval helper (``rliable.library``) imports ``arch``, whose releases that rliable accepts
+(< 8) do not import beside pandas 3, so the stratified bootstrap that library would run is done here: runs are
+resampled within each task, as rliable's ``StratifiedBootstrap`` does, and the percentile interval is taken.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from rliable import metrics as rly_metrics
+import scipy.stats
 
 
 def bootstrap_ci(values, level: float = 0.95, resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
@@ -47,38 +48,54 @@ def ratio_ci(numerator, denominator, level: float = 0.95, resamples: int = 2000,
 
 
 def stratified_bootstrap(
-    statistic: Callable[..., float],
+    statistic: Callable[..., float | np.ndarray],
     *samples: Sequence[np.ndarray],
     level: float = 0.95,
     resamples: int = 2000,
     seed: int = 0,
 ) -> tuple[float, float, float]:
     """``statistic(*samples)`` and its percentile interval, each sample a list of per-task score arrays
-    (runs of one task may differ in number); runs are resampled with replacement within each task."""
+    (runs of one task may differ in number); runs are resampled with replacement within each task.
+
+    ``statistic`` reads the runs from each array's last axis and treats any leading axes as a batch (as
+    ``iqm`` and ``probability_of_improvement`` do): it is called once on the samples and once on all the
+    resamples together, each task array then of shape (resamples, runs). The draws are those of one resample
+    after another, so the interval is the one a loop over the resamples would give."""
     point = float(statistic(*samples))
     rng = np.random.default_rng(seed)
-    draws = np.empty(resamples)
+    tasks = [[np.asarray(task) for task in sample] for sample in samples]
+    picks = [[np.empty((resamples, len(task)), dtype=np.intp) for task in sample] for sample in tasks]
     for r in range(resamples):
-        resampled = [[task[rng.integers(0, len(task), len(task))] for task in sample] for sample in samples]
-        draws[r] = statistic(*resampled)
+        for sample, sample_picks in zip(tasks, picks, strict=True):
+            for task, task_picks in zip(sample, sample_picks, strict=True):
+                task_picks[r] = rng.integers(0, len(task), len(task))
+    resampled = [
+        [task[p] for task, p in zip(sample, sample_picks, strict=True)]
+        for sample, sample_picks in zip(tasks, picks, strict=True)
+    ]
+    draws = np.asarray(statistic(*resampled), dtype=np.float64)
     alpha = (1.0 - level) / 2.0
     return point, float(np.quantile(draws, alpha)), float(np.quantile(draws, 1.0 - alpha))
 
 
-def iqm(tasks: Sequence[np.ndarray]) -> float:
-    """Interquartile mean over all runs of all tasks (rliable's ``aggregate_iqm``)."""
-    return float(rly_metrics.aggregate_iqm(np.concatenate([np.asarray(t, dtype=np.float64) for t in tasks])))
+def iqm(tasks: Sequence[np.ndarray]) -> float | np.ndarray:
+    """Interquartile mean over all runs of all tasks (rliable's ``aggregate_iqm``: the 25% trimmed mean);
+    leading axes are a batch."""
+    runs = np.concatenate([np.asarray(t, dtype=np.float64) for t in tasks], axis=-1)
+    return scipy.stats.trim_mean(runs, proportiontocut=0.25, axis=-1)
 
 
-def probability_of_improvement(x_tasks: Sequence[np.ndarray], y_tasks: Sequence[np.ndarray]) -> float:
-    """P(X > Y) per task (Mann-Whitney U over runs, ties half), averaged over tasks (rliable's definition)."""
-    per_task = [
-        rly_metrics.probability_of_improvement(
-            np.asarray(x, dtype=np.float64)[:, None], np.asarray(y, dtype=np.float64)[:, None]
-        )
-        for x, y in zip(x_tasks, y_tasks, strict=True)
-    ]
-    return float(np.mean(per_task))
+def probability_of_improvement(x_tasks: Sequence[np.ndarray], y_tasks: Sequence[np.ndarray]) -> float | np.ndarray:
+    """P(X > Y) per task, averaged over tasks (rliable's definition): the Mann-Whitney U of X's runs against Y's
+    over n_x · n_y, ties counting half, so runs equal to Y's give 0.5; leading axes are a batch."""
+    per_task = []
+    for x, y in zip(x_tasks, y_tasks, strict=True):
+        x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        nx, ny = x.shape[-1], y.shape[-1]
+        ranks = scipy.stats.rankdata(np.concatenate([x, y], axis=-1), axis=-1)  # ties share their mean rank
+        u = ranks[..., :nx].sum(axis=-1) - nx * (nx + 1) / 2.0
+        per_task.append(u / (nx * ny))
+    return np.mean(per_task, axis=0)
 
 
 def _finite(values) -> np.ndarray:
