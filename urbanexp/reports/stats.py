@@ -2,10 +2,11 @@
 improvement with stratified bootstrap intervals.
 
 The statistics are rliable's (Agarwal et al., 2021; ``rliable.metrics``), written here over a batch of
-resamples at once: calling rliable once per resample took most of a report's build time (tests check the two
-agree). rliable's interval helper (``rliable.library``) imports ``arch``, whose releases that rliable accepts
-(< 8) do not import beside pandas 3, so the stratified bootstrap that library would run is done here: runs are
-resampled within each task, as rliable's ``StratifiedBootstrap`` does, and the percentile interval is taken.
+resamples at once: calling rliable once per resample took about a quarter of the smoke suite's report build
+(tests check the two agree). rliable's interval helper (``rliable.library``) imports ``arch``, whose releases
+that rliable accepts (< 8) do not import beside pandas 3, so the stratified bootstrap that library would run is
+done here: runs are resampled within each task, as rliable's ``StratifiedBootstrap`` does, and the percentile
+interval is taken.
 """
 
 from __future__ import annotations
