@@ -88,8 +88,12 @@ def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypat
     assert {"episode-astar.gif", "episode-ppo-gnn.gif"} <= gifs
     assert {"report", "replays"} <= {a.path for a in client.list_artifacts(parent_id)}
 
-    again = runner.invoke(app, ["run-suite", "smoke", "--tracking-uri", uri, "--report-dir", "report2"])
+    again = runner.invoke(app, ["run-suite", "smoke", "--tracking-uri", uri, "--report-dir", "report2", "--no-report"])
     assert again.exit_code == 0, again.output
+    assert f"report: not built (--no-report); build it with `urbanexp report {parent_id} --tracking-uri" in " ".join(
+        again.output.split()
+    )
+    assert not (tmp_path / "report2").exists()
     assert "train-ppo-gnn: finished in an earlier run: skipped" in again.output
     assert "weather-noise: 16 jobs finished in an earlier run: skipped" in again.output
     after = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")

@@ -50,6 +50,13 @@ def run_suite_command(
     replays: Annotated[
         bool, typer.Option(help="Replay one shared episode per agent for the trajectory overlay and GIFs.")
     ] = True,
+    report: Annotated[
+        bool,
+        typer.Option(
+            help="Build the report (and its replays) when the jobs are done; --no-report leaves it to "
+            "`urbanexp report`, which builds the same report from MLflow later.",
+        ),
+    ] = True,
     fresh: Annotated[
         bool,
         typer.Option(
@@ -93,7 +100,8 @@ def run_suite_command(
             spec = load_suite(suite)  # validated completely before anything is written
             # the store and the report folder too: a bad one must not cost the whole suite's run
             tracking_uri = check_tracking_uri(resolve_tracking_uri(tracking_uri))
-            check_output_dir(report_dir, "--report-dir")
+            if report:
+                check_output_dir(report_dir, "--report-dir")
             columns = [
                 TextColumn("{task.description}"),
                 BarColumn(),
@@ -105,9 +113,9 @@ def run_suite_command(
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
-            for line in replay_suite(result.run_id, result.tracking_uri) if replays else []:
+            for line in replay_suite(result.run_id, result.tracking_uri) if replays and report else []:
                 console.print(line)
-            page = build_report(result.run_id, result.tracking_uri, report_dir)
+            page = build_report(result.run_id, result.tracking_uri, report_dir) if report else None
     except UrbanexpError as error:
         raise fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
@@ -120,7 +128,15 @@ def run_suite_command(
     except KeyboardInterrupt:
         raise _stopped(suite, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
-    console.print(f"report: {page} and {page.with_name('report.pdf')}  (MLflow UI: {_ui_hint(result.tracking_uri)})")
+    if page is None:
+        later = f"urbanexp report {result.run_id} --tracking-uri {result.tracking_uri}"
+        console.print(
+            f"report: not built (--no-report); build it with `{later}`  (MLflow UI: {_ui_hint(result.tracking_uri)})"
+        )
+    else:
+        console.print(
+            f"report: {page} and {page.with_name('report.pdf')}  (MLflow UI: {_ui_hint(result.tracking_uri)})"
+        )
 
 
 def _ui_hint(tracking_uri: str) -> str:
