@@ -122,7 +122,8 @@ def test_a_suite_runs_on_a_ray_cluster_against_a_tracking_server(cluster, tmp_pa
     (tmp_path / "suite.yaml").write_text(SUITE)
     env = {**os.environ, **LOOPBACK_ENV}
     run = subprocess.run(
-        [sys.executable, "-m", "urbanexp.cli", "run-suite", "suite.yaml", "--address", address, "--tracking-uri", uri],
+        [sys.executable, "-m", "urbanexp.cli", "run-suite", "suite.yaml", "--address", address, "--tracking-uri", uri,
+         "--no-report"],  # the report is built below, from the server
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr[-3000:]

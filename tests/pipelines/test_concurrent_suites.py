@@ -31,7 +31,8 @@ def test_three_suites_started_at_once_on_an_empty_folder_all_finish(tmp_path):
         path = tmp_path / f"suite-{seed}.yaml"
         path.write_text(SUITE.format(seed=seed))
         command = [sys.executable, "-m", "urbanexp.cli", "run-suite", str(path), "--tracking-uri", uri]
-        command += ["--report-dir", str(tmp_path / f"report-{seed}")]
+        # One builds its report while the others run; the others leave theirs to `urbanexp report`.
+        command += ["--report-dir", str(tmp_path / f"report-{seed}")] if seed == 0 else ["--no-report"]
         out = subprocess.PIPE
         drivers.append(subprocess.Popen(command, cwd=tmp_path, env=env, stdout=out, stderr=subprocess.STDOUT))
     outputs = [d.communicate(timeout=400)[0].decode(errors="replace") for d in drivers]

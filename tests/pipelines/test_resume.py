@@ -78,7 +78,7 @@ def test_sigterm_stops_a_suite_like_ctrl_c_and_a_rerun_resumes_it(tmp_path):
     path = tmp_path / "suite.yaml"
     path.write_text(SUITE)
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
-    command = [sys.executable, "-m", "urbanexp.cli", "run-suite", str(path), "--tracking-uri", uri]
+    command = [sys.executable, "-m", "urbanexp.cli", "run-suite", str(path), "--tracking-uri", uri, "--no-report"]
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}  # the subprocess imports this checkout
     with open(tmp_path / "out.txt", "w") as out:
         suite = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
