@@ -128,15 +128,11 @@ def run_suite_command(
     except KeyboardInterrupt:
         raise _stopped(suite, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
-    if page is None:
-        later = f"urbanexp report {result.run_id} --tracking-uri {result.tracking_uri}"
-        console.print(
-            f"report: not built (--no-report); build it with `{later}`  (MLflow UI: {_ui_hint(result.tracking_uri)})"
-        )
-    else:
-        console.print(
-            f"report: {page} and {page.with_name('report.pdf')}  (MLflow UI: {_ui_hint(result.tracking_uri)})"
-        )
+    later = (
+        f"not built (--no-report); build it with `urbanexp report {result.run_id} --tracking-uri {result.tracking_uri}`"
+    )
+    where = later if page is None else f"{page} and {page.with_name('report.pdf')}"
+    console.print(f"report: {where}  (MLflow UI: {_ui_hint(result.tracking_uri)})")
 
 
 def _ui_hint(tracking_uri: str) -> str:
