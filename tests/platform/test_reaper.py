@@ -65,3 +65,15 @@ def test_the_next_start_stops_what_a_killed_driver_left_without_a_reaper():
     assert alive(child)  # nobody reaped it
     assert reaper.stop_orphans() >= 1
     wait_dead(child)
+
+
+def test_a_start_takes_gone_drivers_sessions_off_its_list_and_keeps_live_ones(tmp_path, monkeypatch):
+    monkeypatch.setattr(reaper, "RAY_SESSIONS", tmp_path)
+    live = reaper.owner_token()
+    tokens = {"session_a": "4194305.1", "session_b": "4194305.1", "session_c": "4194306.7", "session_live": live}
+    for folder, token in tokens.items():  # pids above Linux's pid_max: those drivers are gone
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / reaper.OWNER_FILE).write_text(token)
+    assert reaper.stop_orphans() == 0  # none of their processes is left to kill
+    assert sorted(p.parent.name for p in tmp_path.glob(f"*/{reaper.OWNER_FILE}")) == ["session_live"]
+    assert {p.name for p in tmp_path.iterdir()} == set(tokens)  # Ray's folders stay; only our mark goes

@@ -8,7 +8,8 @@ Some of Ray's Python processes overwrite their environment with their process ti
 counts as the driver's when it holds a file in the Ray session folder that the driver sent down the pipe
 once Ray was up (Ray's processes keep their logs there open); the driver also leaves its token in that
 folder (``urbanexp-owner``). At each start the driver stops the processes of earlier drivers that are
-gone (in case a reaper was killed along with its driver). Linux only (``/proc``).
+gone (in case a reaper was killed along with its driver) and takes their session folders off its list. Linux
+only (``/proc``).
 
 Stdlib only: the reaper runs as ``python reaper.py TOKEN`` without importing urbanexp.
 """
@@ -82,17 +83,18 @@ def holding_files_in(folders: list[str]) -> set[int]:
     return found
 
 
-def kill_marked(token: str, sessions: list[str] = (), timeout: float = 10.0) -> int:
-    """SIGKILL every process marked with ``token`` or holding a file in one of the Ray ``sessions`` until none
-    is left (a dying raylet may start one more); returns how many were killed."""
+def kill_marked(tokens: set[str], sessions: list[str] = (), timeout: float = 10.0) -> tuple[int, bool]:
+    """SIGKILL every process marked with one of ``tokens`` or holding a file in one of the Ray ``sessions`` until
+    none is left (a dying raylet may start one more); returns how many were killed and whether none is left."""
+    drivers = {int(t.partition(".")[0]) for t in tokens}  # the driver holds Ray's files too: not Ray's to stop
     killed: set[int] = set()
     deadline, empty_passes = time.monotonic() + timeout, 0
     while time.monotonic() < deadline:
-        pids = {pid for pid, value in marked_processes().items() if value == token} | holding_files_in(list(sessions))
-        pids.discard(int(token.partition(".")[0]))  # the driver holds Ray's files too: a live one is not Ray's to stop
+        pids = {pid for pid, value in marked_processes().items() if value in tokens} | holding_files_in(list(sessions))
+        pids -= drivers
         empty_passes = 0 if pids else empty_passes + 1
         if empty_passes == 2:  # twice: a process forked but not yet exec'd shows its parent's environment
-            break
+            return len(killed), True
         for pid in pids:
             try:
                 os.kill(pid, signal.SIGKILL)
@@ -100,11 +102,15 @@ def kill_marked(token: str, sessions: list[str] = (), timeout: float = 10.0) -> 
             except ProcessLookupError:
                 pass
         time.sleep(0.1)
-    return len(killed)
+    return len(killed), False
 
 
 def stop_orphans() -> int:
-    """Kill the processes of local Rays whose driver is gone; returns how many."""
+    """Kill the processes of local Rays whose driver is gone; returns how many.
+
+    All of them in one sweep of ``/proc``; once none is left, the ``urbanexp-owner`` files of those drivers'
+    session folders are removed, so that the next start does not look at them again (without that, each start
+    paid for every session any earlier driver had left in /tmp/ray: 11 s for 266 folders)."""
     sessions: dict[str, list[str]] = {}
     for owner in RAY_SESSIONS.glob(f"session_*/{OWNER_FILE}"):
         try:
@@ -112,7 +118,15 @@ def stop_orphans() -> int:
         except OSError:
             continue
     tokens = {value for value in marked_processes().values()} | set(sessions)
-    return sum(kill_marked(t, sessions.get(t, [])) for t in tokens if not owner_alive(t))
+    gone = {t for t in tokens if not owner_alive(t)}
+    if not gone:
+        return 0
+    folders = [folder for t in gone for folder in sessions.get(t, [])]
+    killed, clean = kill_marked(gone, folders)
+    if clean:
+        for folder in folders:
+            (Path(folder) / OWNER_FILE).unlink(missing_ok=True)
+    return killed
 
 
 def watch_session(watcher: subprocess.Popen, token: str, session: str) -> None:
@@ -137,4 +151,4 @@ def start_reaper(token: str) -> subprocess.Popen:
 
 if __name__ == "__main__":
     told = sys.stdin.buffer.read().decode()  # returns at EOF: the driver closed the pipe or is gone
-    kill_marked(sys.argv[1], [line for line in told.splitlines() if line])
+    kill_marked({sys.argv[1]}, [line for line in told.splitlines() if line])
