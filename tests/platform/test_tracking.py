@@ -1,10 +1,15 @@
 """The tracker buffers metrics and writes them in batches, on flush and at the end of a run (real sqlite store)."""
 
 import json
+import sqlite3
+from contextlib import closing
+from pathlib import Path
 
+import mlflow
 import pytest
+from mlflow.tracking import MlflowClient
 
-from urbanexp.platform.tracking import PARAM_VALUE_LIMIT, Tracker
+from urbanexp.platform.tracking import CACHE_ENV, PARAM_VALUE_LIMIT, Tracker
 
 
 @pytest.fixture(scope="module")
@@ -114,3 +119,30 @@ def test_a_new_store_appears_whole_or_not_at_all(tmp_path):
     assert tracker.client.get_experiment(tracker.experiment_id).artifact_location == (
         (tmp_path / "mlartifacts").resolve().as_uri()
     )
+
+
+def _schema(database: Path) -> list[tuple]:
+    with closing(sqlite3.connect(database)) as db:
+        tables = db.execute("SELECT type, name, sql FROM sqlite_master ORDER BY name").fetchall()
+        return tables + db.execute("SELECT version_num FROM alembic_version").fetchall()
+
+
+def test_a_new_store_copied_from_the_schema_template_is_the_store_mlflow_makes(tmp_path, monkeypatch):
+    """New stores start as a copy of an empty one made once per MLflow version (its 40-odd migrations cost 3.5 s
+    a store); without a cache folder that can be written, MLflow makes the store; either way the same schema."""
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
+    first, second = tmp_path / "a" / "mlflow.db", tmp_path / "b" / "mlflow.db"
+    for database in (first, second):
+        database.parent.mkdir()
+        Tracker(f"sqlite:///{database}").start_run("x", {})
+    assert [p.name for p in (tmp_path / "cache").iterdir()] == [f"mlflow-{mlflow.__version__}-schema.db"]
+    (tmp_path / "ro").touch()
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "ro" / "cache"))  # under a file: cannot be made
+    (tmp_path / "c").mkdir()
+    Tracker(f"sqlite:///{tmp_path / 'c' / 'mlflow.db'}")
+    assert _schema(second) == _schema(first) == _schema(tmp_path / "c" / "mlflow.db")
+    for database in (second, tmp_path / "c" / "mlflow.db"):
+        client = MlflowClient(f"sqlite:///{database}")
+        assert sorted(e.name for e in client.search_experiments()) == ["Default", "urbanexp"]
+    copied = Tracker(f"sqlite:///{second}").client.get_experiment("0").artifact_location
+    assert copied == f"{(second.parent / 'mlartifacts').resolve().as_uri()}/0"

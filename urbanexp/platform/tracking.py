@@ -9,8 +9,11 @@ from __future__ import annotations
 import json
 import logging
 import os
+import shutil
+import sqlite3
 import tempfile
 import time
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +22,7 @@ from urbanexp.platform.errors import StoreError, UrbanexpError
 from urbanexp.platform.locks import SQLITE_PREFIX, sqlite_path, store_lock
 
 EXPERIMENT = "urbanexp"
+CACHE_ENV = "URBANEXP_CACHE_DIR"  # where the empty-store template is kept (schema_template)
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
 TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
     "urbanexp.suite",
@@ -233,15 +237,51 @@ def _artifact_location(database: Path) -> str:
 
 def _create_sqlite_store(database: Path, experiment: str) -> None:
     """Create the store and its experiment in a file beside ``database``, then move it into place: MLflow's
-    schema creation takes many transactions, and a driver killed halfway would leave a store no run opens."""
+    schema creation takes many transactions, and a driver killed halfway would leave a store no run opens.
+
+    The schema comes from a copy of ``schema_template()`` where one can be made (MLflow's 40-odd migrations take
+    3.5 s on a new file; a copy, 0.06 s); its ``Default`` experiment then keeps artifacts beside the database too.
+    """
     from mlflow.tracking import MlflowClient
 
     making = database.with_name(database.name + ".creating")
     making.unlink(missing_ok=True)  # what a driver killed while creating left (the caller holds the store lock)
+    template = schema_template()
+    if template is not None:
+        shutil.copyfile(template, making)
+        with closing(sqlite3.connect(making)) as db, db:  # the copy's Default experiment names the template's folder
+            db.execute(
+                "UPDATE experiments SET artifact_location = ? WHERE experiment_id = 0",
+                (f"{_artifact_location(database)}/0",),
+            )
     MlflowClient(tracking_uri=f"{SQLITE_PREFIX}{making}").create_experiment(
         experiment, artifact_location=_artifact_location(database)
     )
     os.replace(making, database)
+
+
+def schema_template() -> Path | None:
+    """An empty sqlite store with this MLflow version's schema, made once in the cache folder
+    (``URBANEXP_CACHE_DIR``, else ``$XDG_CACHE_HOME/urbanexp`` or ``~/.cache/urbanexp``); None where that folder
+    cannot be written (each new store is then made by MLflow's migrations)."""
+    import mlflow
+    from mlflow.tracking import MlflowClient
+
+    folder = Path(
+        os.environ.get(CACHE_ENV) or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "urbanexp"
+    )
+    template = folder / f"mlflow-{mlflow.__version__}-schema.db"
+    if template.is_file():
+        return template
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder) as making:  # a new file, as for a store made without it
+            database = Path(making) / template.name
+            MlflowClient(tracking_uri=f"{SQLITE_PREFIX}{database}").search_experiments()  # creates the schema
+            os.replace(database, template)  # whole or not at all: two drivers making it at once each move a whole one
+    except OSError:
+        return None
+    return template
 
 
 def _param_value(value: Any) -> str:
