@@ -99,9 +99,6 @@ def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypat
     after = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")
     assert len(after) == len(runs)  # nothing re-ran
 
-    report = runner.invoke(app, ["report", "smoke", "--tracking-uri", uri, "--out", "report3"])
-    assert report.exit_code == 0 and (tmp_path / "report3" / "index.html").exists()
-
     exported = runner.invoke(app, ["export-policy", train["run_id"], "--out", "policy.onnx", "--tracking-uri", uri])
     assert exported.exit_code == 0, exported.output
     assert (tmp_path / "policy.onnx").stat().st_size > 10_000 and "max |onnx - torch|" in exported.output

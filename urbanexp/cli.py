@@ -93,7 +93,6 @@ def run_suite_command(
     from urbanexp.platform.execution import sigterm_as_interrupt
     from urbanexp.platform.preflight import check_output_dir, check_tracking_uri
     from urbanexp.platform.tracking import resolve_tracking_uri
-    from urbanexp.reports.build import build_report
 
     try:
         with sigterm_as_interrupt() as sigterm:  # a scheduler's SIGTERM takes Ctrl-C's way: runs KILLED, Ray stopped
@@ -113,9 +112,13 @@ def run_suite_command(
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
-            for line in replay_suite(result.run_id, result.tracking_uri) if replays and report else []:
-                console.print(line)
-            page = build_report(result.run_id, result.tracking_uri, report_dir) if report else None
+            page = None
+            if report:
+                from urbanexp.reports.build import build_report  # scipy, matplotlib, weasyprint: 1.4 s to import
+
+                for line in replay_suite(result.run_id, result.tracking_uri) if replays else []:
+                    console.print(line)
+                page = build_report(result.run_id, result.tracking_uri, report_dir)
     except UrbanexpError as error:
         raise fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError

@@ -122,9 +122,15 @@ def test_a_new_store_appears_whole_or_not_at_all(tmp_path):
 
 
 def _schema(database: Path) -> list[tuple]:
+    """Every table and index with the lines of its definition, sorted (MLflow's migrations write a table's
+    constraints in an order that changes from one process to the next), and the migration the store is at."""
     with closing(sqlite3.connect(database)) as db:
         tables = db.execute("SELECT type, name, sql FROM sqlite_master ORDER BY name").fetchall()
-        return tables + db.execute("SELECT version_num FROM alembic_version").fetchall()
+        lines = [
+            (kind, name, sorted(line.strip().rstrip(",") for line in (sql or "").splitlines()))
+            for kind, name, sql in tables
+        ]
+        return lines + db.execute("SELECT version_num FROM alembic_version").fetchall()
 
 
 def test_a_new_store_copied_from_the_schema_template_is_the_store_mlflow_makes(tmp_path, monkeypatch):
