@@ -40,7 +40,8 @@ def rollout_workers() -> list[int]:
     import ray
 
     session = ray._private.worker._global_node.get_session_dir_path()
-    ours = reaper.holding_files_in([session]) | set(reaper.marked_processes())
+    mine = reaper.owner_token()  # not another driver's workers (tests run two files at a time)
+    ours = reaper.holding_files_in([session]) | {pid for pid, t in reaper.marked_processes().items() if t == mine}
     found = []
     for pid in ours:
         try:
