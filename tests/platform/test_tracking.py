@@ -152,3 +152,14 @@ def test_a_new_store_copied_from_the_schema_template_is_the_store_mlflow_makes(t
         assert sorted(e.name for e in client.search_experiments()) == ["Default", "urbanexp"]
     copied = Tracker(f"sqlite:///{second}").client.get_experiment("0").artifact_location
     assert copied == f"{(second.parent / 'mlartifacts').resolve().as_uri()}/0"
+
+
+def test_a_damaged_schema_template_is_set_aside_and_the_store_made_by_mlflow(tmp_path, monkeypatch):
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
+    (tmp_path / "cache").mkdir()
+    template = tmp_path / "cache" / f"mlflow-{mlflow.__version__}-schema.db"
+    template.write_bytes(b"not a database at all, " * 200)
+    tracker = Tracker(f"sqlite:///{tmp_path / 'mlflow.db'}")
+    tracker.end_run(tracker.start_run("x", {}))
+    assert [r.info.run_name for r in tracker.client.search_runs([tracker.experiment_id])] == ["x"]
+    assert not template.exists()  # the next new store makes a good one

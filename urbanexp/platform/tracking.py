@@ -248,12 +248,16 @@ def _create_sqlite_store(database: Path, experiment: str) -> None:
     making.unlink(missing_ok=True)  # what a driver killed while creating left (the caller holds the store lock)
     template = schema_template()
     if template is not None:
-        shutil.copyfile(template, making)
-        with closing(sqlite3.connect(making)) as db, db:  # the copy's Default experiment names the template's folder
-            db.execute(
-                "UPDATE experiments SET artifact_location = ? WHERE experiment_id = 0",
-                (f"{_artifact_location(database)}/0",),
-            )
+        try:
+            shutil.copyfile(template, making)
+            with closing(sqlite3.connect(making)) as db, db:  # the copy's Default experiment names the template's
+                db.execute(
+                    "UPDATE experiments SET artifact_location = ? WHERE experiment_id = 0",
+                    (f"{_artifact_location(database)}/0",),
+                )
+        except (OSError, sqlite3.Error):  # a damaged template: MLflow makes this store, the next start a new template
+            making.unlink(missing_ok=True)
+            template.unlink(missing_ok=True)
     MlflowClient(tracking_uri=f"{SQLITE_PREFIX}{making}").create_experiment(
         experiment, artifact_location=_artifact_location(database)
     )
@@ -267,19 +271,19 @@ def schema_template() -> Path | None:
     import mlflow
     from mlflow.tracking import MlflowClient
 
-    folder = Path(
-        os.environ.get(CACHE_ENV) or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "urbanexp"
-    )
-    template = folder / f"mlflow-{mlflow.__version__}-schema.db"
-    if template.is_file():
-        return template
     try:
+        folder = Path(
+            os.environ.get(CACHE_ENV) or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "urbanexp"
+        )
+        template = folder / f"mlflow-{mlflow.__version__}-schema.db"
+        if template.is_file():
+            return template
         folder.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryDirectory(dir=folder) as making:  # a new file, as for a store made without it
             database = Path(making) / template.name
             MlflowClient(tracking_uri=f"{SQLITE_PREFIX}{database}").search_experiments()  # creates the schema
             os.replace(database, template)  # whole or not at all: two drivers making it at once each move a whole one
-    except OSError:
+    except (OSError, RuntimeError):  # RuntimeError: no home folder to be found
         return None
     return template
 
