@@ -79,3 +79,27 @@ def test_indexed_lane_lookup_returns_the_full_scan_answer(network):
     for p, h in zip(points, headings, strict=False):
         assert net.get_closest_lane_index(p) == stock.get_closest_lane_index(p)
         assert net.get_closest_lane_index(p, h) == stock.get_closest_lane_index(p, h)
+
+
+@pytest.mark.parametrize(
+    "scenario, connected", [("town-grid", False), ("town-grid", True), ("roundabout-town", False), ("bridge", True)]
+)
+def test_neighbour_search_with_held_positions_matches_the_stock_scan(scenario, connected):
+    """For every vehicle and every lane of the town, the pre-filtered search finds the stock leader and follower."""
+    from highway_env.road.road import Road
+
+    env = TownEnv(ScenarioSpec(scenario, {"traffic_density": 4.0, "obstacle_density": 1.0}).resolve())
+    env.reset(seed=2)
+    for _ in range(8):
+        env.step(env.action_space.sample())
+    road = env.road
+    road.neighbour_vehicles_connected_lanes = connected
+    lanes = [(a, b, i) for a, ends in road.network.graph.items() for b, ls in ends.items() for i in range(len(ls))]
+    found = 0
+    with road.positions_held():
+        for vehicle in road.vehicles:
+            for lane_index in lanes:
+                expected = Road.neighbour_vehicles(road, vehicle, lane_index)
+                assert road.neighbour_vehicles(vehicle, lane_index) == expected
+                found += sum(v is not None for v in expected)
+    assert len(road.vehicles) > 3 and found > len(road.vehicles)  # the scan met vehicles, not only empty lanes

@@ -6,21 +6,31 @@
   pair; for the ego (a plain kinematic vehicle) by integrating the bicycle model directly instead of
   stepping a deepcopy of it, which copied the whole road each time. Pairs whose predicted paths
   stay farther apart than the stock threshold (boxes around each path) are skipped at once.
+- Neighbour search: while the vehicles act, every vehicle's and object's position is held in one array,
+  and ``neighbour_vehicles`` first drops, with one vectorized test per searched lane, those that are
+  farther from the lane than its stock ``on_lane`` test allows (with a margin of EPS metres for
+  rounding); the rest go through the stock loop, in the stock order, with the stock arithmetic.
 - Lane lookups go through ``IndexedRoadNetwork`` (exact, see lane_index.py).
 """
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import numpy as np
 from highway_env import utils
+from highway_env.road.lane import AbstractLane, CircularLane, StraightLane
 from highway_env.road.regulation import RegulatedRoad
 from highway_env.road.road import Road
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Landmark
 
 HORIZON, STEP = 3, 0.25  # [s] the stock is_conflict_possible defaults
 TIMES = np.arange(STEP, HORIZON, STEP)
 DTS = np.diff(np.concatenate(([0.0], TIMES)))
+EPS = 1e-6  # [m] slack of the neighbour pre-filter: rounding differences are about 1e-13 m at town scale
+NEIGHBOUR_MARGIN = 1.0  # [m] the stock neighbour_vehicles' on_lane margin
 
 
 def _close_pairs(road: Road, dt: float) -> np.ndarray:
@@ -46,8 +56,110 @@ def _close_to_objects(road: Road, dt: float) -> np.ndarray:
     return dist <= reach
 
 
+def _maybe_on_lane(lane: AbstractLane, positions: np.ndarray) -> np.ndarray | None:
+    """Mask of ``positions`` that may pass ``lane.on_lane(p, margin=NEIGHBOUR_MARGIN)``; None: cannot tell.
+
+    A position left out is farther from the lane than the stock test allows by more than EPS; only
+    straight and circular lanes (whose width is constant and whose ``on_lane`` is the stock one) are
+    filtered, every other kind keeps every position.
+    """
+    kind = type(lane)
+    if kind.on_lane is not AbstractLane.on_lane or kind not in (StraightLane, CircularLane):
+        return None
+    half = lane.width / 2 + NEIGHBOUR_MARGIN + EPS
+    if kind is StraightLane:
+        delta = positions - lane.start
+        s = delta[:, 0] * lane.direction[0] + delta[:, 1] * lane.direction[1]
+        lat = delta[:, 0] * lane.direction_lateral[0] + delta[:, 1] * lane.direction_lateral[1]
+        vl = lane.VEHICLE_LENGTH + EPS
+        return (np.abs(lat) <= half) & (s >= -vl) & (s < lane.length + vl)
+    r = np.hypot(positions[:, 0] - lane.center[0], positions[:, 1] - lane.center[1])
+    return np.abs(lane.radius - r) <= half  # the lateral test alone: the longitudinal one is left to stock
+
+
 class FastRoad(Road):
-    """Road.step with a vectorized collision broad phase; same order of handle_collisions calls."""
+    """Road.step with a vectorized collision broad phase; same order of handle_collisions calls.
+
+    Road.act holds the positions of every vehicle and object for ``neighbour_vehicles``' pre-filter
+    (nothing moves while the vehicles decide; outside ``act`` the stock search runs unchanged).
+    """
+
+    _entities: list | None = None  # self.vehicles + self.objects while act() runs, else None
+    _positions: np.ndarray | None = None  # (N, 2) their positions
+
+    def act(self) -> None:
+        with self.positions_held():
+            super().act()
+
+    @contextmanager
+    def positions_held(self):
+        """Hold every vehicle's and object's position for the neighbour pre-filter; nothing may move meanwhile."""
+        self._entities = self.vehicles + self.objects
+        self._positions = np.array([v.position for v in self._entities], dtype=float).reshape(-1, 2)
+        try:
+            yield
+        finally:
+            self._entities = self._positions = None
+
+    def _search_lanes(self, lane_index) -> list[tuple[AbstractLane, float]]:
+        """The stock neighbour_vehicles' (lane, longitudinal offset) list: the lane, then connected ones."""
+        lane = self.network.get_lane(lane_index)
+        lanes_offsets: list[tuple[AbstractLane, float]] = [(lane, 0)]
+        if self.neighbour_vehicles_connected_lanes:
+            _from, _to, _id = lane_index
+            for next_lanes in self.network.graph.get(_to, {}).values():
+                if _id < len(next_lanes):
+                    lanes_offsets.append((next_lanes[_id], lane.length))
+                elif next_lanes:
+                    lanes_offsets.append((next_lanes[0], lane.length))
+            for to_dict in self.network.graph.values():
+                if _from in to_dict:
+                    prev_lanes = to_dict[_from]
+                    if _id < len(prev_lanes):
+                        prev_lane = prev_lanes[_id]
+                    elif prev_lanes:
+                        prev_lane = prev_lanes[0]
+                    else:
+                        continue
+                    lanes_offsets.append((prev_lane, -prev_lane.length))
+        return lanes_offsets
+
+    def neighbour_vehicles(self, vehicle, lane_index=None):  # noqa: D102
+        entities = self._entities
+        if entities is None or len(entities) != len(self.vehicles) + len(self.objects):
+            return super().neighbour_vehicles(vehicle, lane_index)
+        lane_index = lane_index or vehicle.lane_index
+        if not lane_index:
+            return None, None
+        lanes_offsets = self._search_lanes(lane_index)
+        lane = lanes_offsets[0][0]
+        s = lane.local_coordinates(vehicle.position)[0]
+        keep = np.zeros(len(entities), dtype=bool)
+        for search_lane, _ in lanes_offsets:
+            mask = _maybe_on_lane(search_lane, self._positions)
+            if mask is None:
+                keep[:] = True
+                break
+            keep |= mask
+        s_front = s_rear = None
+        v_front = v_rear = None
+        for k in np.flatnonzero(keep):  # the stock loop over the rest, in the stock order
+            v = entities[k]
+            if v is vehicle or isinstance(v, Landmark):
+                continue
+            for search_lane, offset in lanes_offsets:
+                s_v, lat_v = search_lane.local_coordinates(v.position)
+                if not search_lane.on_lane(v.position, s_v, lat_v, margin=NEIGHBOUR_MARGIN):
+                    continue
+                s_v += offset
+                if s <= s_v and (s_front is None or s_v <= s_front):
+                    s_front = s_v
+                    v_front = v
+                if s_v < s and (s_rear is None or s_v > s_rear):
+                    s_rear = s_v
+                    v_rear = v
+                break  # matched on this lane, no need to check others
+        return v_front, v_rear
 
     def step(self, dt: float) -> None:
         for vehicle in self.vehicles:
