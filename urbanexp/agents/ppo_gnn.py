@@ -7,8 +7,8 @@ bootstrap from the value of the final observation, so a time limit is not mistak
 
 from __future__ import annotations
 
+import logging
 import math
-from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -19,106 +19,12 @@ from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losse
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
 from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, mlp, to_tensors, torch_device
+from urbanexp.agents.ppo_config import PPOConfig
 from urbanexp.agents.registry import register_agent
 from urbanexp.agents.returns import ReturnScaler, bootstrap_timeouts, gae
-from urbanexp.platform.config import require
+from urbanexp.agents.split_learner import EncoderHelper, HelperGone
 
-LEARNING_RATE_SCHEDULES = ("constant", "linear")
-
-
-@dataclass(frozen=True)
-class PPOConfig:
-    learning_rate: float = 3e-4
-    learning_rate_schedule: str = "constant"
-    """"constant", or "linear": from ``learning_rate`` down to zero over the training job's budget (CleanRL's
-    default annealing; the training loop tells the agent its budget through ``Agent.plan_training``, and a
-    caller of ``learn`` that never does gets the constant rate). Fine-tuning (adapt) uses the constant rate.
-    Measured in town-ppo (three seeds of 102,400 steps on town-grid with traffic, 100 episodes each): constant
-    0.26, 0.27 and 0.89, linear 0.86, 0.57 and 0.81, with off-route ends down from 106 of 300 to 3
-    (docs/learning.md); quick's job (one seed) 0.35 constant, 0.975 linear. town-ppo and quick train with
-    "linear"; the default stays constant until the other suites are measured with it."""
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    epochs: int = 10
-    """Passes over each rollout. Measured on the ladder's empty town-grid rung at 20k steps: 10 epochs of 64
-    reached 5/20 held-out successes at 135 steps/s, 4 epochs of 256 (rollouts of 256) 0/20 at 212 steps/s;
-    the learner takes about 4 ms per sample at 10 x 64 (5.5 with the auxiliary heads) and 1.5 at 4 x 256. On
-    town-grid with traffic at equal wall time (three seeds, both with ``entropy_coef`` 0.01, docs/learning.md):
-    5 epochs of 128 (92,160 steps, learner 1.5 s per update against 4 s) reached 0.38 pooled success, 10 of 64
-    (61,440 steps) 0.55."""
-    minibatch_size: int = 64  # samples per gradient step (see ``epochs``)
-    target_kl: float | None = None
-    """Early stopping of an update (SB3's ``target_kl``): the epochs end at the first minibatch whose approximate
-    KL divergence from the rollout's policy exceeds 1.5 x ``target_kl``, before its gradient step. None (the
-    default) always runs every epoch. ``losses/epochs_run`` logs how many epochs each update ran. Measured on
-    town-ppo's settings (seed 0, 10 epochs of 64, docs/learning.md): 0.02 stopped most updates within half an
-    epoch (at the full rate each minibatch step adds about 0.004 of KL) and starved the critic; 0.05 cut one
-    update in five, and the seed's training success over its last 30 iterations was 0.03 against 0.71 without."""
-    value_coef: float = 1.0
-    """Weight of the critic's loss, ½ MSE (CleanRL's form): 1.0 weighs it as SB3's default (0.5 x MSE) does.
-    Measured on the ladder's grid rung (61k steps, seed 0, without the auxiliary heads and return
-    normalization): 0.5 reached 5/40 held-out successes, 1.0 9/40 (docs/learning.md)."""
-    entropy_coef: float = 0.0
-    """Weight of the entropy bonus (estimated as -log π of a fresh sample, so it is the squashed policy's with
-    ``squash``). On town-grid with traffic (three seeds, 61,440 steps) 0.01 kept the action std near 0.55
-    where it decays to 0.35 without, and reached 0.60, 0.26 and 0.80: the same spread as 0 (docs/learning.md)."""
-    max_grad_norm: float = 0.5
-    init_log_std: float = -0.5
-    """Initial log of the (state-independent) action std: -0.5 is a std of 0.61. -1.2 (std 0.30) left seed 0
-    on town-grid with traffic at zero training successes over 61,440 steps (docs/learning.md)."""
-    actor_output_gain: float = 0.0
-    """Orthogonal-init gain of the actor's output layer (CleanRL uses 0.01: every initial mean near 0); 0 keeps
-    torch's default initialisation, as SB3 PPO with ``ortho_init=False`` does. Measured on the grid rung (as
-    ``value_coef``, with value_coef 1.0): gain 0.01 reached 9/40, torch's default 19/40, as SB3 PPO with this
-    network (21/40; 0/40 with training seed 1, so read single seeds with care)."""
-    head_sizes: tuple[int, ...] = (256, 128, 64)
-    use_graph: bool = True  # ablation: False drops the GNN pathway g_t ("no GNN")
-    use_camera: bool = True  # ablation: False drops the camera CNN
-    use_lidar: bool = True  # ablation: False drops the LiDAR encoder (with use_camera False: "no multimodal")
-    use_aux: bool = True
-    """The paper's auxiliary objectives (agents/auxiliary.py): predict a collision within ``aux_horizon`` steps
-    and the nearest vehicles' next positions, from the shared encoder; False is the "no aux" ablation. On the
-    ladder's grid rung (seed 0) the agent with both these heads and ``normalize_returns`` reached 1/40, without
-    both 13/40: quick and town-ppo train without them until more seeds say which one costs (docs/learning.md)."""
-    aux_coef: float = 0.1  # weight of each auxiliary loss in the total loss
-    aux_horizon: int = 10  # [policy steps] of the collision prediction (2 s at 5 Hz)
-    normalize_returns: bool = True
-    """Scale rewards by a running standard deviation of the discounted return (as SB3's VecNormalize and CleanRL
-    do): returns here span -10 (a crash) to +100 (a long drive and the arrival bonus), and an unscaled critic's
-    loss swamps the policy gradient through the shared encoder. That swamping also throttles the policy: with the
-    gradient norm clipped to ``max_grad_norm``, a large critic loss leaves the actor a small share of each step.
-    Measured on town-ppo's settings (seed 0, annealed rate, docs/learning.md): scaled, the approximate KL per
-    update rose from 0.016 to 0.041 and the clip fraction from 0.17 to 0.32, the action std fell to 0.35, and
-    training success over iterations 70-80 was 0.10 against 0.66 unscaled; quick and town-ppo train unscaled."""
-    squash: bool = False
-    """True: actions as tanh of a Gaussian (an exact log-probability inside [-1, 1]). False (the default): a
-    Gaussian whose samples are clipped to [-1, 1] (Stable-Baselines3's default), its log-probability the
-    unclipped one. Measured on the ladder's first failing rung (empty town-grid, 20k steps, 20 held-out
-    episodes): squashed 0.00 success (with or without return normalization), clipped 0.25, as SB3 PPO with
-    this network (0.20) and with its own (0.25); see bench/ladder.py."""
-    separate_critic: bool = False
-    """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
-    device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
-
-    def validate(self, where: str) -> None:
-        require(0 < self.learning_rate <= 1, where, f"learning_rate must be in (0, 1], got {self.learning_rate:g}")
-        require(
-            0 < self.gamma <= 1 and 0 <= self.gae_lambda <= 1, where, "gamma must be in (0, 1], gae_lambda in [0, 1]"
-        )
-        require(
-            self.learning_rate_schedule in LEARNING_RATE_SCHEDULES,
-            where,
-            f"learning_rate_schedule must be one of {', '.join(LEARNING_RATE_SCHEDULES)}, "
-            f"got {self.learning_rate_schedule!r}",
-        )
-        require(self.epochs >= 1 and self.minibatch_size >= 1, where, "epochs and minibatch_size must be >= 1")
-        require(
-            self.target_kl is None or self.target_kl > 0,
-            where,
-            f"target_kl must be positive (or null: no early stopping), got {self.target_kl}",
-        )
-        require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
+log = logging.getLogger(__name__)
 
 
 class ActorCritic(nn.Module):
@@ -184,6 +90,8 @@ class ActorCriticState:
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
         self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
         self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
+        self._helper: EncoderHelper | None = None  # learner_processes 2: the second process (split_learner.py)
+        self._helper_failed = False
 
     @cached_property
     def optimizer(self) -> torch.optim.Adam:
@@ -192,6 +100,24 @@ class ActorCriticState:
 
     def plan_training(self, total_steps: int) -> None:
         self.budget = total_steps
+        self._start_helper()  # now, so its start overlaps the first rollout
+
+    # Agents whose ``_loss`` takes precomputed encoder ``features`` can split the encoder (learner_processes 2).
+    splits_encoder = False
+
+    def _start_helper(self) -> EncoderHelper | None:
+        wanted = self.splits_encoder and getattr(self.config, "learner_processes", 1) == 2
+        if wanted and self.device.type == "cpu" and self._helper is None and not self._helper_failed:
+            self._helper = EncoderHelper(self.model.encoder, max_rows=-(-self.config.minibatch_size // 2))
+        return self._helper
+
+    def _drop_helper(self, error: Exception, threads: int) -> None:  # noqa: D401
+        """Close the helper after ``error`` and restore the learner's ``threads``; returns None (no helper)."""
+        log.warning("ppo learner: going on in one process (%s)", error)
+        self._helper.close()
+        self._helper, self._helper_failed = None, True
+        torch.set_num_threads(threads)
+        return None
 
     def _advance_schedule(self, env_steps: int) -> dict[str, float]:
         """Set this update's learning rate (``learning_rate_schedule`` over the budget), then count the rollout's
@@ -211,17 +137,45 @@ class ActorCriticState:
         cfg = self.config
         stats: dict[str, list[torch.Tensor]] = {}
         orders = (torch.randperm(total, generator=self._generator) for _ in range(cfg.epochs))  # drawn per epoch
-        for mb in (order[i : i + cfg.minibatch_size] for order in orders for i in range(0, total, cfg.minibatch_size)):
-            mb = mb.to(self.device)
-            terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
-            if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
-                break  # too far from the rollout's policy: no more steps on this rollout
-            self.optimizer.zero_grad()
-            terms["loss"].backward()
-            nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
-            self.optimizer.step()
-            for k, v in terms.items():
-                stats.setdefault(k, []).append(v.detach())
+        threads = torch.get_num_threads()
+        helper = self._start_helper()
+        if helper is not None:
+            try:
+                helper.share_batch(b_obs)
+                torch.set_num_threads(1)  # one thread in each of the two processes
+            except HelperGone as exc:
+                helper = self._drop_helper(exc, threads)
+        try:
+            for mb in (
+                order[i : i + cfg.minibatch_size] for order in orders for i in range(0, total, cfg.minibatch_size)
+            ):
+                mb = mb.to(self.device)
+                obs, arrays = index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()}
+                finish = None
+                if helper is not None and len(mb) > 1:
+                    try:
+                        features, finish = helper.split_features(b_obs, mb)
+                    except HelperGone as exc:
+                        helper = self._drop_helper(exc, threads)
+                terms = self._loss(obs, arrays, features) if finish is not None else self._loss(obs, arrays)
+                if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
+                    break  # too far from the rollout's policy: no more steps on this rollout
+                self.optimizer.zero_grad()
+                terms["loss"].backward()
+                if finish is not None:
+                    try:
+                        finish()
+                    except HelperGone as exc:  # this minibatch again, in one process
+                        helper = self._drop_helper(exc, threads)
+                        self.optimizer.zero_grad()
+                        terms = self._loss(obs, arrays)
+                        terms["loss"].backward()
+                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
+                self.optimizer.step()
+                for k, v in terms.items():
+                    stats.setdefault(k, []).append(v.detach())
+        finally:
+            torch.set_num_threads(threads)
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
         steps_per_epoch = -(-total // cfg.minibatch_size)
         return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
@@ -255,6 +209,7 @@ class ActorCriticState:
 @register_agent("ppo-gnn")
 class PPOGNNAgent(ActorCriticState, Agent):
     config_class = PPOConfig
+    splits_encoder = True
     summary = "The paper's agent: PPO actor-critic over CNN (LiDAR, camera), GNN (road, vehicles) and telemetry"
     trainable = True
 
@@ -342,10 +297,13 @@ class PPOGNNAgent(ActorCriticState, Agent):
             "motion_mask": mask,
         }
 
-    def _loss(self, obs: dict, mb: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """The named loss terms on minibatch ``mb`` (raw actions, old log-probs, advantages, returns, aux labels)."""
+    def _loss(
+        self, obs: dict, mb: dict[str, torch.Tensor], features: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """The named loss terms on minibatch ``mb`` (raw actions, old log-probs, advantages, returns, aux labels);
+        ``features``: the encoder's output for ``obs`` where the caller computed it (split_learner.py)."""
         cfg = self.config
-        features = self.model.encoder(obs)
+        features = self.model.encoder(obs) if features is None else features
         mean, value = self.model.heads(features, obs)
         logp = policy_log_prob(mean, self.model.log_std, mb["raw"], cfg.squash)
         log_ratio = logp - mb["logp"]
