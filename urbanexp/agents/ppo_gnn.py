@@ -108,10 +108,14 @@ class ActorCriticState:
     def _start_helper(self) -> EncoderHelper | None:
         wanted = self.splits_encoder and getattr(self.config, "learner_processes", 1) == 2
         if wanted and self.device.type == "cpu" and self._helper is None and not self._helper_failed:
-            self._helper = EncoderHelper(self.model.encoder, max_rows=-(-self.config.minibatch_size // 2))
+            try:
+                self._helper = EncoderHelper(self.model.encoder, max_rows=-(-self.config.minibatch_size // 2))
+            except (OSError, RuntimeError) as exc:  # no process or no shared memory to be had here
+                log.warning("ppo learner: one process (the second could not start: %s)", exc)
+                self._helper_failed = True
         return self._helper
 
-    def _drop_helper(self, error: Exception, threads: int) -> None:  # noqa: D401
+    def _drop_helper(self, error: Exception, threads: int) -> None:
         """Close the helper after ``error`` and restore the learner's ``threads``; returns None (no helper)."""
         log.warning("ppo learner: going on in one process (%s)", error)
         self._helper.close()

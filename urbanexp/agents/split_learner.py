@@ -132,7 +132,10 @@ class EncoderHelper:
         if self._batch is not None and _same_shapes(self._batch, b_obs):
             _copy_into(self._batch, b_obs)
             return
-        self._batch = _map(b_obs, lambda t: t.clone().share_memory_())
+        try:
+            self._batch = _map(b_obs, lambda t: t.clone().share_memory_())
+        except RuntimeError as exc:  # shared memory full (a container's small /dev/shm)
+            raise HelperGone(f"no shared memory for the batch ({exc})") from exc
         self._send("batch", self._batch)
         self._expect("batch")
 
