@@ -83,11 +83,6 @@ class PPOConfig:
     separate_critic: bool = False
     """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
-    learner_processes: int = 1
-    """2: a second process runs the encoder's forward and backward of half of every minibatch on the CPU
-    (agents/split_learner.py); the update is the one-process update up to the order of float additions, and
-    the learner uses one thread per process instead of two threads in one. 1: one process. On a GPU the
-    second process is not started."""
 
     def validate(self, where: str) -> None:
         require(0 < self.learning_rate <= 1, where, f"learning_rate must be in (0, 1], got {self.learning_rate:g}")
@@ -107,8 +102,3 @@ class PPOConfig:
             f"target_kl must be positive (or null: no early stopping), got {self.target_kl}",
         )
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
-        require(
-            self.learner_processes in (1, 2),
-            where,
-            f"learner_processes must be 1 or 2, got {self.learner_processes!r}",
-        )

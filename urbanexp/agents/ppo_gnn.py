@@ -7,7 +7,6 @@ bootstrap from the value of the final observation, so a time limit is not mistak
 
 from __future__ import annotations
 
-import logging
 import math
 from functools import cached_property
 
@@ -22,9 +21,6 @@ from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, m
 from urbanexp.agents.ppo_config import PPOConfig
 from urbanexp.agents.registry import register_agent
 from urbanexp.agents.returns import ReturnScaler, bootstrap_timeouts, gae
-from urbanexp.agents.split_learner import EncoderHelper, HelperGone
-
-log = logging.getLogger(__name__)
 
 
 class ActorCritic(nn.Module):
@@ -90,8 +86,6 @@ class ActorCriticState:
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
         self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
         self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
-        self._helper: EncoderHelper | None = None  # learner_processes 2: the second process (split_learner.py)
-        self._helper_failed = False
 
     @cached_property
     def optimizer(self) -> torch.optim.Adam:
@@ -100,28 +94,6 @@ class ActorCriticState:
 
     def plan_training(self, total_steps: int) -> None:
         self.budget = total_steps
-        self._start_helper()  # now, so its start overlaps the first rollout
-
-    # Agents whose ``_loss`` takes precomputed encoder ``features`` can split the encoder (learner_processes 2).
-    splits_encoder = False
-
-    def _start_helper(self) -> EncoderHelper | None:
-        wanted = self.splits_encoder and getattr(self.config, "learner_processes", 1) == 2
-        if wanted and self.device.type == "cpu" and self._helper is None and not self._helper_failed:
-            try:
-                self._helper = EncoderHelper(self.model.encoder, max_rows=-(-self.config.minibatch_size // 2))
-            except (OSError, RuntimeError) as exc:  # no process or no shared memory to be had here
-                log.warning("ppo learner: one process (the second could not start: %s)", exc)
-                self._helper_failed = True
-        return self._helper
-
-    def _drop_helper(self, error: Exception, threads: int) -> None:
-        """Close the helper after ``error`` and restore the learner's ``threads``; returns None (no helper)."""
-        log.warning("ppo learner: going on in one process (%s)", error)
-        self._helper.close()
-        self._helper, self._helper_failed = None, True
-        torch.set_num_threads(threads)
-        return None
 
     def _advance_schedule(self, env_steps: int) -> dict[str, float]:
         """Set this update's learning rate (``learning_rate_schedule`` over the budget), then count the rollout's
@@ -141,45 +113,17 @@ class ActorCriticState:
         cfg = self.config
         stats: dict[str, list[torch.Tensor]] = {}
         orders = (torch.randperm(total, generator=self._generator) for _ in range(cfg.epochs))  # drawn per epoch
-        threads = torch.get_num_threads()
-        helper = self._start_helper()
-        if helper is not None:
-            try:
-                helper.share_batch(b_obs)
-                torch.set_num_threads(1)  # one thread in each of the two processes
-            except HelperGone as exc:
-                helper = self._drop_helper(exc, threads)
-        try:
-            for mb in (
-                order[i : i + cfg.minibatch_size] for order in orders for i in range(0, total, cfg.minibatch_size)
-            ):
-                mb = mb.to(self.device)
-                obs, arrays = index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()}
-                finish = None
-                if helper is not None and len(mb) > 1:
-                    try:
-                        features, finish = helper.split_features(b_obs, mb)
-                    except HelperGone as exc:
-                        helper = self._drop_helper(exc, threads)
-                terms = self._loss(obs, arrays, features) if finish is not None else self._loss(obs, arrays)
-                if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
-                    break  # too far from the rollout's policy: no more steps on this rollout
-                self.optimizer.zero_grad()
-                terms["loss"].backward()
-                if finish is not None:
-                    try:
-                        finish()
-                    except HelperGone as exc:  # this minibatch again, in one process
-                        helper = self._drop_helper(exc, threads)
-                        self.optimizer.zero_grad()
-                        terms = self._loss(obs, arrays)
-                        terms["loss"].backward()
-                nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
-                self.optimizer.step()
-                for k, v in terms.items():
-                    stats.setdefault(k, []).append(v.detach())
-        finally:
-            torch.set_num_threads(threads)
+        for mb in (order[i : i + cfg.minibatch_size] for order in orders for i in range(0, total, cfg.minibatch_size)):
+            mb = mb.to(self.device)
+            terms = self._loss(index_observations(b_obs, mb), {k: v[mb] for k, v in b.items()})
+            if cfg.target_kl is not None and float(terms["kl_approx"]) > 1.5 * cfg.target_kl:
+                break  # too far from the rollout's policy: no more steps on this rollout
+            self.optimizer.zero_grad()
+            terms["loss"].backward()
+            nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm, foreach=True)
+            self.optimizer.step()
+            for k, v in terms.items():
+                stats.setdefault(k, []).append(v.detach())
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
         steps_per_epoch = -(-total // cfg.minibatch_size)
         return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
@@ -213,7 +157,6 @@ class ActorCriticState:
 @register_agent("ppo-gnn")
 class PPOGNNAgent(ActorCriticState, Agent):
     config_class = PPOConfig
-    splits_encoder = True
     summary = "The paper's agent: PPO actor-critic over CNN (LiDAR, camera), GNN (road, vehicles) and telemetry"
     trainable = True
 
@@ -301,13 +244,10 @@ class PPOGNNAgent(ActorCriticState, Agent):
             "motion_mask": mask,
         }
 
-    def _loss(
-        self, obs: dict, mb: dict[str, torch.Tensor], features: torch.Tensor | None = None
-    ) -> dict[str, torch.Tensor]:
-        """The named loss terms on minibatch ``mb`` (raw actions, old log-probs, advantages, returns, aux labels);
-        ``features``: the encoder's output for ``obs`` where the caller computed it (split_learner.py)."""
+    def _loss(self, obs: dict, mb: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """The named loss terms on minibatch ``mb`` (raw actions, old log-probs, advantages, returns, aux labels)."""
         cfg = self.config
-        features = self.model.encoder(obs) if features is None else features
+        features = self.model.encoder(obs)
         mean, value = self.model.heads(features, obs)
         logp = policy_log_prob(mean, self.model.log_std, mb["raw"], cfg.squash)
         log_ratio = logp - mb["logp"]
