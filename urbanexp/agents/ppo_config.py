@@ -63,7 +63,10 @@ class PPOConfig:
     """The paper's auxiliary objectives (agents/auxiliary.py): predict a collision within ``aux_horizon`` steps
     and the nearest vehicles' next positions, from the shared encoder; False is the "no aux" ablation. On the
     ladder's grid rung (seed 0) the agent with both these heads and ``normalize_returns`` reached 1/40, without
-    both 13/40: quick and town-ppo train without them until more seeds say which one costs (docs/learning.md)."""
+    both 13/40; return normalization alone was later measured to cost. With town-ppo's settings and three seeds
+    (100 episodes each) the heads alone gave 0.74, 0.81 and 0.74 against 0.86, 0.57 and 0.81 without: the same
+    pooled success (0.76 against 0.75), a narrower spread, a third more learner time per sample. quick and
+    town-ppo train without them (docs/learning.md)."""
     aux_coef: float = 0.1  # weight of each auxiliary loss in the total loss
     aux_horizon: int = 10  # [policy steps] of the collision prediction (2 s at 5 Hz)
     normalize_returns: bool = True
