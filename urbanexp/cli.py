@@ -279,6 +279,7 @@ def agents_command() -> None:
         summary = cls.__dict__.get("summary") or ((cls.__doc__ or "").strip().splitlines() or ["(no summary)"])[0]
         how = "not trained" if not cls.trainable else "trained online"
         how = "trained on demonstrations" if cls.learns_from_demos else how
+        how = "trained online, may warm-start from demonstrations" if cls.warm_starts_from_demos else how
         typer.echo(f"{name} ({how}): {summary}")
 
 

@@ -65,9 +65,15 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
         (SUITE + "  - {name: d, kind: demos, episodes: 2}\n", ConfigError, "a demos job needs an"),
         (
             SUITE + "  - {name: d, kind: demos, agent: {name: astar}, episodes: 2}\n"
-            "  - {name: p, kind: train, agent: {name: ppo-gnn}, total_steps: 8, demos_from: d}\n",
+            "  - {name: p, kind: train, agent: {name: hrl}, total_steps: 8, demos_from: d}\n",
             ConfigError,
-            "learns online",
+            "agent 'hrl' learns online and cannot start from demonstrations; agents that can: ppo-gnn, sota-drl",
+        ),
+        (
+            SUITE + "  - {name: d, kind: demos, agent: {name: astar}, episodes: 2}\n"
+            "  - {name: p, kind: train, agent: {name: ppo-gnn}, total_steps: 8, demos_from: d, demos_dir: x}\n",
+            ConfigError,
+            "give at most one of 'demos_from'",
         ),
     ],
 )
@@ -87,6 +93,16 @@ def test_a_bc_train_job_depends_on_its_demos_job(tmp_path):
     assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent["name"]) == (3, 5, "astar")
     assert jobs["b"].depends_on == jobs["d"].job_id and jobs["b"].demos_from == "d"
     assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent["name"] == "bc"
+
+
+def test_a_ppo_gnn_train_job_that_names_demos_warm_starts_from_them_and_depends_on_them(tmp_path):
+    text = SUITE + (
+        "  - {name: d, kind: demos, agent: {name: astar}, episodes: 3}\n"
+        "  - {name: p, kind: train, agent: {name: ppo-gnn}, total_steps: 8, demos_from: d}\n"
+    )
+    jobs = {j.name: j for j in load_suite(write(tmp_path, text)).jobs}
+    assert jobs["p"].depends_on == jobs["d"].job_id and jobs["p"].total_steps == 8
+    assert jobs["p"].job_id != jobs["train"].job_id
 
 
 def test_unknown_suite_name_lists_the_shipped_ones():

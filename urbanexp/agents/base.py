@@ -66,6 +66,8 @@ class Agent(abc.ABC):
     summary: ClassVar[str] = ""
     # Trained offline on demonstrations (agents/imitation.py ``fit``) instead of from its own rollouts.
     learns_from_demos: ClassVar[bool] = False
+    # Learns online, and can start from demonstrations first (``warm_start``) when its train job names some.
+    warm_starts_from_demos: ClassVar[bool] = False
     # Per-step ``info`` scalars the rollout loop records into ``Rollout.infos`` for ``learn`` (e.g. "crashed").
     info_keys: tuple[str, ...] = ()
     # Set on the instance by build_agent/load_agent: the name it was built under. Never a class
@@ -96,6 +98,11 @@ class Agent(abc.ABC):
     def plan_training(self, total_steps: int) -> None:  # noqa: B027 (an optional hook)
         """Called by the training loop before the first update with the job's whole budget in env steps (a
         resumed job passes the same budget): what a learning-rate schedule runs over."""
+
+    def warm_start(self, folder: str | Path, log=None) -> dict[str, float]:
+        """Fit to the demonstrations at ``folder`` before online training (``warm_starts_from_demos`` agents);
+        ``log(metrics, epoch)`` after each pass; returns what the run records."""
+        raise NotImplementedError(f"agent '{self.name}' does not warm-start from demonstrations")
 
     def learn(self, rollout: Rollout) -> dict[str, float]:
         """Update from a rollout; returns named diagnostics. Agents that do not learn return nothing."""

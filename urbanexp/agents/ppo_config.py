@@ -85,6 +85,11 @@ class PPOConfig:
     this network (0.20) and with its own (0.25); see bench/ladder.py."""
     separate_critic: bool = False
     """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
+    warm_start_epochs: int = 10
+    """Passes over the demonstrations of a warm start (agents/warm_start.py): only when the train job names
+    demonstrations (``demos_from`` or ``demos_dir``); each pass fits the actor, then the critic."""
+    warm_start_learning_rate: float = 1e-3  # Adam's rate of the warm start (bc's rate)
+    warm_start_batch_size: int = 128  # samples per gradient step of the warm start (bc's)
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
 
     def validate(self, where: str) -> None:
@@ -103,5 +108,10 @@ class PPOConfig:
             self.target_kl is None or self.target_kl > 0,
             where,
             f"target_kl must be positive (or null: no early stopping), got {self.target_kl}",
+        )
+        require(
+            self.warm_start_epochs >= 1 and self.warm_start_batch_size >= 1 and self.warm_start_learning_rate > 0,
+            where,
+            "warm_start_epochs and warm_start_batch_size must be >= 1, warm_start_learning_rate positive",
         )
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")

@@ -21,6 +21,7 @@ from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, m
 from urbanexp.agents.ppo_config import PPOConfig
 from urbanexp.agents.registry import register_agent
 from urbanexp.agents.returns import ReturnScaler, bootstrap_timeouts, gae
+from urbanexp.agents.warm_start import warm_start
 
 
 class ActorCritic(nn.Module):
@@ -159,10 +160,15 @@ class PPOGNNAgent(ActorCriticState, Agent):
     config_class = PPOConfig
     summary = "The paper's agent: PPO actor-critic over CNN (LiDAR, camera), GNN (road, vehicles) and telemetry"
     trainable = True
+    warm_starts_from_demos = True
 
     def __init__(self, observation_space, action_space, config: PPOConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
         self._build_learner(config, seed, lambda: self.build_model(observation_space, action_space.shape[0], config))
+
+    def warm_start(self, folder, log=None) -> dict[str, float]:
+        """Behaviour cloning of the actor, then the critic on the expert's returns (agents/warm_start.py)."""
+        return warm_start(self, folder, log)
 
     def build_model(self, observation_space, action_dim: int, config: PPOConfig) -> ActorCritic:
         """The actor-critic; a subclass with another encoder overrides this."""

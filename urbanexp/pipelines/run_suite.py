@@ -48,11 +48,12 @@ Runner = Callable[[JobSpec, Tracker, str, Progress, Path, Path | None, Path | No
 
 def _train(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
     """A train job: online on the rollout workers, or (an agent that ``learns_from_demos``) on a demos dataset:
-    the folder ``demos_dir`` or the output of its ``demos_from`` job (``upstream``)."""
+    the folder ``demos_dir`` or the output of its ``demos_from`` job (``upstream``). An online job that names
+    demonstrations warm-starts from them first (``warm_starts_from_demos`` agents)."""
+    demos = Path(job.demos_dir) if job.demos_dir else upstream
     if AGENTS.get(job.agent["name"]).learns_from_demos:
-        demos = Path(job.demos_dir) if job.demos_dir else upstream
         return train_from_demos(job, tracker, run_id, progress, workdir, demos)
-    return train(job, tracker, run_id, progress, workdir, resume)
+    return train(job, tracker, run_id, progress, workdir, resume, demos)
 
 
 def _demos(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:

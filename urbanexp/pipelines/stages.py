@@ -133,7 +133,8 @@ def job_spec(
 
 def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     require(job.agent is not None, where, "a train job needs an agent")
-    from_demos = job.agent.name in AGENTS and AGENTS.get(job.agent.name).learns_from_demos
+    agent_class = AGENTS.get(job.agent.name) if job.agent.name in AGENTS else None
+    from_demos = agent_class is not None and agent_class.learns_from_demos
     if from_demos:
         require(
             (job.demos_from is None) != (job.demos_dir is None),
@@ -143,7 +144,17 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         )
         require(job.total_steps == 0, where, f"agent '{job.agent.name}' trains on demos: its budget is in its params")
     else:
-        require(job.demos_from is None and job.demos_dir is None, where, f"agent '{job.agent.name}' learns online")
+        require(
+            job.demos_from is None or job.demos_dir is None,
+            where,
+            "give at most one of 'demos_from' (a demos job) and 'demos_dir' (a folder of `urbanexp demos collect`)",
+        )
+        require(
+            (job.demos_from is None and job.demos_dir is None) or agent_class is None or agent_class.warm_starts_from_demos,
+            where,
+            f"agent '{job.agent.name}' learns online and cannot start from demonstrations; agents that can: "
+            f"{', '.join(n for n in AGENTS.names() if AGENTS.get(n).warm_starts_from_demos)}",
+        )
         within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
         within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")

@@ -37,13 +37,21 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_d
 
 
 def train(
-    job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path, resume: Path | None = None
+    job: JobSpec,
+    tracker: Tracker,
+    run_id: str,
+    progress: Progress,
+    workdir: Path,
+    resume: Path | None = None,
+    demos: Path | None = None,
 ) -> Path:
     """Run ``job`` (kind train) and return the path of its final checkpoint (also logged to the run).
 
     A checkpoint and ``progress.json`` are logged every CHECKPOINT_SHARE of the iterations; with
     ``resume`` (a folder holding both, from an interrupted run) training goes on from there, with
-    fresh episode seeds for the iterations still to come.
+    fresh episode seeds for the iterations still to come. With ``demos`` (a demonstration dataset) the agent
+    warm-starts from it before the first iteration (``Agent.warm_start``, its ``warm_start/*`` losses logged
+    with the pass as the step); a resumed run does not repeat it.
     """
     import ray
 
@@ -60,6 +68,8 @@ def train(
     if resume is not None:
         agent.load_state(load_agent(resume / CHECKPOINT).state())
         progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
+    if demos is not None and resume is None:
+        _warm_start(agent, job, tracker, run_id, progress, demos)
     steps_per_iteration = job.rollout_steps * job.workers * job.envs_per_worker
     agent.plan_training(job.iterations * steps_per_iteration)
     every = max(1, round(job.iterations * CHECKPOINT_SHARE))
@@ -115,6 +125,25 @@ def train(
     path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done, stopper.state())
     progress.job_finished(job.name, f"{done} steps")
     return path
+
+
+def _warm_start(agent, job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, demos: Path) -> None:
+    """``agent.warm_start`` on ``demos``: each pass's losses at the pass as the step, then the summary and
+    ``perf/warm_start_s``."""
+    passes = agent.config.warm_start_epochs
+    progress.job_started(f"{job.name} (warm start)", passes, "passes")
+    started = time.perf_counter()
+
+    def log(metrics: dict[str, float], epoch: int) -> None:
+        tracker.log_metrics(run_id, metrics, step=epoch)
+        progress.job_advanced(f"{job.name} (warm start)", epoch + 1, (epoch + 1) / (time.perf_counter() - started))
+
+    summary = agent.warm_start(demos, log)
+    tracker.log_metrics(run_id, {**summary, "perf/warm_start_s": time.perf_counter() - started}, step=passes)
+    progress.job_finished(
+        f"{job.name} (warm start)",
+        f"{summary['warm_start/episodes_kept']} of {summary['warm_start/episodes']} demonstration episodes cloned",
+    )
 
 
 def train_from_demos(

@@ -1,0 +1,63 @@
+"""ppo-gnn's warm start from demonstrations: the actor clones the expert, the critic learns its returns."""
+
+import numpy as np
+import pytest
+import torch
+
+from urbanexp.agents import AgentSpec, build_agent
+from urbanexp.agents.imitation import demo_batch
+from urbanexp.agents.warm_start import discounted_returns
+from urbanexp.envs import make_env
+from urbanexp.pipelines.rollout import RolloutLoop, record_episodes
+from urbanexp.platform.demos import DemoEpisode, DemoWriter
+from urbanexp.platform.errors import ConfigError
+
+
+def test_discounted_returns_run_backwards_from_zero_at_the_episode_end():
+    np.testing.assert_allclose(discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5), [1.5, 1.0, 2.0])
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    envs = [make_env("straight-road") for _ in range(2)]
+    folder = tmp_path_factory.mktemp("demos")
+    expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+    writer = DemoWriter(folder, envs[0].observation_space, envs[0].action_space, {"agent": {"name": "astar"}})
+    for t in sorted(record_episodes(RolloutLoop(envs, expert, iter(range(4)))), key=lambda t: t.episode.seed):
+        e = t.episode
+        writer.append(
+            DemoEpisode(
+                e.seed, t.observations, t.actions, t.rewards, t.terminated, t.truncated,
+                e.termination, e.episode_return, e.metrics, e.context,
+            )
+        )  # fmt: skip
+    return folder, envs[0]
+
+
+def _agent(env, **params):
+    params = {"use_camera": False, "warm_start_batch_size": 32, **params}
+    return build_agent(AgentSpec("ppo-gnn", params), env.observation_space, env.action_space, seed=0)
+
+
+def test_the_warm_start_clones_the_expert_and_fits_its_returns_leaving_the_std(demos):
+    folder, env = demos
+    agent = _agent(env, warm_start_epochs=15)
+    batch = demo_batch(folder, list(range(4)))
+    before = np.abs(agent.act(batch.observations, deterministic=True).actions - batch.actions).mean()
+    std = agent.model.log_std.detach().clone()
+    history = []
+    summary = agent.warm_start(folder, lambda metrics, epoch: history.append(metrics))
+    after = np.abs(agent.act(batch.observations, deterministic=True).actions - batch.actions).mean()
+    assert len(history) == 15 and summary["warm_start/episodes_kept"] == 4
+    assert history[-1]["warm_start/actor_mse"] < 0.2 * history[0]["warm_start/actor_mse"]
+    assert history[-1]["warm_start/critic_loss"] < 0.5 * history[0]["warm_start/critic_loss"]
+    assert after < 0.1 and after < 0.5 * before, (before, after)
+    assert torch.equal(agent.model.log_std.detach(), std)
+
+
+def test_a_warm_start_with_no_successful_episode_says_so(demos, tmp_path):
+    folder, env = demos
+    empty = DemoWriter(tmp_path, env.observation_space, env.action_space, {"agent": {"name": "astar"}})
+    del empty
+    with pytest.raises(ConfigError, match="no episode reached the goal without a collision"):
+        _agent(env).warm_start(tmp_path)

@@ -1,0 +1,107 @@
+"""A warm start of an actor-critic (``ppo-gnn`` and the agents built on it) from an expert's demonstrations.
+
+Before online training, a train job that names demonstrations (``demos_from`` or ``demos_dir``) fits the
+actor-critic to them in two phases:
+
+1. **Actor**: the encoder and the actor head, by the mean squared error between the policy's mean action and
+   the expert's action (both in the env's [-1, 1] box: the deterministic policy is the clipped mean), on the
+   episodes that reached the goal without a collision (the ``success`` filter, as ``bc`` learns from).
+2. **Critic**: the critic head (and the critic's own encoder, with ``separate_critic``) on the frozen actor
+   features, by half the squared error to each step's discounted return in its demonstration episode, on
+   every episode: the expert's values, a start for the critic that beats a random one while PPO takes over.
+
+The action std (``log_std``) is not touched: PPO explores around the cloned mean with ``init_log_std``. The
+Adam state of these phases is dropped; PPO's optimizer starts fresh. Behaviour cloning, so the warm-started
+policy starts where the expert drives, then learns from its own driving as any ppo-gnn does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from urbanexp.agents.base import index_observations
+from urbanexp.agents.imitation import DemoBatch, demo_batch
+from urbanexp.agents.networks import adam, to_tensors
+from urbanexp.platform.config import require
+from urbanexp.platform.demos import read_episodes, select_episodes
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """G_t = r_t + γ G_{t+1} over one episode, with G_T = 0 (a time limit is not bootstrapped)."""
+    out = np.zeros(len(rewards), dtype=np.float64)
+    running = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        running = rewards[t] + gamma * running
+        out[t] = running
+    return out
+
+
+def warm_start(
+    agent,
+    folder: str | Path,
+    log: Callable[[dict[str, float], int], None] | None = None,
+) -> dict[str, float]:
+    """Fit ``agent.model`` (an ActorCritic) to the demonstrations at ``folder`` in the two phases above, with the
+    agent's ``warm_start_*`` settings; ``log(metrics, epoch)`` after each epoch. Returns what the run records."""
+    cfg = agent.config
+    kept, total = select_episodes(folder, "success")
+    require(kept, f"demos '{folder}'", "no episode reached the goal without a collision; collect more episodes")
+    actor_batch = demo_batch(folder, kept)
+    every = list(range(total))
+    critic_batch = demo_batch(folder, every)
+    returns = np.concatenate([discounted_returns(e.rewards, cfg.gamma) for e in read_episodes(folder, every)])
+    model: nn.Module = agent.model
+    generator = torch.Generator().manual_seed(agent.seed)
+
+    actor_params = [*model.encoder.parameters(), *model.actor.parameters()]
+    actor_opt = adam(actor_params, cfg.warm_start_learning_rate)
+
+    def actor_loss(obs: dict, mb: np.ndarray) -> torch.Tensor:
+        target = torch.as_tensor(actor_batch.actions[mb], device=agent.device)
+        return (model.actor(model.encoder(obs)) - target).pow(2).mean()
+
+    critic_params = [*model.critic.parameters()]
+    if model.critic_encoder is not None:
+        critic_params += [*model.critic_encoder.parameters()]
+    critic_opt = adam(critic_params, cfg.warm_start_learning_rate)
+    targets = torch.as_tensor(returns, dtype=torch.float32, device=agent.device)
+
+    def critic_loss(obs: dict, mb: np.ndarray) -> torch.Tensor:
+        with torch.no_grad():
+            features = model.encoder(obs)
+        return 0.5 * (model.heads(features, obs)[1] - targets[mb]).pow(2).mean()
+
+    model.train()
+    losses = {}
+    for epoch in range(cfg.warm_start_epochs):
+        losses["warm_start/actor_mse"] = _epoch(actor_batch, actor_loss, actor_opt, agent, generator)
+        losses["warm_start/critic_loss"] = _epoch(critic_batch, critic_loss, critic_opt, agent, generator)
+        if log is not None:
+            log(dict(losses), epoch)
+    return {
+        "warm_start/episodes": total,
+        "warm_start/episodes_kept": len(kept),
+        "warm_start/actor_samples": len(actor_batch),
+        "warm_start/critic_samples": len(critic_batch),
+        **losses,
+    }
+
+
+def _epoch(batch: DemoBatch, loss_fn, optimizer, agent, generator: torch.Generator) -> float:
+    """One shuffled pass of ``warm_start_batch_size`` minibatches; the mean loss per sample."""
+    size = agent.config.warm_start_batch_size
+    order = torch.randperm(len(batch), generator=generator).numpy()
+    total = 0.0
+    for start in range(0, len(batch), size):
+        mb = order[start : start + size]
+        loss = loss_fn(to_tensors(index_observations(batch.observations, mb), agent.device), mb)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        total += float(loss.detach()) * len(mb)
+    return total / max(len(batch), 1)
