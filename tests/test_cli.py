@@ -77,7 +77,8 @@ def test_agents_lists_the_paper_agent_and_its_five_baselines_with_one_line_each(
     lines = {line.split(" ", 1)[0]: line for line in result.output.strip().splitlines()}
     assert {"ppo-gnn", "astar", "bc", "resnet-sl", "hrl", "sota-drl", "random"} <= set(lines)
     assert lines["bc"].startswith("bc (trained on demonstrations): Behaviour cloning")
-    assert lines["sota-drl"].startswith("sota-drl (trained online, may warm-start from demonstrations): PPO over ego-attention")
+    warm = "trained online, may warm-start from demonstrations"
+    assert lines["sota-drl"].startswith(f"sota-drl ({warm}): PPO over ego-attention")
     assert lines["astar"].startswith("astar (not trained): A* route planning")
     assert len({line.split(": ", 1)[1] for line in lines.values()}) == len(lines)  # no inherited summaries
 

@@ -75,7 +75,8 @@ def test_a_plugin_agent_is_listed_trained_evaluated_and_resumed(plugin, tmp_path
     listed = CliRunner().invoke(app, ["agents"])
     assert listed.exit_code == 0, listed.output
     assert "test-mean-learner (trained online): One action for every observation" in listed.output
-    assert "test-ppo-plugin (trained online, may warm-start from demonstrations): ppo-gnn whose actions are capped" in listed.output
+    warm = "trained online, may warm-start from demonstrations"
+    assert f"test-ppo-plugin ({warm}): ppo-gnn whose actions are capped" in listed.output
 
     path = tmp_path / "suite.yaml"
     path.write_text(SUITE)

@@ -75,3 +75,35 @@ def test_a_suite_collects_demos_trains_bc_on_them_and_evaluates_it(tmp_path):
     again = run_suite(load_suite(str(path)), uri)  # finished jobs are skipped, the demos downloaded for none
     assert again.run_id == result.run_id
     assert len(mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")) == len(runs)
+
+
+WARM_SUITE = """\
+name: demos-warm
+seed: 0
+workers: 1
+envs_per_worker: 1
+scenario: {name: straight-road}
+jobs:
+  - {name: demos, kind: demos, agent: {name: astar}, episodes: 2}
+  - {name: train, kind: train, agent: {name: ppo-gnn, params: {use_camera: false, warm_start_epochs: 2}},
+     total_steps: 32, rollout_steps: 16, demos_from: demos}
+"""
+
+
+@pytest.mark.slow
+def test_a_ppo_gnn_train_job_warm_starts_from_its_demos_job_then_trains_online(tmp_path):
+    path = tmp_path / "suite.yaml"
+    path.write_text(WARM_SUITE)
+    uri = f"sqlite:///{tmp_path / 'store.db'}"
+    result = run_suite(load_suite(str(path)), uri)
+
+    client = MlflowClient(uri)
+    mlflow.set_tracking_uri(uri)
+    runs = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")
+    jobs = runs[runs["tags.mlflow.parentRunId"] == result.run_id].set_index("tags.urbanexp.job")
+    assert set(jobs["status"]) == {"FINISHED"}
+    train = jobs.loc["train", "run_id"]
+    assert [m.step for m in client.get_metric_history(train, "warm_start/critic_loss")][:2] == [0, 1]
+    assert float(jobs.loc["train", "metrics.warm_start/episodes_kept"]) == 2
+    assert [m.step for m in client.get_metric_history(train, "charts/iteration")] == [16, 32]
+    assert "checkpoint" in [a.path for a in client.list_artifacts(train)]

@@ -149,8 +149,9 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
             where,
             "give at most one of 'demos_from' (a demos job) and 'demos_dir' (a folder of `urbanexp demos collect`)",
         )
+        names_demos = job.demos_from is not None or job.demos_dir is not None
         require(
-            (job.demos_from is None and job.demos_dir is None) or agent_class is None or agent_class.warm_starts_from_demos,
+            not names_demos or agent_class is None or agent_class.warm_starts_from_demos,
             where,
             f"agent '{job.agent.name}' learns online and cannot start from demonstrations; agents that can: "
             f"{', '.join(n for n in AGENTS.names() if AGENTS.get(n).warm_starts_from_demos)}",
