@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import mlflow
 import pytest
 from typer.testing import CliRunner
@@ -20,8 +21,10 @@ def test_smoke_suite_runs_every_stage_end_to_end_and_resumes(tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     runner = CliRunner()
+    open_figures = set(plt.get_fignums())
     result = runner.invoke(app, ["run-suite", "smoke", "--tracking-uri", uri, "--report-dir", "report"])
     assert result.exit_code == 0, result.output
+    assert set(plt.get_fignums()) <= open_figures  # the report closes every figure it draws
 
     mlflow.set_tracking_uri(uri)
     runs = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")

@@ -12,9 +12,10 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.reports.claims import claims_table
-from urbanexp.reports.figures import build_panels
+from urbanexp.reports.figures import PANELS
 from urbanexp.reports.html import ReportContent, render_html
 from urbanexp.reports.load import client_for, load_episodes, load_histories, resolve_suite_run
+from urbanexp.reports.panels import build_panel
 from urbanexp.reports.plotting import figure_bytes
 from urbanexp.reports.tables import (
     ablation_table,
@@ -39,11 +40,12 @@ def build_report(suite: str, tracking_uri: str, out_dir: str | Path = "report", 
     run = resolve_suite_run(client, suite)
     episodes = load_episodes(client, run)
     histories = load_histories(client, run)
-    panels = build_panels(episodes, histories)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    pngs = {}
-    for panel in panels:
+    pngs, panels = {}, []
+    for spec in PANELS:  # drawn and closed one at a time: the paper's panels are more than pyplot keeps quietly
+        panel = build_panel(spec, episodes, histories)
+        panels.append(panel)
         if panel.missing:
             continue
         pngs[panel.name] = figure_bytes(panel.figure)
