@@ -87,7 +87,9 @@ class PPOConfig:
     """Give the critic its own encoder (twice the encoder parameters and update cost); shared by default."""
     warm_start_epochs: int = 10
     """Passes over the demonstrations of a warm start (agents/warm_start.py): only when the train job names
-    demonstrations (``demos_from`` or ``demos_dir``); each pass fits the actor, then the critic."""
+    demonstrations (``demos_from`` or ``demos_dir``); each pass fits the actor, then the critic. Measured with
+    town-ppo's settings and 120 A* demonstrations (10 passes, three seeds, 100 episodes each): 0.83, 0.85 and
+    0.80 against 0.86, 0.57 and 0.81 from scratch; the clone before PPO reached 0.16 (docs/learning.md)."""
     warm_start_learning_rate: float = 1e-3  # Adam's rate of the warm start (bc's rate)
     warm_start_batch_size: int = 128  # samples per gradient step of the warm start (bc's)
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU

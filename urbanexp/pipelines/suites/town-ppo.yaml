@@ -6,6 +6,7 @@
 # never saw). A benchmark, not a test. With a constant learning rate the three seeds reached 0.26, 0.27 and
 # 0.89 (two failing by leaving the route); annealed, 0.86, 0.57 and 0.81 (docs/learning.md).
 # ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md).
+# town-ppo-warm runs the same seeds warm-started from A* demonstrations (0.83, 0.85, 0.80).
 name: town-ppo
 description: ppo-gnn trained on town-grid's distribution with three training seeds (102,400 steps each, the learning rate annealed linearly), then each seed, astar and random on the same 100 seeded town-grid episodes (about 50 minutes on 2 cores).
 seed: 0
