@@ -7,7 +7,7 @@ import torch
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.imitation import demo_batch
 from urbanexp.agents.warm_start import discounted_returns
-from urbanexp.envs import make_env
+from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.rollout import RolloutLoop, record_episodes
 from urbanexp.platform.demos import DemoEpisode, DemoWriter
 from urbanexp.platform.errors import ConfigError
@@ -61,3 +61,10 @@ def test_a_warm_start_with_no_successful_episode_says_so(demos, tmp_path):
     del empty
     with pytest.raises(ConfigError, match="no episode reached the goal without a collision"):
         _agent(env).warm_start(tmp_path)
+
+
+def test_demos_recorded_with_other_observations_are_refused_by_name(demos):
+    folder, _ = demos
+    other = make_env(ScenarioSpec("straight-road", {"sensors": {"lidar": {"rays": 32}}}))
+    with pytest.raises(ConfigError, match=r"recorded with other observations .*\(lidar differ\)"):
+        _agent(other).warm_start(folder)

@@ -28,7 +28,7 @@ from urbanexp.agents.base import index_observations
 from urbanexp.agents.imitation import DemoBatch, demo_batch
 from urbanexp.agents.networks import adam, to_tensors
 from urbanexp.platform.config import require
-from urbanexp.platform.demos import read_episodes, select_episodes
+from urbanexp.platform.demos import open_demos, read_episodes, select_episodes
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
@@ -49,6 +49,15 @@ def warm_start(
     """Fit ``agent.model`` (an ActorCritic) to the demonstrations at ``folder`` in the two phases above, with the
     agent's ``warm_start_*`` settings; ``log(metrics, epoch)`` after each epoch. Returns what the run records."""
     cfg = agent.config
+    storage = open_demos(folder)
+    recorded, expected = _shapes(storage.observation_space), _shapes(agent.observation_space)
+    differ = sorted(k for k in recorded.keys() | expected.keys() if recorded.get(k) != expected.get(k))
+    require(
+        not differ and storage.action_space.shape == agent.action_space.shape,
+        f"demos '{folder}'",
+        f"recorded with other observations or actions than this job's scenario gives ({', '.join(differ) or 'action'} "
+        "differ); collect them on the train job's scenario",
+    )
     kept, total = select_episodes(folder, "success")
     require(kept, f"demos '{folder}'", "no episode reached the goal without a collision; collect more episodes")
     actor_batch = demo_batch(folder, kept)
@@ -90,6 +99,17 @@ def warm_start(
         "warm_start/critic_samples": len(critic_batch),
         **losses,
     }
+
+
+def _shapes(space, prefix: str = "") -> dict[str, tuple[int, ...]]:
+    """Every array of a (nested) Dict space by its dotted key, with its shape."""
+    out: dict[str, tuple[int, ...]] = {}
+    for key, sub in space.spaces.items():
+        if hasattr(sub, "spaces"):
+            out.update(_shapes(sub, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = tuple(sub.shape)
+    return out
 
 
 def _epoch(batch: DemoBatch, loss_fn, optimizer, agent, generator: torch.Generator) -> float:
