@@ -1,5 +1,7 @@
 import os
 
+import pytest
+
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 
@@ -12,3 +14,26 @@ def pytest_collection_modifyitems(items):
     scripts/test.sh) the long ones start at once and the short ones fill the gaps around them, instead of one long
     test running alone at the end."""
     items.sort(key=lambda item: (not item.nodeid.startswith(LONGEST), item.get_closest_marker("slow") is None))
+
+
+@pytest.fixture(scope="session")
+def write_demos():
+    """``write(envs, folder, seeds)``: A*'s episodes of ``seeds`` on ``envs`` recorded into a demonstration folder,
+    in seed order."""
+    from urbanexp.agents import AgentSpec, build_agent
+    from urbanexp.pipelines.rollout import RolloutLoop, record_episodes
+    from urbanexp.platform.demos import DemoEpisode, DemoWriter
+
+    def write(envs, folder, seeds):
+        expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
+        writer = DemoWriter(folder, envs[0].observation_space, envs[0].action_space, {"agent": {"name": "astar"}})
+        for t in sorted(record_episodes(RolloutLoop(envs, expert, iter(seeds))), key=lambda t: t.episode.seed):
+            e = t.episode
+            writer.append(
+                DemoEpisode(
+                    e.seed, t.observations, t.actions, t.rewards, t.terminated, t.truncated,
+                    e.termination, e.episode_return, e.metrics, e.context,
+                )
+            )  # fmt: skip
+
+    return write

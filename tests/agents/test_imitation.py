@@ -6,8 +6,7 @@ import pytest
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.imitation import demo_batch
 from urbanexp.envs import make_env
-from urbanexp.pipelines.rollout import RolloutLoop, collect, record_episodes, run_episodes
-from urbanexp.platform.demos import DemoEpisode, DemoWriter
+from urbanexp.pipelines.rollout import RolloutLoop, collect, run_episodes
 
 SMALL = {"bc": {"batch_size": 16}, "resnet-sl": {"batch_size": 16, "width": 8, "blocks": [1, 1]}}
 
@@ -38,22 +37,9 @@ def test_it_acts_through_the_rollout_loop(name, envs):
     assert episode.seed == 3 and episode.metrics["steps"] > 0
 
 
-def _write_demos(envs, folder, seeds):
-    expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
-    writer = DemoWriter(folder, envs[0].observation_space, envs[0].action_space, {"agent": {"name": "astar"}})
-    for t in sorted(record_episodes(RolloutLoop(envs, expert, iter(seeds))), key=lambda t: t.episode.seed):
-        e = t.episode
-        writer.append(
-            DemoEpisode(
-                e.seed, t.observations, t.actions, t.rewards, t.terminated, t.truncated,
-                e.termination, e.episode_return, e.metrics, e.context,
-            )
-        )  # fmt: skip
-
-
 @pytest.mark.slow
-def test_bc_clones_the_straight_road_expert_and_succeeds_more_than_random(envs, tmp_path):
-    _write_demos(envs, tmp_path, range(10))
+def test_bc_clones_the_straight_road_expert_and_succeeds_more_than_random(envs, tmp_path, write_demos):
+    write_demos(envs, tmp_path, range(10))
     # The camera pathway is left out only to fit the test's time: the road is empty, telemetry and graph suffice.
     params = {"max_epochs": 40, "patience": 8, "use_camera": False}
     agent = build_agent(AgentSpec("bc", params), envs[0].observation_space, envs[0].action_space, seed=0)

@@ -8,8 +8,7 @@ from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.imitation import demo_batch
 from urbanexp.agents.warm_start import discounted_returns
 from urbanexp.envs import ScenarioSpec, make_env
-from urbanexp.pipelines.rollout import RolloutLoop, record_episodes
-from urbanexp.platform.demos import DemoEpisode, DemoWriter
+from urbanexp.platform.demos import DemoWriter
 from urbanexp.platform.errors import ConfigError
 
 
@@ -18,19 +17,10 @@ def test_discounted_returns_run_backwards_from_zero_at_the_episode_end():
 
 
 @pytest.fixture(scope="module")
-def demos(tmp_path_factory):
+def demos(tmp_path_factory, write_demos):
     envs = [make_env("straight-road") for _ in range(2)]
     folder = tmp_path_factory.mktemp("demos")
-    expert = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
-    writer = DemoWriter(folder, envs[0].observation_space, envs[0].action_space, {"agent": {"name": "astar"}})
-    for t in sorted(record_episodes(RolloutLoop(envs, expert, iter(range(4)))), key=lambda t: t.episode.seed):
-        e = t.episode
-        writer.append(
-            DemoEpisode(
-                e.seed, t.observations, t.actions, t.rewards, t.terminated, t.truncated,
-                e.termination, e.episode_return, e.metrics, e.context,
-            )
-        )  # fmt: skip
+    write_demos(envs, folder, range(4))
     return folder, envs[0]
 
 

@@ -51,17 +51,22 @@ jobs:
 """
 
 
-@pytest.mark.slow
-def test_a_suite_collects_demos_trains_bc_on_them_and_evaluates_it(tmp_path):
+def _run(tmp_path, text):
+    """Run the suite ``text`` into a fresh store: (its path, the store's uri, the result, a client, every run,
+    the suite's job runs by job name)."""
     path = tmp_path / "suite.yaml"
-    path.write_text(SUITE)
+    path.write_text(text)
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     result = run_suite(load_suite(str(path)), uri)
-
-    client = MlflowClient(uri)
     mlflow.set_tracking_uri(uri)
     runs = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")
     jobs = runs[runs["tags.mlflow.parentRunId"] == result.run_id].set_index("tags.urbanexp.job")
+    return path, uri, result, MlflowClient(uri), runs, jobs
+
+
+@pytest.mark.slow
+def test_a_suite_collects_demos_trains_bc_on_them_and_evaluates_it(tmp_path):
+    path, uri, result, client, runs, jobs = _run(tmp_path, SUITE)
     assert set(jobs.index) == {"demos", "train-bc", "eval-bc"} and set(jobs["status"]) == {"FINISHED"}
     assert float(jobs.loc["demos", "metrics.demos/episodes"]) == 2
     assert "demos" in [a.path for a in client.list_artifacts(jobs.loc["demos", "run_id"])]
@@ -92,15 +97,7 @@ jobs:
 
 @pytest.mark.slow
 def test_a_ppo_gnn_train_job_warm_starts_from_its_demos_job_then_trains_online(tmp_path):
-    path = tmp_path / "suite.yaml"
-    path.write_text(WARM_SUITE)
-    uri = f"sqlite:///{tmp_path / 'store.db'}"
-    result = run_suite(load_suite(str(path)), uri)
-
-    client = MlflowClient(uri)
-    mlflow.set_tracking_uri(uri)
-    runs = mlflow.search_runs(experiment_names=["urbanexp"], output_format="pandas")
-    jobs = runs[runs["tags.mlflow.parentRunId"] == result.run_id].set_index("tags.urbanexp.job")
+    _, _, _, client, _, jobs = _run(tmp_path, WARM_SUITE)
     assert set(jobs["status"]) == {"FINISHED"}
     train = jobs.loc["train", "run_id"]
     assert [m.step for m in client.get_metric_history(train, "warm_start/critic_loss")][:2] == [0, 1]

@@ -15,7 +15,7 @@ has not improved for ``patience`` epochs, and restores the best epoch's weights.
 from __future__ import annotations
 
 import abc
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -27,7 +27,7 @@ from torch import nn
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations
 from urbanexp.agents.networks import adam, load_adam_state, to_tensors, torch_device
 from urbanexp.platform.config import require
-from urbanexp.platform.demos import FILTERS, read_episodes, select_episodes
+from urbanexp.platform.demos import FILTERS, DemoEpisode, read_episodes, select_episodes
 
 
 @dataclass(frozen=True)
@@ -64,8 +64,13 @@ class DemoBatch:
 
 def demo_batch(folder: str | Path, indices: list[int]) -> DemoBatch:
     """Every step of the episodes ``indices`` at ``folder`` (the observation each action was taken on)."""
+    return batch_of(read_episodes(folder, indices))
+
+
+def batch_of(episodes: Iterable[DemoEpisode]) -> DemoBatch:
+    """Every step of ``episodes``, stacked (the observation each action was taken on)."""
     observations, actions = [], []
-    for episode in read_episodes(folder, indices):
+    for episode in episodes:
         steps = len(episode.actions)
         observations.append(index_observations(episode.observations, slice(0, steps)))
         actions.append(episode.actions)
@@ -78,6 +83,28 @@ def _concat(parts: list[dict]) -> dict:
         k: _concat([p[k] for p in parts]) if isinstance(first[k], dict) else np.concatenate([p[k] for p in parts])
         for k in first
     }
+
+
+def train_epoch(
+    batch: DemoBatch,
+    loss_fn: Callable[[dict, np.ndarray], torch.Tensor],
+    optimizer: torch.optim.Optimizer,
+    batch_size: int,
+    generator: torch.Generator,
+    device,
+) -> float:
+    """One pass over ``batch`` in shuffled minibatches of ``batch_size``: ``loss_fn(observation tensors, indices)``,
+    one optimizer step each; returns the mean loss per sample."""
+    order = torch.randperm(len(batch), generator=generator).numpy()
+    losses = []
+    for start in range(0, len(batch), batch_size):
+        mb = order[start : start + batch_size]
+        loss = loss_fn(to_tensors(index_observations(batch.observations, mb), device), mb)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(float(loss.detach()) * len(mb))
+    return float(np.sum(losses) / max(len(batch), 1))
 
 
 class ImitationAgent(Agent):
@@ -119,19 +146,11 @@ class ImitationAgent(Agent):
 
     def _train_epoch(self, batch: DemoBatch) -> float:
         self.model.train()
-        order = torch.randperm(len(batch), generator=self._generator).numpy()
-        losses = []
-        for start in range(0, len(batch), self.config.batch_size):
-            mb = order[start : start + self.config.batch_size]
-            loss = self.loss(
-                to_tensors(index_observations(batch.observations, mb), self.device),
-                torch.as_tensor(batch.actions[mb], device=self.device),
-            )
-            self.optimizer.zero_grad()
-            loss.backward()
-            self.optimizer.step()
-            losses.append(float(loss.detach()) * len(mb))
-        return float(np.sum(losses) / max(len(batch), 1))
+
+        def loss(obs: dict, mb: np.ndarray) -> torch.Tensor:
+            return self.loss(obs, torch.as_tensor(batch.actions[mb], device=self.device))
+
+        return train_epoch(batch, loss, self.optimizer, self.config.batch_size, self._generator, self.device)
 
     @torch.inference_mode()
     def evaluate_loss(self, batch: DemoBatch) -> float:

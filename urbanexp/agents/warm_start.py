@@ -24,9 +24,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from urbanexp.agents.base import index_observations
-from urbanexp.agents.imitation import DemoBatch, demo_batch
-from urbanexp.agents.networks import adam, to_tensors
+from urbanexp.agents.imitation import batch_of, train_epoch
+from urbanexp.agents.networks import adam
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import open_demos, read_episodes, select_episodes
 
@@ -60,12 +59,13 @@ def warm_start(
     )
     kept, total = select_episodes(folder, "success")
     require(kept, f"demos '{folder}'", "no episode reached the goal without a collision; collect more episodes")
-    actor_batch = demo_batch(folder, kept)
-    every = list(range(total))
-    critic_batch = demo_batch(folder, every)
-    returns = np.concatenate([discounted_returns(e.rewards, cfg.gamma) for e in read_episodes(folder, every)])
+    episodes = list(read_episodes(folder, list(range(total))))  # read once: the kept ones are among them
+    actor_batch = batch_of(episodes[i] for i in kept)
+    critic_batch = batch_of(episodes)
+    returns = np.concatenate([discounted_returns(e.rewards, cfg.gamma) for e in episodes])
     model: nn.Module = agent.model
     generator = torch.Generator().manual_seed(agent.seed)
+    size = cfg.warm_start_batch_size
 
     actor_params = [*model.encoder.parameters(), *model.actor.parameters()]
     actor_opt = adam(actor_params, cfg.warm_start_learning_rate)
@@ -88,8 +88,10 @@ def warm_start(
     model.train()
     losses = {}
     for epoch in range(cfg.warm_start_epochs):
-        losses["warm_start/actor_mse"] = _epoch(actor_batch, actor_loss, actor_opt, agent, generator)
-        losses["warm_start/critic_loss"] = _epoch(critic_batch, critic_loss, critic_opt, agent, generator)
+        losses["warm_start/actor_mse"] = train_epoch(actor_batch, actor_loss, actor_opt, size, generator, agent.device)
+        losses["warm_start/critic_loss"] = train_epoch(
+            critic_batch, critic_loss, critic_opt, size, generator, agent.device
+        )
         if log is not None:
             log(dict(losses), epoch)
     return {
@@ -110,18 +112,3 @@ def _shapes(space, prefix: str = "") -> dict[str, tuple[int, ...]]:
         else:
             out[f"{prefix}{key}"] = tuple(sub.shape)
     return out
-
-
-def _epoch(batch: DemoBatch, loss_fn, optimizer, agent, generator: torch.Generator) -> float:
-    """One shuffled pass of ``warm_start_batch_size`` minibatches; the mean loss per sample."""
-    size = agent.config.warm_start_batch_size
-    order = torch.randperm(len(batch), generator=generator).numpy()
-    total = 0.0
-    for start in range(0, len(batch), size):
-        mb = order[start : start + size]
-        loss = loss_fn(to_tensors(index_observations(batch.observations, mb), agent.device), mb)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        total += float(loss.detach()) * len(mb)
-    return total / max(len(batch), 1)
