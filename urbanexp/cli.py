@@ -69,7 +69,8 @@ def run_suite_command(
         bool,
         typer.Option(
             "--plan",
-            help="Print the job graph, the steps of each job and the estimated wall time; run and write nothing.",
+            help="Print the job graph, the steps of each job (and its passes over demonstrations) and the estimated "
+            "wall time; run and write nothing.",
         ),
     ] = False,
     cluster_cpus: Annotated[int, typer.Option(help="With --plan: the CPUs of the Ray cluster to estimate for.")] = 64,

@@ -1,10 +1,21 @@
 """`urbanexp run-suite SUITE --plan`: the job graph and its cost, with nothing run and nothing written."""
 
+import pytest
+import yaml
 from typer.testing import CliRunner
 
 from urbanexp.cli import app
-from urbanexp.pipelines.plan import clock, job_cost
+from urbanexp.pipelines.plan import (
+    FIT_S_PER_STEP_PASS,
+    clock,
+    demo_steps,
+    fit_passes,
+    format_plan,
+    job_cost,
+    wave_seconds,
+)
 from urbanexp.pipelines.suite import load_suite
+from urbanexp.platform.demos import episode_summaries
 
 
 def test_the_paper_plan_prints_the_graph_and_writes_nothing(tmp_path, monkeypatch):
@@ -26,3 +37,49 @@ def test_a_plan_costs_jobs_from_their_budgets(tmp_path):
     main = next(j for j in suite.jobs if j.name == "main/astar")
     assert job_cost(main, 2).steps == main.episodes * 20 * 5  # episodes x 20 s x 5 Hz at most
     assert clock(3725) == "1:02:05"
+
+
+def test_a_warm_start_and_an_offline_fit_are_costed_by_their_passes():
+    suite = load_suite("town-ppo-warm")
+    jobs = {j.name: j for j in suite.jobs}
+    train, plain = jobs["train-ppo-gnn-seed0"], load_suite("town-ppo").jobs[0]
+    fit_steps = demo_steps(suite.jobs)
+    assert fit_steps == {f"train-ppo-gnn-seed{i}": 25_200 for i in range(3)}  # 120 episodes x 300 steps x 0.7
+    assert fit_passes(train) == 10 and fit_passes(plain) == 0  # PPOConfig.warm_start_epochs; none without demos
+    fit_s = 10 * 25_200 * FIT_S_PER_STEP_PASS["ppo-gnn"]
+    assert job_cost(train, 2, 25_200).cpu_seconds == pytest.approx(job_cost(plain, 2).cpu_seconds + fit_s)
+    assert wave_seconds([train], 2, fit_steps) == pytest.approx(wave_seconds([plain], 2) + fit_s)  # the totals too
+    plan = format_plan(suite, 2, 64)
+    assert "train-ppo-gnn-seed0 [train]: 10 passes over ~25,200 demonstration steps, then 102,400 env steps" in plan
+    assert "train-ppo-gnn-seed0 [train]: 102,400 env steps\n" in format_plan(load_suite("town-ppo"), 2, 64)
+    quick = load_suite("quick")
+    bc = next(j for j in quick.jobs if j.name == "train-bc")
+    assert fit_passes(bc) == 20 and job_cost(bc, 2, 1000).cpu_seconds == pytest.approx(20 * 1000 * 1.6e-4)
+    assert "train-bc [train]: up to 20 passes over ~6,300 demonstration steps; after demos-astar" in format_plan(
+        quick, 2, 64
+    )
+
+
+def test_a_demos_dir_is_costed_by_the_steps_it_holds_and_named_while_empty(tmp_path, write_demos):
+    from urbanexp.envs import make_env
+
+    envs = [make_env("straight-road") for _ in range(2)]
+    write_demos(envs, tmp_path / "demos", range(2))
+    steps = sum(e["steps"] for e in episode_summaries(tmp_path / "demos"))
+    job = {"name": "p", "kind": "train", "agent": {"name": "ppo-gnn"}, "total_steps": 8}
+    collected = _suite(tmp_path, {**job, "demos_dir": str(tmp_path / "demos")})
+    assert steps > 0 and demo_steps(collected.jobs) == {"p": steps}
+    assert f"p [train]: 10 passes over ~{steps:,} demonstration steps, then 8 env steps" in format_plan(
+        collected, 2, 64
+    )
+    not_yet = _suite(tmp_path, {**job, "demos_dir": str(tmp_path / "none")})
+    assert demo_steps(not_yet.jobs) == {"p": None}
+    assert f"p [train]: 10 passes over {tmp_path / 'none'} (not collected yet), then 8 env steps" in format_plan(
+        not_yet, 2, 64
+    )
+
+
+def _suite(tmp_path, job):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump({"name": "s", "scenario": {"name": "straight-road"}, "jobs": [job]}))
+    return load_suite(str(path))

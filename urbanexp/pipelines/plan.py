@@ -1,14 +1,17 @@
 """The job graph of a suite in the order it runs (``waves``), and ``urbanexp run-suite --plan``: what each
-job costs in env steps and an estimate of the wall time here and on an N-CPU Ray cluster, from measured
-speeds. Nothing runs and nothing is written."""
+job costs in env steps and passes over demonstrations, and an estimate of the wall time here and on an
+N-CPU Ray cluster, from measured speeds. Nothing runs and nothing is written."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from urbanexp.agents import AGENTS
 from urbanexp.envs import ScenarioSpec
 from urbanexp.pipelines.jobs import JobSpec
+from urbanexp.platform.config import from_dict
+from urbanexp.platform.demos import episode_summaries
 from urbanexp.platform.errors import ConfigError
 
 # Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
@@ -23,6 +26,13 @@ EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn
 # The mean episode length as a share of the time limit (episodes end early at the goal or a failure).
 EPISODE_SHARE = {"random": 0.15}
 EPISODE_SHARE_DEFAULT = 0.7
+# Fitting to demonstrations (a warm start's passes, an offline agent's epochs): seconds per pass per step of
+# the demonstrations (all their episodes: the filters that keep fewer are in the figure). ppo-gnn: its warm
+# start, 10 passes over 120 A* episodes (29,412 steps; the actor on the 83 kept, the critic on all) in
+# 132-146 s on 2026-12-17. bc and resnet-sl: the baselines suite's fits to 100 A* episodes (about 24,500
+# steps), 20 epochs in 76 s and 4 in 66 s (docs/agents.md; resnet-sl at that suite's width 16, one block a
+# stage: its ResNet-18 default costs more). Agents not measured are taken as ppo-gnn.
+FIT_S_PER_STEP_PASS = {"ppo-gnn": 4.7e-4, "bc": 1.6e-4, "resnet-sl": 6.7e-4}
 JOB_OVERHEAD_S = 1.0  # [s] per job in the driver: its MLflow run, params and artifacts
 ACTOR_START_S = 10.0  # [s] per train job: its actors import torch and build their envs
 
@@ -45,9 +55,9 @@ def waves(jobs: Iterable[JobSpec]) -> list[list[JobSpec]]:
 
 @dataclass(frozen=True)
 class JobCost:
-    steps: int  # env steps, at most (training: its budget; evaluation: episodes x the time limit)
+    steps: int  # env steps, at most (training: its budget, 0 offline; evaluation: episodes x the time limit)
     expected_steps: int  # evaluation: with episodes ending early on average (EPISODE_SHARE)
-    cpu_seconds: float  # evaluation: CPU-seconds of episodes; training: wall seconds with its workers
+    cpu_seconds: float  # evaluation: CPU-seconds of episodes; training: wall seconds with its workers, fit included
 
 
 def max_episode_steps(scenario: dict) -> int:
@@ -55,11 +65,44 @@ def max_episode_steps(scenario: dict) -> int:
     return int(config.duration * config.policy_frequency)
 
 
-def job_cost(job: JobSpec, cpus: int) -> JobCost:
-    if job.kind == "train" and job.total_steps:
+def fit_passes(job: JobSpec) -> int | None:
+    """Passes over its demonstrations a train job makes: an offline agent's ``max_epochs`` (at most: its early
+    stopping may end it sooner), a warm start's ``warm_start_epochs``; 0 when it names none, None when its
+    agent (a plugin) has no such field."""
+    if job.kind != "train" or not (job.demos_from or job.demos_dir):
+        return 0
+    cls = AGENTS.get(job.agent["name"])
+    config = from_dict(cls.config_class, job.agent["params"], f"agent {job.agent['name']}")
+    passes = getattr(config, "max_epochs" if cls.learns_from_demos else "warm_start_epochs", None)
+    return None if passes is None else int(passes)
+
+
+def demo_steps(jobs: Iterable[JobSpec]) -> dict[str, int | None]:
+    """Per train job that names demonstrations, their expected steps: its demos job's (``expected_steps``), or
+    those of the dataset at its ``demos_dir``; None when that folder holds none yet."""
+    by_name = {j.name: j for j in jobs}
+    out: dict[str, int | None] = {}
+    for job in by_name.values():
+        if job.demos_from in by_name:
+            out[job.name] = job_cost(by_name[job.demos_from], 1).expected_steps
+        elif job.demos_dir:
+            try:
+                out[job.name] = sum(e["steps"] for e in episode_summaries(job.demos_dir))
+            except ConfigError:  # not collected yet
+                out[job.name] = None
+    return out
+
+
+def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
+    """``fit_steps``: the steps of the demonstrations a train job fits to (``demo_steps``; None or 0: none)."""
+    per = FIT_S_PER_STEP_PASS.get(job.agent["name"], FIT_S_PER_STEP_PASS["ppo-gnn"])
+    fit_s = (fit_passes(job) or 0) * (fit_steps or 0) * per
+    if job.kind == "train" and not job.total_steps:  # offline: only its fitting
+        return JobCost(0, 0, fit_s)
+    if job.kind == "train":
         steps = job.total_steps
         rate = TRAIN_STEPS_PER_S * min(job.workers, cpus) / TRAIN_REFERENCE_WORKERS
-        seconds = steps / rate + ACTOR_START_S
+        seconds = steps / rate + ACTOR_START_S + fit_s
         v = job.validation
         if v:  # validations at most every ``every`` steps, on the training actors
             episodes = (steps // v["every"]) * v["episodes"] * len(v["scenarios"])
@@ -75,8 +118,9 @@ def job_cost(job: JobSpec, cpus: int) -> JobCost:
     return JobCost(steps, expected, expected / EVAL_STEPS_PER_S.get(name, EVAL_STEPS_PER_S_DEFAULT))
 
 
-def wave_seconds(wave: list[JobSpec], cpus: int) -> float:
-    costs = [job_cost(j, cpus) for j in wave]
+def wave_seconds(wave: list[JobSpec], cpus: int, fit_steps: dict[str, int | None] | None = None) -> float:
+    """``fit_steps``: ``demo_steps`` of the suite."""
+    costs = [job_cost(j, cpus, (fit_steps or {}).get(j.name)) for j in wave]
     if wave[0].produces_policy:
         return sum(c.cpu_seconds for c in costs) + JOB_OVERHEAD_S * len(wave)
     return sum(c.cpu_seconds for c in costs) / cpus + JOB_OVERHEAD_S * len(wave)
@@ -87,6 +131,20 @@ def clock(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
+def _policy_work(job: JobSpec, steps: int, fit_steps: int | None) -> str:
+    """What a policy job does, as in "71,680 env steps"; after a warm start "5 passes over ~25,200 demonstration
+    steps, then 71,680 env steps"; an offline fit "up to 20 passes over ~6,300 demonstration steps"."""
+    passes = fit_passes(job)
+    fit = []
+    if passes != 0:
+        count = f"{passes} passes" if passes is not None else "passes (how many: its agent does not say)"
+        over = (
+            f"~{fit_steps:,} demonstration steps" if fit_steps is not None else f"{job.demos_dir} (not collected yet)"
+        )
+        fit = [f"{'' if job.total_steps else 'up to '}{count} over {over}"]
+    return ", then ".join(fit + ([f"{steps:,} env steps"] if steps or not fit else []))
+
+
 def format_plan(suite, here: int, cluster: int) -> str:
     """The job graph wave by wave, one line per suite-file job (its resolved jobs together), with steps and
     estimated wall times on ``here`` CPUs and on a ``cluster``-CPU Ray cluster."""
@@ -94,9 +152,10 @@ def format_plan(suite, here: int, cluster: int) -> str:
     for m in suite.missing:
         lines.append(f"  missing: {m.job} ({m.stage}): {m.reason}")
     totals = [0.0, 0.0]
+    fit_steps = demo_steps(suite.jobs)
     for k, wave in enumerate(waves(suite.jobs), start=1):
         kind = "one at a time" if wave[0].produces_policy else f"{len(wave)} jobs in parallel"
-        t_here, t_cluster = wave_seconds(wave, here), wave_seconds(wave, cluster)
+        t_here, t_cluster = wave_seconds(wave, here, fit_steps), wave_seconds(wave, cluster, fit_steps)
         totals[0] += t_here
         totals[1] += t_cluster
         lines.append(f"wave {k} ({wave[0].kind}, {kind}): ~{clock(t_here)} here, ~{clock(t_cluster)} on {cluster} CPUs")
@@ -104,10 +163,10 @@ def format_plan(suite, here: int, cluster: int) -> str:
         for job in wave:
             groups.setdefault(job.group or job.name, []).append(job)
         for group, jobs in groups.items():
-            costs = [job_cost(j, here) for j in jobs]
+            costs = [job_cost(j, here, fit_steps.get(j.name)) for j in jobs]
             needs = sorted({n for j in jobs for n in j.needs})
             what = (
-                f"{sum(c.steps for c in costs):,} steps"
+                _policy_work(jobs[0], sum(c.steps for c in costs), fit_steps.get(jobs[0].name))
                 if jobs[0].produces_policy
                 else f"{sum(j.episodes for j in jobs):,} episodes, <= {sum(c.steps for c in costs):,} steps "
                 f"(~{sum(c.expected_steps for c in costs):,})"
