@@ -3,12 +3,12 @@
 # evaluation's; the 83 successful, collision-free ones clone the actor, all 120 fit the critic), then
 # trained online by PPO for 102,400 env steps; each seed, astar and random are then judged on the
 # same 100 seeded town-grid episodes as in town-ppo, seed 0 and astar also on the held-out 4x4 grid.
-# A benchmark, not a test (docs/learning.md, "A warm start from A* demonstrations"): measured in parts on
-# 2026-12-17, the seeds reached 0.83, 0.85 and 0.80 (from scratch 0.86, 0.57, 0.81), astar 0.71. Not yet
-# run end to end as one suite: about 65 minutes on 2 cores is town-ppo's measured 50 plus the demonstrations
-# and the three warm starts (2.5-3 minutes each); `--plan` leaves the warm starts out of its estimate.
+# A benchmark, not a test (docs/learning.md, "A warm start from A* demonstrations"): run end to end on
+# 2026-12-17, the seeds reached 0.83, 0.85 and 0.80 (from scratch 0.86, 0.57, 0.81), astar 0.71, random 0.
+# It took 5,428 s on 2 cores, 30 minutes of it beside a CI run; about 70 minutes alone that day (the
+# demonstrations 170 s, each seed 92-127 s of warm start and about 1,100 s in all, the evaluations 660 s).
 name: town-ppo-warm
-description: ppo-gnn warm-started from 120 A* demonstrations, then trained on town-grid's distribution with three training seeds (102,400 steps each, the learning rate annealed linearly), then each seed, astar and random on town-ppo's 100 seeded town-grid episodes (about 65 minutes on 2 cores, estimated).
+description: ppo-gnn warm-started from 120 A* demonstrations, then trained on town-grid's distribution with three training seeds (102,400 steps each, the learning rate annealed linearly), then each seed, astar and random on town-ppo's 100 seeded town-grid episodes (about 70 minutes on 2 cores).
 seed: 0
 workers: 2
 envs_per_worker: 2
