@@ -28,13 +28,18 @@ class ExportError(UrbanexpError):
     """An agent that cannot be exported, or an export that does not match torch."""
 
 
-def observation_keys(space: gym.spaces.Dict, prefix: str = "") -> list[str]:
-    """Leaf keys of a (nested) Dict space, nested ones joined with "/"."""
-    keys: list[str] = []
+def leaf_spaces(space: gym.spaces.Dict, prefix: str = "") -> dict[str, gym.Space]:
+    """The leaf spaces of a (nested) Dict space by key, nested keys joined with "/", in the space's order."""
+    leaves: dict[str, gym.Space] = {}
     for key, sub in space.spaces.items():
         name = f"{prefix}{key}"
-        keys.extend(observation_keys(sub, f"{name}/") if isinstance(sub, gym.spaces.Dict) else [name])
-    return keys
+        leaves.update(leaf_spaces(sub, f"{name}/") if isinstance(sub, gym.spaces.Dict) else {name: sub})
+    return leaves
+
+
+def observation_keys(space: gym.spaces.Dict) -> list[str]:
+    """Leaf keys of a (nested) Dict space, nested ones joined with "/"."""
+    return list(leaf_spaces(space))
 
 
 def flat_arrays(observations: dict[str, Any], keys: list[str]) -> list[np.ndarray]:

@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from urbanexp.agents.export import leaf_spaces
 from urbanexp.agents.imitation import batch_of, train_epoch
 from urbanexp.agents.networks import adam
 from urbanexp.platform.config import require
@@ -103,12 +104,6 @@ def warm_start(
     }
 
 
-def _shapes(space, prefix: str = "") -> dict[str, tuple[int, ...]]:
-    """Every array of a (nested) Dict space by its dotted key, with its shape."""
-    out: dict[str, tuple[int, ...]] = {}
-    for key, sub in space.spaces.items():
-        if hasattr(sub, "spaces"):
-            out.update(_shapes(sub, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = tuple(sub.shape)
-    return out
+def _shapes(space) -> dict[str, tuple[int, ...]]:
+    """Every array of a (nested) Dict space by its key (``leaf_spaces``), with its shape."""
+    return {key: tuple(sub.shape) for key, sub in leaf_spaces(space).items()}
