@@ -1,6 +1,6 @@
 """Chaos: SIGKILL the driver of a small suite at random moments, rerun it until it finishes, check nothing was lost.
 
-    python bench/chaos.py --kills 10 [--seed 0] [--min-delay 2] [--max-delay 25] [--dir DIR]
+    python bench/chaos.py --kills 10 [--seed 0] [--min-delay 1] [--max-delay 20] [--dir DIR]
 
 Each round starts ``urbanexp run-suite`` on the same sqlite store and kills it (SIGKILL, the driver only:
 its Ray has to go by itself) a delay drawn uniformly from [min-delay, max-delay] seconds after the driver's

@@ -14,14 +14,14 @@ from urbanexp.envs.episode.randomization import DRAWN_PARAMS
 from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
 from urbanexp.platform.errors import UnknownNameError
 
-# Execution kinds of a resolved job -> whether it produces a policy (a checkpoint ``policy_from`` can name).
-# Policy kinds run in the driver one at a time; the others (evaluate) run in parallel on the Ray workers.
-# A new kind (issue 9's ``adapt``) adds itself here and its runner to run_suite.RUNNERS.
-# A ``demos`` job runs like a policy job but leaves a demonstration dataset, which ``demos_from`` names.
+# Execution kinds of a resolved job -> whether it runs alone: in the driver, one at a time, with a runner in
+# run_suite.RUNNERS (train, adapt and demos); the others (evaluate) run in parallel on the Ray workers.
+# A new kind (issue 9's ``adapt``) adds itself here and, if it runs alone, its runner to run_suite.RUNNERS.
 EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True, "demos": True}
-POLICY_KINDS = ("train", "adapt")  # the kinds whose output is a policy checkpoint
+POLICY_KINDS = ("train", "adapt")  # the kinds whose output is a policy checkpoint (what ``policy_from`` names)
+# A ``demos`` job runs alone but leaves a demonstration dataset, which ``demos_from`` names.
 
-# Bounds no honest suite exceeds (town-ppo trains 61,440 steps per seed; 1e9 steps at 100 steps/s is 4 months):
+# Bounds no honest suite exceeds (town-ppo trains 102,400 steps per seed; 1e9 steps at 100 steps/s is 4 months):
 # a value past them is a typo (an extra zero, 10**12), stopped here and not after hours on a worker.
 MAX_TOTAL_STEPS = 10**9  # env steps of one train job
 MAX_ROLLOUT_STEPS = 100_000  # steps per env slot between updates
@@ -138,7 +138,8 @@ class JobSpec:
         return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
 
     @property
-    def produces_policy(self) -> bool:
+    def runs_alone(self) -> bool:
+        """Whether the job runs in the driver, one at a time (train, adapt, demos), not in parallel (evaluate)."""
         return EXECUTION_KINDS[self.kind]
 
     @property

@@ -38,15 +38,15 @@ ACTOR_START_S = 10.0  # [s] per train job: its actors import torch and build the
 
 
 def waves(jobs: Iterable[JobSpec]) -> list[list[JobSpec]]:
-    """The jobs in the order they run: a job that produces a policy runs alone as soon as all it needs has
-    finished (the first such in suite order); when none is ready, every ready evaluation runs at once."""
+    """The jobs in the order they run: a job that runs alone (train, adapt, demos) runs as soon as all it needs
+    has finished (the first such in suite order); when none is ready, every ready evaluation runs at once."""
     remaining, done, out = list(jobs), set(), []
     while remaining:
         ready = [j for j in remaining if all(n in done for n in j.needs)]
         if not ready:  # needs name earlier jobs only (suite.resolve_suite), so this is a bug, not a user error
             raise ConfigError(f"jobs {', '.join(j.name for j in remaining)} wait on each other")
-        policies = [j for j in ready if j.produces_policy]
-        wave = policies[:1] or ready
+        alone = [j for j in ready if j.runs_alone]
+        wave = alone[:1] or ready
         out.append(wave)
         done.update(j.name for j in wave)
         remaining = [j for j in remaining if j.name not in done]
@@ -121,7 +121,7 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
 def wave_seconds(wave: list[JobSpec], cpus: int, fit_steps: dict[str, int | None] | None = None) -> float:
     """``fit_steps``: ``demo_steps`` of the suite."""
     costs = [job_cost(j, cpus, (fit_steps or {}).get(j.name)) for j in wave]
-    if wave[0].produces_policy:
+    if wave[0].runs_alone:
         return sum(c.cpu_seconds for c in costs) + JOB_OVERHEAD_S * len(wave)
     return sum(c.cpu_seconds for c in costs) / cpus + JOB_OVERHEAD_S * len(wave)
 
@@ -154,7 +154,7 @@ def format_plan(suite, here: int, cluster: int) -> str:
     totals = [0.0, 0.0]
     fit_steps = demo_steps(suite.jobs)
     for k, wave in enumerate(waves(suite.jobs), start=1):
-        kind = "one at a time" if wave[0].produces_policy else f"{len(wave)} jobs in parallel"
+        kind = "one at a time" if wave[0].runs_alone else f"{len(wave)} jobs in parallel"
         t_here, t_cluster = wave_seconds(wave, here, fit_steps), wave_seconds(wave, cluster, fit_steps)
         totals[0] += t_here
         totals[1] += t_cluster
@@ -167,7 +167,7 @@ def format_plan(suite, here: int, cluster: int) -> str:
             needs = sorted({n for j in jobs for n in j.needs})
             what = (
                 _policy_work(jobs[0], sum(c.steps for c in costs), fit_steps.get(jobs[0].name))
-                if jobs[0].produces_policy
+                if jobs[0].runs_alone
                 else f"{sum(j.episodes for j in jobs):,} episodes, <= {sum(c.steps for c in costs):,} steps "
                 f"(~{sum(c.expected_steps for c in costs):,})"
             )

@@ -1,7 +1,7 @@
 """Running a suite: one parent MLflow run, a nested run per job, finished jobs skipped on a rerun.
 
-Jobs run in the order of the job graph (``plan.waves``): a job that produces a policy (train) runs alone as
-soon as what it needs has finished, on ``workers`` Ray actors; then every evaluation whose policy and
+Jobs run in the order of the job graph (``plan.waves``): a train, adapt or demos job runs alone as soon
+as what it needs has finished, on ``workers`` Ray actors; then every evaluation whose policy and
 ``after`` jobs are done runs at once, their episodes spread over every Ray CPU.
 """
 
@@ -139,7 +139,7 @@ def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress
                 for job in wave:
                     if job.job_id not in finished:
                         todo.append(job)
-                    elif job.produces_policy:
+                    elif job.runs_alone:
                         folder = Path(tmp) / job.job_id
                         folder.mkdir(parents=True, exist_ok=True)
                         output = DEMOS_ARTIFACT if job.kind == "demos" else f"checkpoint/{CHECKPOINT}"
@@ -147,7 +147,7 @@ def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress
                 _skipped(wave, todo, progress)
                 if not todo:
                     continue
-                if todo[0].produces_policy:  # a policy wave holds one job
+                if todo[0].runs_alone:  # such a wave holds one job
                     job = todo[0]
                     _run_policy_job(
                         job, tracker, start_run, progress, Path(tmp), checkpoints, context, interrupted.get(job.job_id)
@@ -167,7 +167,7 @@ def _skipped(wave: list[JobSpec], todo: list[JobSpec], progress: Progress) -> No
     groups: dict[str, int] = {}
     for job in wave:
         if job.group not in left:
-            key = job.name if job.produces_policy else job.group  # a policy job has a wave (and a bar) of its own
+            key = job.name if job.runs_alone else job.group  # a job that runs alone has a wave (and a bar) of its own
             groups[key] = groups.get(key, 0) + 1
     for group, count in groups.items():
         what = (
