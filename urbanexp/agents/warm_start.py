@@ -1,7 +1,7 @@
 """A warm start of an actor-critic (``ppo-gnn`` and the agents built on it) from an expert's demonstrations.
 
 Before online training, a train job that names demonstrations (``demos_from`` or ``demos_dir``) fits the
-actor-critic to them in two phases:
+actor-critic to them for ``warm_start_epochs`` passes, each pass fitting the two parts below in turn:
 
 1. **Actor**: the encoder and the actor head, by the mean squared error between the policy's mean action and
    the expert's action (both in the env's [-1, 1] box: the deterministic policy is the clipped mean), on the
@@ -11,7 +11,7 @@ actor-critic to them in two phases:
    every episode: the expert's values, a start for the critic that beats a random one while PPO takes over.
 
 The action std (``log_std``) is not touched: PPO explores around the cloned mean with ``init_log_std``. The
-Adam state of these phases is dropped; PPO's optimizer starts fresh. Behaviour cloning, so the warm-started
+Adam state of these fits is dropped; PPO's optimizer starts fresh. Behaviour cloning, so the warm-started
 policy starts where the expert drives, then learns from its own driving as any ppo-gnn does.
 """
 
@@ -46,7 +46,7 @@ def warm_start(
     folder: str | Path,
     log: Callable[[dict[str, float], int], None] | None = None,
 ) -> dict[str, float]:
-    """Fit ``agent.model`` (an ActorCritic) to the demonstrations at ``folder`` in the two phases above, with the
+    """Fit ``agent.model`` (an ActorCritic) to the demonstrations at ``folder`` in the passes above, with the
     agent's ``warm_start_*`` settings; ``log(metrics, epoch)`` after each epoch. Returns what the run records."""
     cfg = agent.config
     storage = open_demos(folder)
