@@ -7,6 +7,7 @@ from typer.testing import CliRunner
 from urbanexp.cli import app
 from urbanexp.pipelines.plan import (
     FIT_S_PER_STEP_PASS,
+    SLOW_DAY_FACTOR,
     clock,
     demo_steps,
     fit_passes,
@@ -28,6 +29,15 @@ def test_the_paper_plan_prints_the_graph_and_writes_nothing(tmp_path, monkeypatc
     assert "weather-noise [grid]: " in out and "density [grid]: " in out and "transfer [transfer]: " in out
     assert "estimated wall time: ~" in out and "on a 32-CPU Ray cluster" in out
     assert list(tmp_path.iterdir()) == []  # no store, no artifacts, no report
+
+
+def test_a_plan_gives_the_slow_day_estimate_beside_its_own():
+    out = format_plan(load_suite("town-ppo"), here=2, cluster=64)
+    estimate = out.splitlines()[-1]
+    here, slow = (text.split(" ")[0] for text in estimate.split("~")[1:3])
+    seconds = lambda t: sum(int(x) * 60**i for i, x in enumerate(reversed(t.split(":"))))  # noqa: E731
+    assert abs(seconds(slow) - SLOW_DAY_FACTOR * seconds(here)) <= SLOW_DAY_FACTOR  # rounding to the second
+    assert f"on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x)" in estimate
 
 
 def test_a_plan_costs_jobs_from_their_budgets(tmp_path):

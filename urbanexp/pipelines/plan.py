@@ -33,6 +33,9 @@ EPISODE_SHARE_DEFAULT = 0.7
 # steps), 20 epochs in 76 s and 4 in 66 s (docs/agents.md; resnet-sl at that suite's width 16, one block a
 # stage: its ResNet-18 default costs more). Agents not measured are taken as ppo-gnn.
 FIT_S_PER_STEP_PASS = {"ppo-gnn": 4.7e-4, "bc": 1.6e-4, "resnet-sl": 6.7e-4}
+# The same machine's speed drifts from day to day (load, other tenants): the quick suite took 704 s on 2026-12-15
+# and 1,580 s on 2026-12-17 (docs/learning.md), so the estimate here also gives this factor times its own.
+SLOW_DAY_FACTOR = 2.2
 JOB_OVERHEAD_S = 1.0  # [s] per job in the driver: its MLflow run, params and artifacts
 ACTOR_START_S = 10.0  # [s] per train job: its actors import torch and build their envs
 
@@ -175,7 +178,9 @@ def format_plan(suite, here: int, cluster: int) -> str:
             after = f"; after {', '.join(needs[:4])}{' ...' if len(needs) > 4 else ''}" if needs else ""
             lines.append(f"  {group} [{jobs[0].stage}]: {count}{what}{after}")
     lines.append(
-        f"estimated wall time: ~{clock(totals[0])} on this machine ({here} CPUs), ~{clock(totals[1])} on a "
+        f"estimated wall time: ~{clock(totals[0])} on this machine ({here} CPUs; up to "
+        f"~{clock(totals[0] * SLOW_DAY_FACTOR)} on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x), "
+        f"~{clock(totals[1])} on a "
         f"{cluster}-CPU Ray cluster (train jobs run one at a time; speeds: urbanexp/pipelines/plan.py)"
     )
     return "\n".join(lines)
