@@ -134,9 +134,9 @@ def clock(seconds: float) -> str:
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
 
 
-def _policy_work(job: JobSpec, steps: int, fit_steps: int | None) -> str:
-    """What a policy job does, as in "71,680 env steps"; after a warm start "5 passes over ~25,200 demonstration
-    steps, then 71,680 env steps"; an offline fit "up to 20 passes over ~6,300 demonstration steps"."""
+def _alone_work(job: JobSpec, steps: int, fit_steps: int | None) -> str:
+    """What a job that runs alone does, as in "71,680 env steps"; after a warm start "5 passes over ~25,200
+    demonstration steps, then 71,680 env steps"; an offline fit "up to 20 passes over ~6,300 demonstration steps"."""
     passes = fit_passes(job)
     fit = []
     if passes != 0:
@@ -169,7 +169,7 @@ def format_plan(suite, here: int, cluster: int) -> str:
             costs = [job_cost(j, here, fit_steps.get(j.name)) for j in jobs]
             needs = sorted({n for j in jobs for n in j.needs})
             what = (
-                _policy_work(jobs[0], sum(c.steps for c in costs), fit_steps.get(jobs[0].name))
+                _alone_work(jobs[0], sum(c.steps for c in costs), fit_steps.get(jobs[0].name))
                 if jobs[0].runs_alone
                 else f"{sum(j.episodes for j in jobs):,} episodes, <= {sum(c.steps for c in costs):,} steps "
                 f"(~{sum(c.expected_steps for c in costs):,})"
