@@ -58,3 +58,49 @@ def test_demos_recorded_with_other_observations_are_refused_by_name(demos):
     other = make_env(ScenarioSpec("straight-road", {"sensors": {"lidar": {"rays": 32}}}))
     with pytest.raises(ConfigError, match=r"recorded with other observations .*\(lidar differ\)"):
         _agent(other).warm_start(folder)
+
+
+def _rollout(agent, env):
+    from urbanexp.pipelines.rollout import RolloutLoop, collect
+
+    return collect(RolloutLoop([env], agent, iter(range(100))), 32)[0]
+
+
+def _demo_mse(agent, folder) -> float:
+    batch = demo_batch(folder, list(range(4)))
+    return float(np.mean((agent.act(batch.observations, deterministic=True).actions - batch.actions) ** 2))
+
+
+def test_the_demo_loss_keeps_ppo_near_the_expert_and_decays_per_update(demos):
+    folder, env = demos
+    rollout_agent = _agent(env, warm_start_epochs=3)
+    rollout_agent.warm_start(folder)
+    rollout = _rollout(rollout_agent, env)
+    results = {}
+    for coef in (0.0, 20.0):
+        agent = _agent(env, warm_start_epochs=3, demo_loss_coef=coef, demo_loss_decay=0.5, learning_rate=3e-3)
+        agent.warm_start(folder)
+        assert (agent.demos is None) == (coef == 0)
+        before = _demo_mse(agent, folder)
+        stats = [agent.learn(rollout) for _ in range(2)]
+        results[coef] = (before, _demo_mse(agent, folder), stats)
+    (before0, after0, stats0), (before20, after20, stats20) = results[0.0], results[20.0]
+    assert before0 == pytest.approx(before20)  # the same warm start
+    assert after20 < after0, (after0, after20)
+    assert [s["charts/demo_loss_weight"] for s in stats20] == [20.0, 10.0]
+    assert stats20[0]["losses/loss_demo"] > 0 and "losses/loss_demo" not in stats0[0]
+
+
+def test_the_demo_loss_stops_below_its_floor_and_needs_demos(demos):
+    folder, env = demos
+    agent = _agent(env, demo_loss_coef=1.5e-3, demo_loss_decay=0.5)
+    with pytest.raises(ConfigError, match="demo_loss_coef 0.0015 needs demonstrations"):
+        agent.learn(_rollout(agent, env))
+    agent.attach_demos(folder)  # as a resumed job: the kept samples, no fitting
+    assert len(agent.demos) == len(demo_batch(folder, list(range(4))))
+    rollout = _rollout(agent, env)
+    first, second = agent.learn(rollout), agent.learn(rollout)
+    assert "losses/loss_demo" in first and "losses/loss_demo" not in second  # 7.5e-4 is below 1e-3
+    plain = _agent(env)
+    plain.attach_demos(folder)
+    assert plain.demos is None  # demo_loss_coef 0 keeps nothing

@@ -75,6 +75,12 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
             ConfigError,
             "give at most one of 'demos_from'",
         ),
+        (
+            SUITE
+            + "  - {name: p, kind: train, agent: {name: ppo-gnn, params: {demo_loss_coef: 0.5}}, total_steps: 8}\n",
+            ConfigError,
+            "demo_loss_coef 0.5 needs demonstrations: name 'demos_from'",
+        ),
     ],
 )
 def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, match):

@@ -104,6 +104,10 @@ class Agent(abc.ABC):
         ``log(metrics, epoch)`` after each pass; returns what the run records."""
         raise NotImplementedError(f"agent '{self.name}' does not warm-start from demonstrations")
 
+    def attach_demos(self, folder: str | Path) -> None:  # noqa: B027 (an optional hook)
+        """Called instead of ``warm_start`` when a job that names demonstrations resumes from a checkpoint: an
+        agent that also learns from them during training reloads them here."""
+
     def learn(self, rollout: Rollout) -> dict[str, float]:
         """Update from a rollout; returns named diagnostics. Agents that do not learn return nothing."""
         return {}

@@ -92,6 +92,15 @@ class PPOConfig:
     0.80 against 0.86, 0.57 and 0.81 from scratch; the clone before PPO reached 0.16 (docs/learning.md)."""
     warm_start_learning_rate: float = 1e-3  # Adam's rate of the warm start (bc's rate)
     warm_start_batch_size: int = 128  # samples per gradient step of the warm start (bc's)
+    demo_loss_coef: float = 0.0
+    """Weight of a behaviour-cloning term on the warm start's demonstrations during PPO (DAPG's augmented
+    loss, Rajeswaran et al. 2018): each PPO minibatch step also fits the actor's mean to the expert's action
+    (mean squared error, as the warm start) on ``demo_minibatch_size`` kept demonstration samples, weighted
+    ``demo_loss_coef * demo_loss_decay ** k`` at the k-th update; below 1e-3 the term is no longer computed.
+    0 (the default) turns it off; above 0 the train job must name demonstrations (``demos_from`` or
+    ``demos_dir``). Measured in docs/learning.md ("Keeping the demonstrations in the loss")."""
+    demo_loss_decay: float = 0.97  # per update, in (0, 1]: DAPG's λ1 (its paper uses 0.95-0.99)
+    demo_minibatch_size: int = 32  # demonstration samples per PPO minibatch step of the term above
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
 
     def validate(self, where: str) -> None:
@@ -115,5 +124,11 @@ class PPOConfig:
             self.warm_start_epochs >= 1 and self.warm_start_batch_size >= 1 and self.warm_start_learning_rate > 0,
             where,
             "warm_start_epochs and warm_start_batch_size must be >= 1, warm_start_learning_rate positive",
+        )
+        require(
+            self.demo_loss_coef >= 0 and 0 < self.demo_loss_decay <= 1 and self.demo_minibatch_size >= 1,
+            where,
+            f"demo_loss_coef must be >= 0 (got {self.demo_loss_coef:g}), demo_loss_decay in (0, 1] "
+            f"(got {self.demo_loss_decay:g}), demo_minibatch_size >= 1 (got {self.demo_minibatch_size})",
         )
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")

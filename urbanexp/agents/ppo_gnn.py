@@ -21,7 +21,10 @@ from urbanexp.agents.networks import MultimodalEncoder, adam, load_adam_state, m
 from urbanexp.agents.ppo_config import PPOConfig
 from urbanexp.agents.registry import register_agent
 from urbanexp.agents.returns import ReturnScaler, bootstrap_timeouts, gae
-from urbanexp.agents.warm_start import warm_start
+from urbanexp.agents.warm_start import attach_demos, warm_start
+from urbanexp.platform.config import require
+
+DEMO_LOSS_FLOOR = 1e-3  # below this weight the behaviour-cloning term (``demo_loss_coef``) is not computed
 
 
 class ActorCritic(nn.Module):
@@ -165,10 +168,17 @@ class PPOGNNAgent(ActorCriticState, Agent):
     def __init__(self, observation_space, action_space, config: PPOConfig, seed: int = 0) -> None:
         super().__init__(observation_space, action_space, config, seed)
         self._build_learner(config, seed, lambda: self.build_model(observation_space, action_space.shape[0], config))
+        self.demos = None  # the warm start's actor samples, with ``demo_loss_coef`` (agents/warm_start.py)
+        self._demo_weight = 0.0  # this update's weight of the behaviour-cloning term
+        self._demo_rng = np.random.default_rng((seed, 0xDE))
 
     def warm_start(self, folder, log=None) -> dict[str, float]:
         """Behaviour cloning of the actor, then the critic on the expert's returns (agents/warm_start.py)."""
         return warm_start(self, folder, log)
+
+    def attach_demos(self, folder) -> None:
+        """A resumed job's demonstrations for ``demo_loss_coef``, without a second warm start."""
+        attach_demos(self, folder)
 
     def build_model(self, observation_space, action_dim: int, config: PPOConfig) -> ActorCritic:
         """The actor-critic; a subclass with another encoder overrides this."""
@@ -228,12 +238,29 @@ class PPOGNNAgent(ActorCriticState, Agent):
         }
         b = {k: torch.as_tensor(flat(v), dtype=torch.float32, device=self.device) for k, v in arrays.items()}
 
-        out = self._advance_schedule(total)
+        out = self._set_demo_weight(total)
+        out.update(self._advance_schedule(total))
         out.update(self._epochs(b_obs, b, total))
         var = float(np.var(returns))
         out["losses/explained_variance"] = float(1 - np.var(returns - values) / var) if var > 0 else 0.0
         out["charts/action_std"] = float(self.model.log_std.detach().exp().mean())
         return out
+
+    def _set_demo_weight(self, total: int) -> dict[str, float]:
+        """This update's weight of the behaviour-cloning term, ``demo_loss_coef * demo_loss_decay ** k`` at the
+        k-th update of ``total`` env steps each (k from the checkpointed ``steps_learned``: a resumed job goes on
+        where it stopped); returns it as a chart."""
+        cfg = self.config
+        if cfg.demo_loss_coef == 0:
+            return {}
+        require(
+            self.demos is not None,
+            f"agent '{self.name}'",
+            f"demo_loss_coef {cfg.demo_loss_coef:g} needs demonstrations: name 'demos_from' or 'demos_dir' in the "
+            "train job, or set demo_loss_coef to 0",
+        )
+        self._demo_weight = cfg.demo_loss_coef * cfg.demo_loss_decay ** (self.steps_learned // total)
+        return {"charts/demo_loss_weight": self._demo_weight}
 
     @property
     def info_keys(self) -> tuple[str, ...]:
@@ -276,6 +303,12 @@ class PPOGNNAgent(ActorCriticState, Agent):
             aux = auxiliary_losses(self.model.aux, features, mb["collision"], mb["motion"], mb["motion_mask"])
             terms.update(aux)
             loss = loss + cfg.aux_coef * sum(aux.values())
+        if self._demo_weight >= DEMO_LOSS_FLOOR:  # DAPG: stay near the expert's actions on its own states
+            picked = self._demo_rng.integers(len(self.demos), size=cfg.demo_minibatch_size)
+            demo_obs = to_tensors(index_observations(self.demos.observations, picked), self.device)
+            target = torch.as_tensor(self.demos.actions[picked], device=self.device)
+            terms["loss_demo"] = (self.model.actor(self.model.encoder(demo_obs)) - target).pow(2).mean()
+            loss = loss + self._demo_weight * terms["loss_demo"]
         with torch.no_grad():
             terms["kl_approx"] = ((ratio - 1) - log_ratio).mean()
             terms["clip_fraction"] = ((ratio - 1).abs() > cfg.clip_range).float().mean()

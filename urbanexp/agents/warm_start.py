@@ -12,7 +12,9 @@ actor-critic to them for ``warm_start_epochs`` passes, each pass fitting the two
 
 The action std (``log_std``) is not touched: PPO explores around the cloned mean with ``init_log_std``. The
 Adam state of these fits is dropped; PPO's optimizer starts fresh. Behaviour cloning, so the warm-started
-policy starts where the expert drives, then learns from its own driving as any ppo-gnn does.
+policy starts where the expert drives, then learns from its own driving as any ppo-gnn does. With
+``demo_loss_coef`` the cloned samples stay on the agent (``agent.demos``) for a decaying behaviour-cloning term
+in PPO's loss (DAPG); a resumed job reloads them without fitting again (``attach_demos``).
 """
 
 from __future__ import annotations
@@ -49,17 +51,7 @@ def warm_start(
     """Fit ``agent.model`` (an ActorCritic) to the demonstrations at ``folder`` in the passes above, with the
     agent's ``warm_start_*`` settings; ``log(metrics, epoch)`` after each epoch. Returns what the run records."""
     cfg = agent.config
-    storage = open_demos(folder)
-    recorded, expected = _shapes(storage.observation_space), _shapes(agent.observation_space)
-    differ = sorted(k for k in recorded.keys() | expected.keys() if recorded.get(k) != expected.get(k))
-    require(
-        not differ and storage.action_space.shape == agent.action_space.shape,
-        f"demos '{folder}'",
-        f"recorded with other observations or actions than this job's scenario gives ({', '.join(differ) or 'action'} "
-        "differ); collect them on the train job's scenario",
-    )
-    kept, total = select_episodes(folder, "success")
-    require(kept, f"demos '{folder}'", "no episode reached the goal without a collision; collect more episodes")
+    kept, total = kept_demos(agent, folder)
     episodes = list(read_episodes(folder, list(range(total))))  # read once: the kept ones are among them
     actor_batch = batch_of(episodes[i] for i in kept)
     critic_batch = batch_of(episodes)
@@ -95,6 +87,8 @@ def warm_start(
         )
         if log is not None:
             log(dict(losses), epoch)
+    if cfg.demo_loss_coef > 0:
+        agent.demos = actor_batch  # kept for the behaviour-cloning term during PPO (``demo_loss_coef``)
     return {
         "warm_start/episodes": total,
         "warm_start/episodes_kept": len(kept),
@@ -102,6 +96,31 @@ def warm_start(
         "warm_start/critic_samples": len(critic_batch),
         **losses,
     }
+
+
+def attach_demos(agent, folder: str | Path) -> None:
+    """Keep the actor's demonstration samples at ``folder`` on ``agent.demos`` without fitting (a resumed job
+    whose warm start is done), where its ``demo_loss_coef`` uses them."""
+    if agent.config.demo_loss_coef > 0:
+        kept, _ = kept_demos(agent, folder)
+        agent.demos = batch_of(read_episodes(folder, kept))
+
+
+def kept_demos(agent, folder: str | Path) -> tuple[list[int], int]:
+    """The indices of the demonstrations at ``folder`` that clone the actor (the ``success`` filter) and their
+    count, after checking that they were recorded with this agent's observations and actions."""
+    storage = open_demos(folder)
+    recorded, expected = _shapes(storage.observation_space), _shapes(agent.observation_space)
+    differ = sorted(k for k in recorded.keys() | expected.keys() if recorded.get(k) != expected.get(k))
+    require(
+        not differ and storage.action_space.shape == agent.action_space.shape,
+        f"demos '{folder}'",
+        f"recorded with other observations or actions than this job's scenario gives ({', '.join(differ) or 'action'} "
+        "differ); collect them on the train job's scenario",
+    )
+    kept, total = select_episodes(folder, "success")
+    require(kept, f"demos '{folder}'", "no episode reached the goal without a collision; collect more episodes")
+    return kept, total
 
 
 def _shapes(space) -> dict[str, tuple[int, ...]]:

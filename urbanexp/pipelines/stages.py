@@ -160,6 +160,13 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
     agent = ctx.agent(job.agent, job.name, "train", where)
+    coef = agent["params"].get("demo_loss_coef", 0) if agent else 0
+    require(
+        not coef or job.demos_from or job.demos_dir,
+        where,
+        f"agent param demo_loss_coef {coef} needs demonstrations: name 'demos_from' (a demos job) or 'demos_dir' "
+        "in the job, or set demo_loss_coef to 0",
+    )
     if agent is None:
         ctx.missing_policies.add(job.name)
         return []

@@ -51,7 +51,7 @@ def train(
     ``resume`` (a folder holding both, from an interrupted run) training goes on from there, with
     fresh episode seeds for the iterations still to come. With ``demos`` (a demonstration dataset) the agent
     warm-starts from it before the first iteration (``Agent.warm_start``, its ``warm_start/*`` losses logged
-    with the pass as the step); a resumed run does not repeat it.
+    with the pass as the step); a resumed run does not repeat it (``Agent.attach_demos`` instead).
     """
     import ray
 
@@ -70,6 +70,8 @@ def train(
         progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
     if demos is not None and resume is None:
         _warm_start(agent, job, tracker, run_id, progress, demos)
+    elif demos is not None:
+        agent.attach_demos(demos)
     steps_per_iteration = job.rollout_steps * job.workers * job.envs_per_worker
     agent.plan_training(job.iterations * steps_per_iteration)
     every = max(1, round(job.iterations * CHECKPOINT_SHARE))
