@@ -104,3 +104,18 @@ def test_the_demo_loss_stops_below_its_floor_and_needs_demos(demos):
     plain = _agent(env)
     plain.attach_demos(folder)
     assert plain.demos is None  # demo_loss_coef 0 keeps nothing
+
+
+def test_a_resumed_agent_reloads_the_demos_and_goes_on_with_the_decayed_weight(demos, tmp_path):
+    from urbanexp.agents import load_agent
+
+    folder, env = demos
+    agent = _agent(env, warm_start_epochs=1, demo_loss_coef=2.0, demo_loss_decay=0.5)
+    agent.warm_start(folder)
+    rollout = _rollout(agent, env)
+    agent.learn(rollout)
+    agent.save(tmp_path / "agent.pt")
+    resumed = load_agent(tmp_path / "agent.pt")
+    assert resumed.demos is None  # the samples are not in the checkpoint
+    resumed.attach_demos(folder)
+    assert resumed.learn(rollout)["charts/demo_loss_weight"] == 1.0  # the second update: 2.0 * 0.5

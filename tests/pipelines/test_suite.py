@@ -81,6 +81,11 @@ def test_scenario_params_are_resolved_into_the_job(tmp_path):
             ConfigError,
             "demo_loss_coef 0.5 needs demonstrations: name 'demos_from'",
         ),
+        (
+            SUITE + "  - {name: h, kind: train, agent: {name: hrl, params: {demo_loss_coef: 0.5}}, total_steps: 8}\n",
+            ConfigError,
+            "demo_loss_coef must be 0: hrl does not learn from demonstrations",
+        ),
     ],
 )
 def test_bad_suites_are_rejected_with_one_clear_message(tmp_path, text, error, match):

@@ -53,6 +53,7 @@ class HRLConfig(PPOConfig):
             f"options must be distinct names among {', '.join(OPTIONS)}, got {list(self.options)}",
         )
         require(not self.use_aux, where, "use_aux must be false: hrl's high level has no auxiliary heads")
+        require(self.demo_loss_coef == 0, where, "demo_loss_coef must be 0: hrl does not learn from demonstrations")
 
 
 @register_agent("hrl")

@@ -160,7 +160,8 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
     agent = ctx.agent(job.agent, job.name, "train", where)
-    coef = agent["params"].get("demo_loss_coef", 0) if agent else 0
+    config = from_dict(AGENTS.get(agent["name"]).config_class, agent["params"], where) if agent else None
+    coef = getattr(config, "demo_loss_coef", 0)  # as resolved: a plugin's config may default it above 0
     require(
         not coef or job.demos_from or job.demos_dir,
         where,
