@@ -3,7 +3,7 @@
 import pandas as pd
 
 from urbanexp.reports.figures import PANELS, build_panels
-from urbanexp.reports.tables import ablation_table, main_table, reliable_table, robustness_table
+from urbanexp.reports.tables import ablation_table, collision_table, main_table, reliable_table, robustness_table
 
 EMPTY_HISTORIES = pd.DataFrame(columns=["run_id", "job", "agent", "variant", "train_seed", "step", "metric", "value"])
 
@@ -52,3 +52,12 @@ def test_rliable_probability_of_improvement_of_ppo_gnn_over_a_baseline(records):
     assert table.loc[("route_completion", "astar"), "P(ppo-gnn > agent) [95% CI]"] == "1.00 [1.00, 1.00]"
     assert table.loc[("route_completion", "ppo-gnn"), "IQM [95% CI]"] == "1 [1, 1]"
     assert table.loc[("success", "astar"), "episodes"] == 8
+
+
+def test_the_collision_table_counts_episodes_by_how_their_first_collision_happened(records):
+    kinds = ["junction crossing", "junction crossing", "road rear-end", ""]
+    frame = records([{"agent": "ppo-gnn", "first_collision": k} for k in kinds] + [{"agent": "astar"}])
+    table = collision_table(frame)
+    assert table.loc["ppo-gnn"].to_dict() == {"junction crossing": 2, "road rear-end": 1}
+    assert "astar" not in table.index  # no collision, no row
+    assert collision_table(frame.drop(columns="first_collision")).empty  # records from before the column

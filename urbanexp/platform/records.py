@@ -49,7 +49,8 @@ JOB_CONTEXT_COLUMNS = {
     "train_seed": ("int64", "that train job's seed; -1 for none"),
     "condition": ("string", "environment condition label (sunny, rain, fog, night); default the weather kind"),
 }
-# The env's: what the episode was, as run (TownEnv.episode_context builds them with env_context).
+# The env's: what the episode was, as run, and how its first collision happened (TownEnv.episode_context builds
+# them with env_context).
 ENV_CONTEXT_COLUMNS = {
     "scenario": ("string", "registered scenario name (with randomization: the town drawn for the episode)"),
     "town": ("string", "town layout and size, e.g. grid-2x2"),
@@ -64,6 +65,7 @@ ENV_CONTEXT_COLUMNS = {
     "hazard": ("string", "scripted hazard placed: none, lead_brake or cut_in (none when it did not fit the road)"),
     "duration": ("float64", "time limit of the episode [s]"),
     "complexity_index": ("float64", "scenario complexity 0-1 from traffic, obstacles and layout (docs/records.md)"),
+    "first_collision": ("string", "how the first collision happened, e.g. 'junction crossing' (docs/records.md); ''"),
 }
 # The episode's own: the rollout loop knows them.
 EPISODE_CONTEXT_COLUMNS = {

@@ -19,6 +19,7 @@ from urbanexp.reports.panels import build_panel
 from urbanexp.reports.plotting import figure_bytes
 from urbanexp.reports.tables import (
     ablation_table,
+    collision_table,
     job_table,
     main_table,
     reliable_table,
@@ -105,6 +106,11 @@ def _tables(episodes: pd.DataFrame) -> dict[str, tuple[str, pd.DataFrame]]:
             job_table(episodes),
         ),
         "How episodes ended": ("Episode counts by termination.", termination_table(episodes)),
+        "How collisions happened": (
+            "Episodes with a collision, by where the first one happened (the ego inside a junction box or on a road) "
+            "and how, from the other party's heading against the ego's (docs/records.md, `first_collision`).",
+            collision_table(episodes),
+        ),
         "Ablations: every metric per variant": (
             "`ablation` stage episodes per variant, 95% bootstrap intervals over episodes.",
             ablation_table(episodes),

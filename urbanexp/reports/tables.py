@@ -95,6 +95,15 @@ def termination_table(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.groupby(["agent", "termination"]).size().unstack(fill_value=0)
 
 
+def collision_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """Episodes with a collision per agent, by where and how the first one happened (``first_collision``); empty
+    for records written before that column existed or without a collision."""
+    if "first_collision" not in frame:
+        return pd.DataFrame()
+    hit = frame[frame["first_collision"].fillna("") != ""]
+    return hit.groupby(["agent", "first_collision"]).size().unstack(fill_value=0) if not hit.empty else pd.DataFrame()
+
+
 def _tasks(rows: pd.DataFrame, score: str) -> dict[str, np.ndarray]:
     return {town: g[score].to_numpy(dtype=np.float64) for town, g in rows.groupby("scenario")}
 

@@ -6,7 +6,7 @@ import numpy as np
 
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.config import VehicleModelConfig
-from urbanexp.envs.episode.metrics import EpisodeMetrics, complexity_index
+from urbanexp.envs.episode.metrics import EpisodeMetrics, collision_kind, complexity_index
 
 DT = 0.2
 
@@ -88,3 +88,35 @@ def test_by_default_a_collision_ends_the_episode():
     _, _, terminated, _, info = env.step(np.array([0.0, 0.0]))
     assert terminated and info["termination"] == "collision" and info["episode_metrics"]["collisions"] == 1.0
     assert 0.0 <= info["episode_context"]["complexity_index"] <= 1.0
+
+
+def test_a_collision_is_told_apart_by_the_other_partys_heading():
+    ego, east = np.zeros(2), 0.0
+    assert collision_kind(ego, east, np.array([5.0, 0.0]), 0.1, True) == "rear-end"
+    assert collision_kind(ego, east, np.array([-5.0, 0.0]), -0.1, True) == "rear-ended"
+    assert collision_kind(ego, east, np.array([5.0, 0.5]), np.pi - 0.1, True) == "head-on"
+    assert collision_kind(ego, east, np.array([3.0, 3.0]), -np.pi / 2, True) == "crossing"
+    assert collision_kind(ego, east, np.array([5.0, 0.0]), 0.0, False) == "obstacle"
+
+
+def test_driving_into_a_stopped_car_is_recorded_as_a_rear_end_on_the_road():
+    from highway_env.vehicle.kinematics import Vehicle
+
+    env = make_env(ScenarioSpec("town-grid", {"traffic_density": 0.0}))
+    env.reset(seed=3)
+    base = env.unwrapped
+    ego = base.vehicle
+    long, _ = ego.lane.local_coordinates(ego.position)
+    base.road.vehicles.append(Vehicle(base.road, ego.lane.position(long + 12.0, 0.0), ego.heading, speed=0.0))
+    for _ in range(50):
+        _, _, terminated, truncated, info = env.step(np.array([1.0, 0.0]))
+        if terminated or truncated:
+            break
+    assert info["termination"] == "collision"
+    assert info["episode_context"]["first_collision"] == "road rear-end"
+    env.reset(seed=3)
+    for _ in range(3):
+        _, _, _, _, info = env.step(np.array([0.0, 0.0]))
+    env.unwrapped.vehicle.crashed = True  # a contact with no other party: the kind is unknown
+    _, _, _, _, info = env.step(np.array([0.0, 0.0]))
+    assert info["episode_context"]["first_collision"].endswith(" unknown")

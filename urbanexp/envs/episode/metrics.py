@@ -15,6 +15,25 @@ MITIGATION_WINDOW = 2.0  # [s] a near miss followed by a collision within this l
 EMERGENCY_WINDOW = 5.0  # [s] after a scripted hazard strikes, in which a collision fails the emergency
 
 
+# How a collision happened (records' ``first_collision``): the other party's heading against the ego's.
+SAME_DIRECTION = np.pi / 6  # [rad] within this of the ego's heading: a rear-end (other ahead) or rear-ended
+OPPOSITE = 5 * np.pi / 6  # [rad] beyond this: head-on; in between: crossing
+
+
+def collision_kind(
+    position: np.ndarray, heading: float, other_position: np.ndarray, other_heading: float, vehicle: bool
+) -> str:
+    """``rear-end`` (the ego ran into the vehicle ahead), ``rear-ended``, ``head-on``, ``crossing`` or
+    ``obstacle`` (``vehicle`` False: a static object), from the ego's and the other's poses at the collision."""
+    if not vehicle:
+        return "obstacle"
+    turn = abs(float(np.angle(np.exp(1j * (other_heading - heading)))))
+    if turn < SAME_DIRECTION:
+        ahead = float(np.dot(np.asarray(other_position) - position, (np.cos(heading), np.sin(heading)))) > 0
+        return "rear-end" if ahead else "rear-ended"
+    return "head-on" if turn > OPPOSITE else "crossing"
+
+
 def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: float) -> np.ndarray:
     """Power at the wheels [W] of the longitudinal model at ``speed`` [m/s] and ``acceleration`` [m/s²]."""
     rolling = model.mass * G * model.rolling_resistance * (speed > 0.01)

@@ -17,9 +17,16 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import ObservationType
 from highway_env.road.regulation import RegulatedRoad
+from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.config import ScenarioConfig
-from urbanexp.envs.episode.metrics import EpisodeMetrics, complexity_index, layout_arms, min_time_to_collision
+from urbanexp.envs.episode.metrics import (
+    EpisodeMetrics,
+    collision_kind,
+    complexity_index,
+    layout_arms,
+    min_time_to_collision,
+)
 from urbanexp.envs.episode.randomization import EpisodeSampler
 from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
 from urbanexp.envs.episode.scene import Scene
@@ -139,6 +146,7 @@ class TownEnv(AbstractEnv):
             hazard_time=sc.hazard_time if self.hazard_placed != "none" else None,
         )
         self._was_crashed = False
+        self._first_collision = ""  # how the episode's first collision happened (records' first_collision)
         self.progress = self.route.start_s
         self.route_length = self.route.remaining(self.route.start_s)  # [m] as first planned
         self.reroutes = 0
@@ -216,6 +224,8 @@ class TownEnv(AbstractEnv):
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
         crashed = bool(ego.crashed) and not self._was_crashed  # a collision begins (counted once per contact)
         self._was_crashed = bool(ego.crashed)
+        if crashed and not self._first_collision:
+            self._first_collision = self._collision(ego)
         if ego.crashed and not sc.collision_ends_episode:
             ego.crashed = False  # drive on; the other vehicle is removed by the traffic manager
         near_miss = self.metrics.update(
@@ -303,8 +313,22 @@ class TownEnv(AbstractEnv):
             complexity_index=complexity_index(
                 self.traffic_vehicles, self.obstacles_placed, lane_kilometres(self.town), layout_arms(self.town)
             ),
+            first_collision=self._first_collision,
         )
         return {**context, CURRICULUM_LEVEL: self.sampler.level if self.sampler is not None else -1}
+
+    def _collision(self, ego) -> str:
+        """Where and how the collision that began this step happened: ``junction`` or ``road``, then
+        metrics.collision_kind against the nearest other crashed vehicle or object (the traffic manager has
+        already taken crashed vehicles off the road: its ``removed_crashed``)."""
+        place = "junction" if self._in_junction(ego.position) else "road"
+        parties = (*self.road.vehicles, *self.road.objects, *self.traffic.removed_crashed)
+        others = [o for o in parties if o is not ego and o.crashed]
+        if not others:
+            return f"{place} unknown"
+        other = min(others, key=lambda o: float(np.linalg.norm(o.position - ego.position)))
+        kind = collision_kind(ego.position, ego.heading, other.position, other.heading, isinstance(other, Vehicle))
+        return f"{place} {kind}"
 
     def _road_status(self, ego) -> tuple[bool, bool, float]:
         """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.
