@@ -27,7 +27,7 @@ import torch
 from torch import nn
 
 from urbanexp.agents.export import leaf_spaces
-from urbanexp.agents.imitation import batch_of, train_epoch
+from urbanexp.agents.imitation import batch_of, demo_batch, train_epoch
 from urbanexp.agents.networks import adam
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import open_demos, read_episodes, select_episodes
@@ -103,7 +103,7 @@ def attach_demos(agent, folder: str | Path) -> None:
     whose warm start is done), where its ``demo_loss_coef`` uses them."""
     if agent.config.demo_loss_coef > 0:
         kept, _ = kept_demos(agent, folder)
-        agent.demos = batch_of(read_episodes(folder, kept))
+        agent.demos = demo_batch(folder, kept)
 
 
 def kept_demos(agent, folder: str | Path) -> tuple[list[int], int]:

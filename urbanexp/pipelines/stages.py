@@ -32,6 +32,7 @@ from urbanexp.pipelines.jobs import (
     scheduled_curriculum,
     within,
 )
+from urbanexp.pipelines.train_demos import check_demo_loss, check_demo_sources
 from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
 from urbanexp.platform.errors import ConfigError
 
@@ -134,40 +135,13 @@ def job_spec(
 def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     require(job.agent is not None, where, "a train job needs an agent")
     agent_class = AGENTS.get(job.agent.name) if job.agent.name in AGENTS else None
-    from_demos = agent_class is not None and agent_class.learns_from_demos
-    if from_demos:
-        require(
-            (job.demos_from is None) != (job.demos_dir is None),
-            where,
-            f"agent '{job.agent.name}' learns from demonstrations: give exactly one of 'demos_from' (a demos job) "
-            "or 'demos_dir' (a folder of `urbanexp demos collect`)",
-        )
-        require(job.total_steps == 0, where, f"agent '{job.agent.name}' trains on demos: its budget is in its params")
-    else:
-        require(
-            job.demos_from is None or job.demos_dir is None,
-            where,
-            "give at most one of 'demos_from' (a demos job) and 'demos_dir' (a folder of `urbanexp demos collect`)",
-        )
-        names_demos = job.demos_from is not None or job.demos_dir is not None
-        require(
-            not names_demos or agent_class is None or agent_class.warm_starts_from_demos,
-            where,
-            f"agent '{job.agent.name}' learns online and cannot start from demonstrations; agents that can: "
-            f"{', '.join(n for n in AGENTS.names() if AGENTS.get(n).warm_starts_from_demos)}",
-        )
+    check_demo_sources(job, agent_class, where)
+    if agent_class is None or not agent_class.learns_from_demos:
         within(job.total_steps, MAX_TOTAL_STEPS, where, "total_steps")
         within(job.rollout_steps, MAX_ROLLOUT_STEPS, where, "rollout_steps")
     require(job.seed is None or job.seed >= 0, where, f"seed must be a non-negative integer, got {job.seed}")
     agent = ctx.agent(job.agent, job.name, "train", where)
-    config = from_dict(AGENTS.get(agent["name"]).config_class, agent["params"], where) if agent else None
-    coef = getattr(config, "demo_loss_coef", 0)  # as resolved: a plugin's config may default it above 0
-    require(
-        not coef or job.demos_from or job.demos_dir,
-        where,
-        f"agent param demo_loss_coef {coef} needs demonstrations: name 'demos_from' (a demos job) or 'demos_dir' "
-        "in the job, or set demo_loss_coef to 0",
-    )
+    check_demo_loss(job, agent, where)
     if agent is None:
         ctx.missing_policies.add(job.name)
         return []

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.config import DENSITY_LEVELS, OBSTACLES_PER_LEVEL, TRAFFIC_PER_LEVEL, VehicleModelConfig
 
@@ -32,6 +33,19 @@ def collision_kind(
         ahead = float(np.dot(np.asarray(other_position) - position, (np.cos(heading), np.sin(heading)))) > 0
         return "rear-end" if ahead else "rear-ended"
     return "head-on" if turn > OPPOSITE else "crossing"
+
+
+def describe_collision(ego: Vehicle, parties, in_junction: bool) -> str:
+    """Where and how the ego's collision that began this step happened (records' ``first_collision``):
+    ``junction`` or ``road``, then collision_kind against the nearest other crashed vehicle or object among
+    ``parties``, or ``unknown`` without one."""
+    place = "junction" if in_junction else "road"
+    others = [o for o in parties if o is not ego and o.crashed]
+    if not others:
+        return f"{place} unknown"
+    other = min(others, key=lambda o: float(np.linalg.norm(o.position - ego.position)))
+    kind = collision_kind(ego.position, ego.heading, other.position, other.heading, isinstance(other, Vehicle))
+    return f"{place} {kind}"
 
 
 def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: float) -> np.ndarray:

@@ -17,13 +17,12 @@ from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import action_factory
 from highway_env.envs.common.observation import ObservationType
 from highway_env.road.regulation import RegulatedRoad
-from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.config import ScenarioConfig
 from urbanexp.envs.episode.metrics import (
     EpisodeMetrics,
-    collision_kind,
     complexity_index,
+    describe_collision,
     layout_arms,
     min_time_to_collision,
 )
@@ -194,6 +193,11 @@ class TownEnv(AbstractEnv):
         action = np.array(action, dtype=np.float64)
         action[0] = np.clip(action[0], -self.friction, self.friction)  # rain: less grip to brake and accelerate
         self._simulate(action)
+        crashed = bool(ego.crashed) and not self._was_crashed  # a collision begins (counted once per contact)
+        self._was_crashed = bool(ego.crashed)
+        if crashed and not self._first_collision:  # before the traffic manager takes the other vehicle away
+            parties = (*self.road.vehicles, *self.road.objects)
+            self._first_collision = describe_collision(ego, parties, self._in_junction(ego.position))
         self.traffic.step(self.road, ego)
         self._scene = None
 
@@ -222,10 +226,6 @@ class TownEnv(AbstractEnv):
         speeding = ego.speed > 1.05 * limit
         scene = self.scene()
         ttc = min_time_to_collision(ego.position, ego.velocity, scene.vehicles[:, :2], scene.vehicles[:, 4:6])
-        crashed = bool(ego.crashed) and not self._was_crashed  # a collision begins (counted once per contact)
-        self._was_crashed = bool(ego.crashed)
-        if crashed and not self._first_collision:
-            self._first_collision = self._collision(ego)
         if ego.crashed and not sc.collision_ends_episode:
             ego.crashed = False  # drive on; the other vehicle is removed by the traffic manager
         near_miss = self.metrics.update(
@@ -316,19 +316,6 @@ class TownEnv(AbstractEnv):
             first_collision=self._first_collision,
         )
         return {**context, CURRICULUM_LEVEL: self.sampler.level if self.sampler is not None else -1}
-
-    def _collision(self, ego) -> str:
-        """Where and how the collision that began this step happened: ``junction`` or ``road``, then
-        metrics.collision_kind against the nearest other crashed vehicle or object (the traffic manager has
-        already taken crashed vehicles off the road: its ``removed_crashed``)."""
-        place = "junction" if self._in_junction(ego.position) else "road"
-        parties = (*self.road.vehicles, *self.road.objects, *self.traffic.removed_crashed)
-        others = [o for o in parties if o is not ego and o.crashed]
-        if not others:
-            return f"{place} unknown"
-        other = min(others, key=lambda o: float(np.linalg.norm(o.position - ego.position)))
-        kind = collision_kind(ego.position, ego.heading, other.position, other.heading, isinstance(other, Vehicle))
-        return f"{place} {kind}"
 
     def _road_status(self, ego) -> tuple[bool, bool, float]:
         """Off the road?, driving against the lane?, and the lane's speed limit [m/s], from the nearest lane.

@@ -28,7 +28,6 @@ class TrafficManager:
         self.friction = friction  # scales every vehicle's acceleration and braking limits (rain)
         self.target = int(round(density * lane_kilometres(town)))
         self.sinks = [n for n in town.graph.nodes if town.graph.out_degree(n) == 0]
-        self.removed_crashed: list[Vehicle] = []  # the crashed vehicles the last step took off the road
 
     def populate(self, road: TownRoad, ego: Vehicle) -> int:
         """Spawns vehicles until ``target`` others are on the road or the tries run out; returns how many it spawned."""
@@ -45,9 +44,7 @@ class TrafficManager:
         return len(road.vehicles) - before
 
     def step(self, road: TownRoad, ego: Vehicle) -> None:
-        """Remove crashed vehicles (kept in ``removed_crashed`` until the next step, for the env to tell how a
-        collision happened) and those at a town exit, then refill at the entries."""
-        self.removed_crashed = [v for v in road.vehicles if v is not ego and v.crashed]
+        """Remove crashed vehicles and those at a town exit, then refill at the entries."""
         road.vehicles = [v for v in road.vehicles if v is ego or not (v.crashed or self._leaving(v))]
         missing = self.target - (len(road.vehicles) - 1)
         for _ in range(max(missing, 0)):
