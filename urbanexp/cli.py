@@ -119,7 +119,7 @@ def run_suite_command(
 
                 for line in replay_suite(result.run_id, result.tracking_uri) if replays else []:
                     console.print(line)
-                page = build_report(result.run_id, result.tracking_uri, report_dir)
+                page = build_report(result.run_id, result.tracking_uri, report_dir, warn=console.print)
     except UrbanexpError as error:
         raise fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
@@ -165,7 +165,7 @@ def report_command(
         check_output_dir(out, "--out")
         for line in replay_suite(suite, uri) if replays else []:
             console.print(line)
-        page = build_report(suite, uri, out)
+        page = build_report(suite, uri, out, warn=console.print)
     except UrbanexpError as error:
         raise fail(error) from None
     console.print(f"report: {page} and {page.with_name('report.pdf')}")

@@ -153,6 +153,7 @@ def adapt_run(
     from mlflow.exceptions import MlflowException
 
     from urbanexp.envs import ScenarioSpec
+    from urbanexp.pipelines.fingerprint import installation_fingerprint
     from urbanexp.pipelines.progress import SilentProgress
     from urbanexp.pipelines.run_suite import SPLIT
     from urbanexp.pipelines.suite import scenario_params
@@ -191,6 +192,7 @@ def adapt_run(
                     adapt=config,
                 )
                 tags = {TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: "adapt", "urbanexp.source_run": run_id}
+                tags.update(installation_fingerprint())
                 child = tracker.start_run(job.name, tags)
                 tracker.log_params(child, {**to_dict(job), "source_run": run_id, "split": SPLIT})
                 workdir = Path(tmp) / job.job_id

@@ -22,6 +22,7 @@ from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
 from urbanexp.pipelines.rollout import FinishedEpisode
 from urbanexp.pipelines.workers import run_chunk
+from urbanexp.platform.fingerprint import TAG_OBSERVATIONS
 from urbanexp.platform.records import EPISODES_ARTIFACT, METRIC_UNITS
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
@@ -125,6 +126,7 @@ def _write(
     finished.sort(key=lambda e: order[e.seed])
     frame = episodes_frame(finished, job_context(job, context), order)
     run_id = start_run(job)
+    tracker.set_tag(run_id, TAG_OBSERVATIONS, finished[0].first_observation)  # the job's first seed's
     folder = workdir / job.job_id
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / EPISODES_ARTIFACT

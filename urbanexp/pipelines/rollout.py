@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 
 from urbanexp.agents.base import Agent, Rollout, index_observations, stack_observations
+from urbanexp.platform.fingerprint import observation_digest
 
 
 @dataclass
@@ -20,6 +21,7 @@ class FinishedEpisode:
     termination: str
     metrics: dict[str, float]
     context: dict = field(default_factory=dict)  # the env's episode_context(): scenario, town, weather, ...
+    first_observation: str = ""  # platform/fingerprint.py's observation_digest of the episode's reset observation
 
 
 @dataclass
@@ -47,6 +49,7 @@ class RolloutLoop:
         self.seeds = seeds
         self.obs: list[dict | None] = [None] * len(envs)
         self.episode_seed = [0] * len(envs)
+        self.first_digest = [""] * len(envs)
         self.returns = np.zeros(len(envs))
         for slot in range(len(envs)):
             self._reset(slot)
@@ -62,6 +65,7 @@ class RolloutLoop:
             return
         self.obs[slot], info = self.envs[slot].reset(seed=int(seed))
         self.episode_seed[slot] = int(seed)
+        self.first_digest[slot] = observation_digest(self.obs[slot])
         self.returns[slot] = 0.0
         self.agent.on_episode_start(slot, info)
 
@@ -93,6 +97,7 @@ class RolloutLoop:
                         info.get("termination", "unknown"),
                         info["episode_metrics"],
                         info.get("episode_context", {}),
+                        self.first_digest[slot],
                     )
                 )
                 self._reset(slot)

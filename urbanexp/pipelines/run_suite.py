@@ -17,6 +17,7 @@ from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.adapt import adapt
 from urbanexp.pipelines.demos import DEMOS_ARTIFACT, collect_demos
 from urbanexp.pipelines.evaluate import evaluate_jobs
+from urbanexp.pipelines.fingerprint import installation_fingerprint
 from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.plan import waves
 from urbanexp.pipelines.progress import Progress, SilentProgress
@@ -125,6 +126,7 @@ def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress
 
     def start_run(job: JobSpec) -> str:
         tags = {TAG_SUITE: suite.name, TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: job.kind}
+        tags.update(installation_fingerprint())  # what the report compares across runs (platform/fingerprint.py)
         run_id = tracker.start_run(job.name, tags, parent_run_id=parent)
         tracker.log_params(run_id, {**to_dict(job), "split": SPLIT})
         return run_id

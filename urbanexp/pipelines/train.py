@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from urbanexp.agents import build_agent, load_agent
+from urbanexp.agents.base import index_observations
 from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
 from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
 from urbanexp.pipelines.workers import RolloutWorker, concat_rollouts
+from urbanexp.platform.fingerprint import TAG_OBSERVATIONS, observation_digest
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
@@ -83,6 +85,9 @@ def train(
         results = pool.run("sample", [(weights, job.rollout_steps)] * pool.count)
         t1 = time.perf_counter()
         rollout = concat_rollouts([r[0] for r in results])
+        if iteration == 0:  # the first observation of the first worker's first env (a resumed run keeps its tag)
+            first = index_observations(index_observations(rollout.observations, 0), 0)
+            tracker.set_tag(run_id, TAG_OBSERVATIONS, observation_digest(first))
         stats = agent.learn(rollout)
         t2 = time.perf_counter()
         done += rollout.steps

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -14,7 +15,14 @@ from urbanexp.platform.errors import UrbanexpError
 from urbanexp.reports.claims import claims_table
 from urbanexp.reports.figures import PANELS
 from urbanexp.reports.html import ReportContent, render_html
-from urbanexp.reports.load import client_for, load_episodes, load_histories, resolve_suite_run
+from urbanexp.reports.load import (
+    client_for,
+    fingerprint_warning,
+    load_episodes,
+    load_fingerprints,
+    load_histories,
+    resolve_suite_run,
+)
 from urbanexp.reports.panels import build_panel
 from urbanexp.reports.plotting import figure_bytes
 from urbanexp.reports.tables import (
@@ -31,9 +39,16 @@ from urbanexp.reports.trajectories import overlay_plot
 REPLAYS = "replays"  # artifact folder of the suite run that pipelines/replay.py writes
 
 
-def build_report(suite: str, tracking_uri: str, out_dir: str | Path = "report", log: bool = True) -> Path:
+def build_report(
+    suite: str,
+    tracking_uri: str,
+    out_dir: str | Path = "report",
+    log: bool = True,
+    warn: Callable[[str], None] | None = None,
+) -> Path:
     """Write ``out_dir/index.html``, ``out_dir/report.pdf`` and ``out_dir/figures/`` for the suite (name or run
-    id) and log the folder as the ``report`` artifact of the suite run; returns the HTML page's path."""
+    id) and log the folder as the ``report`` artifact of the suite run; returns the HTML page's path. ``warn``
+    gets one line when the runs were made under different installation fingerprints (the page says it too)."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise UrbanexpError(f"report folder '{out}' is a file; give --out a folder (it is created if missing)")
@@ -41,6 +56,10 @@ def build_report(suite: str, tracking_uri: str, out_dir: str | Path = "report", 
     run = resolve_suite_run(client, suite)
     episodes = load_episodes(client, run)
     histories = load_histories(client, run)
+    fingerprints = load_fingerprints(client, run)
+    warning = fingerprint_warning(fingerprints)
+    if warning and warn is not None:
+        warn(warning)
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     pngs, panels = {}, []
@@ -69,6 +88,8 @@ def build_report(suite: str, tracking_uri: str, out_dir: str | Path = "report", 
         claims=claims,
         tables=tables,
         replays=_replays(client, run.info.run_id, figures),
+        fingerprints=fingerprints,
+        fingerprint_warning=warning,
     )
     page = out / "index.html"
     page.write_text(render_html(content))

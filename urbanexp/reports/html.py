@@ -23,6 +23,7 @@ thead th { background: #f0f0f0; }
 figure { margin: 1.5rem 0; page-break-inside: avoid; }
 figure img { max-width: 100%; }
 .missing { border: 1px dashed #b55; background: #fff6f6; padding: 0.8rem; color: #833; }
+.warning { border: 1px solid #c80; background: #fff8e6; padding: 0.6rem; color: #740; }
 .holds { color: #1a7a1a; } .fails { color: #b21; } .open { color: #a60; } .absent { color: #777; }
 code { font-size: 0.85em; }
 @media print { body { margin: 0; } table { font-size: 0.62rem; } }
@@ -43,6 +44,8 @@ class ReportContent:
     claims: pd.DataFrame
     tables: dict[str, tuple[str, pd.DataFrame]]  # title -> (note, table)
     replays: list[tuple[str, str, bytes, str]] = field(default_factory=list)  # (title, caption, bytes, mime)
+    fingerprints: pd.DataFrame | None = None  # reports/load.py load_fingerprints
+    fingerprint_warning: str | None = None
 
 
 def _image(data: bytes, mime: str, alt: str) -> str:
@@ -51,6 +54,26 @@ def _image(data: bytes, mime: str, alt: str) -> str:
 
 def _table(frame: pd.DataFrame) -> str:
     return frame.to_html(escape=True, na_rep="-") if not frame.empty else '<p class="missing">not measured</p>'
+
+
+def _fingerprints_html(content: ReportContent) -> str:
+    """The installation fingerprints the runs were made under (platform/fingerprint.py), and the warning if several."""
+    frame = content.fingerprints
+    if frame is None or frame.empty:
+        return ""
+    items = "".join(
+        f"<li><code>{html.escape(r.fingerprint)}</code>: {r.runs} runs; compute <code>{html.escape(r.compute)}</code>, "
+        f"sensors <code>{html.escape(r.sensors)}</code>; {html.escape(r.packages)}</li>"
+        for r in frame.itertuples()
+    )
+    warning = (
+        f'<p class="warning">{html.escape(content.fingerprint_warning)}</p>' if content.fingerprint_warning else ""
+    )
+    return (
+        f'{warning}<p class="note">Installation fingerprint of the runs (a digest of the sensors\' output on a fixed '
+        "probe, the exact arithmetic of ppo-gnn's encoder on it, and the package versions; docs/report.md):</p>"
+        f'<ul class="note">{items}</ul>'
+    )
 
 
 def _verdict_class(text: str) -> str:
@@ -117,6 +140,7 @@ def render_html(content: ReportContent) -> str:
 scenarios: {html.escape(", ".join(content.scenarios))}; {content.episodes} episodes; {drawn} of
 {len(content.panels)} panels drawn; built {datetime.now(UTC):%Y-%m-%d %H:%M UTC}. Every number on this page
 was measured by urbanexp and read back from MLflow, except the column "paper (theirs)" of the first table.</p>
+{_fingerprints_html(content)}
 <h2>Paper vs measured</h2>
 <p class="note">Each quantitative claim of the paper's text (CARLA, its own agents and budgets) beside our
 measurement with its 95% bootstrap interval. Verdicts compare orderings between methods, not absolute values:

@@ -9,6 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.fingerprint import TAG_COMPUTE, TAG_FINGERPRINT, TAG_PACKAGES, TAG_SENSORS
 from urbanexp.platform.records import EPISODES_ARTIFACT
 from urbanexp.platform.tracking import (
     EXPERIMENT,
@@ -25,6 +26,7 @@ from urbanexp.reports.fig6 import CURVE_METRICS
 
 RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 NO_RECORDS = ("train", "demos")  # job kinds whose runs hold no evaluation records
+UNRECORDED = "(not recorded)"  # the fingerprint of runs made before fingerprints were logged
 
 
 def client_for(tracking_uri: str):
@@ -128,3 +130,41 @@ def load_histories(client, suite_run, metrics=CURVE_METRICS) -> pd.DataFrame:
                     for m in client.get_metric_history(run.info.run_id, metric)
                 ]
     return pd.DataFrame(rows, columns=["run_id", "job", "agent", "variant", "train_seed", "step", "metric", "value"])
+
+
+def load_fingerprints(client, suite_run) -> pd.DataFrame:
+    """The installation fingerprint of each finished job run of the suite (platform/fingerprint.py): one row per
+    fingerprint with its parts and the jobs made under it, most runs first; runs from before fingerprints were
+    recorded count under ``(not recorded)``."""
+    rows: dict[str, dict] = {}
+    for run in child_runs(client, suite_run.info.experiment_id, suite_run.info.run_id):
+        if run.info.status != "FINISHED":
+            continue
+        tags = run.data.tags
+        key = tags.get(TAG_FINGERPRINT, UNRECORDED)
+        row = rows.setdefault(
+            key,
+            {
+                "fingerprint": key,
+                "runs": 0,
+                "compute": tags.get(TAG_COMPUTE, ""),
+                "sensors": tags.get(TAG_SENSORS, ""),
+                "packages": tags.get(TAG_PACKAGES, ""),
+                "jobs": [],
+            },
+        )
+        row["runs"] += 1
+        row["jobs"].append(tags.get(TAG_JOB, run.info.run_id))
+    frame = pd.DataFrame(list(rows.values()), columns=["fingerprint", "runs", "compute", "sensors", "packages", "jobs"])
+    return frame.sort_values("runs", ascending=False, kind="stable").reset_index(drop=True)
+
+
+def fingerprint_warning(fingerprints: pd.DataFrame) -> str | None:
+    """One line when the runs a report compares were made under more than one installation fingerprint."""
+    if len(fingerprints) < 2:
+        return None
+    parts = ", ".join(f"{r.fingerprint} ({r.runs} runs, e.g. {r.jobs[0]})" for r in fingerprints.itertuples())
+    return (
+        f"warning: the runs of this report were made under {len(fingerprints)} installation fingerprints: {parts}; "
+        "a seed's numbers differ between them (the report's header lists what differs)"
+    )
