@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
-from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs import FlattenGraph, ScenarioSpec, make_env  # noqa: E402
 from urbanexp.pipelines.rollout import RolloutLoop, collect, run_episodes  # noqa: E402
 from urbanexp.platform.seeding import endless_seeds  # noqa: E402
 
@@ -82,7 +82,7 @@ def _result(rung, learner, steps, train_s, outcomes, train_success_last) -> dict
 
 
 def climb_sb3(rung, steps, envs, rollout, episodes, params, seed, learner) -> dict:
-    from sb3_extractor import FlattenDict, sb3_policy_kwargs, sb3_ppo_kwargs  # bench/, beside this script
+    from sb3_extractor import sb3_policy_kwargs, sb3_ppo_kwargs  # bench/, beside this script
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -91,7 +91,7 @@ def climb_sb3(rung, steps, envs, rollout, episodes, params, seed, learner) -> di
 
     config = from_dict(PPOConfig, params, "agent-params")
     spec = RUNGS[rung]
-    venv = DummyVecEnv([lambda: FlattenDict(make_env(spec)) for _ in range(envs)])
+    venv = DummyVecEnv([lambda: FlattenGraph(make_env(spec)) for _ in range(envs)])
     venv.seed(seed)
     kwargs = sb3_ppo_kwargs(config)
     policy_kwargs = sb3_policy_kwargs(config) if learner == "sb3-ours" else {}
@@ -101,7 +101,7 @@ def climb_sb3(rung, steps, envs, rollout, episodes, params, seed, learner) -> di
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
     train_s = time.perf_counter() - start
-    env = FlattenDict(make_env(spec))
+    env = FlattenGraph(make_env(spec))
     outcomes = []
     for episode_seed in range(EVAL_SEED, EVAL_SEED + episodes):
         obs, _ = env.reset(seed=episode_seed)

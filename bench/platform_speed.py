@@ -23,12 +23,12 @@ import gymnasium as gym  # noqa: E402
 import highway_env  # noqa: E402, F401  (registers intersection-v1)
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from sb3_extractor import DIFFERENCES, FlattenDict, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402  (bench/)
+from sb3_extractor import DIFFERENCES, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402  (bench/)
 from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
 from urbanexp.agents.ppo_gnn import PPOConfig  # noqa: E402
-from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs import FlattenGraph, ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.episode.town_env import TownEnv  # noqa: E402
 from urbanexp.envs.sensors.camera import CameraObservation  # noqa: E402
 from urbanexp.pipelines.rollout import RolloutLoop, collect  # noqa: E402
@@ -105,7 +105,7 @@ def ppo_training(steps: int) -> tuple[float, float]:
 
     sb3 = PPO(
         "MultiInputPolicy",
-        FlattenDict(make_env(SCENARIO)),
+        FlattenGraph(make_env(SCENARIO)),
         n_steps=n_steps,
         policy_kwargs=sb3_policy_kwargs(config),
         **sb3_ppo_kwargs(config),

@@ -1,8 +1,9 @@
 """ppo-gnn's network inside Stable-Baselines3, so the training bench times the same network on both sides.
 
-SB3 takes no nested ``Dict`` observations and hands uint8 images channel-first; ``FlattenDict`` lifts the
-nested spaces (the scene graph) to ``outer/inner`` top-level keys, and ``UrbanexpExtractor`` undoes
-both before calling urbanexp's ``MultimodalEncoder``. ``sb3_policy_kwargs`` sizes SB3's heads like
+SB3 takes no nested ``Dict`` observations and hands uint8 images channel-first; urbanexp's public
+``FlattenGraph`` wrapper (urbanexp/envs/wrappers.py) lifts the nested spaces (the scene graph) to
+``graph/nodes``-style top-level keys, and ``UrbanexpExtractor`` undoes both before calling urbanexp's
+``MultimodalEncoder``. ``sb3_policy_kwargs`` sizes SB3's heads like
 ppo-gnn's (the same hidden sizes, ReLU, initial log-std, shared encoder).
 """
 
@@ -16,36 +17,7 @@ from torch import nn
 
 from urbanexp.agents.networks import MultimodalEncoder
 from urbanexp.agents.ppo_gnn import PPOConfig
-
-SEPARATOR = "/"
-
-
-class FlattenDict(gym.ObservationWrapper):
-    """Lift each nested ``Dict`` entry (``graph`` → ``graph/nodes``, ...) to a top-level key."""
-
-    def __init__(self, env: gym.Env) -> None:
-        super().__init__(env)
-        self.observation_space = gym.spaces.Dict(self.observation(env.observation_space.spaces))
-
-    def observation(self, obs):
-        out = {}
-        for key, value in obs.items():
-            if isinstance(value, dict | gym.spaces.Dict):
-                out.update({f"{key}{SEPARATOR}{k}": v for k, v in value.items()})
-            else:
-                out[key] = value
-        return out
-
-
-def _nest(flat: dict) -> dict:
-    out: dict = {}
-    for key, value in flat.items():
-        outer, _, inner = key.partition(SEPARATOR)
-        if inner:
-            out.setdefault(outer, {})[inner] = value
-        else:
-            out[key] = value
-    return out
+from urbanexp.platform.observations import nest_leaves
 
 
 def _transposed_images(space: gym.spaces.Dict) -> set[str]:
@@ -65,7 +37,7 @@ class UrbanexpExtractor(BaseFeaturesExtractor):
     def __init__(self, observation_space: gym.spaces.Dict, use_graph: bool = True) -> None:
         self.images = _transposed_images(observation_space)
         spaces = {k: _channels_last(s) if k in self.images else s for k, s in observation_space.spaces.items()}
-        nested = _nest(spaces)
+        nested = nest_leaves(spaces)
         nested = gym.spaces.Dict({k: gym.spaces.Dict(v) if isinstance(v, dict) else v for k, v in nested.items()})
         encoder = MultimodalEncoder(nested, use_graph=use_graph)
         super().__init__(observation_space, encoder.out_features)
@@ -73,7 +45,7 @@ class UrbanexpExtractor(BaseFeaturesExtractor):
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         obs = {k: v.permute(0, 2, 3, 1) if k in self.images else v for k, v in observations.items()}
-        return self.encoder(_nest(obs))
+        return self.encoder(nest_leaves(obs))
 
 
 def sb3_policy_kwargs(config: PPOConfig) -> dict:

@@ -25,10 +25,10 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
 import torch  # noqa: E402
 import yaml  # noqa: E402
-from sb3_extractor import DIFFERENCES, FlattenDict, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402  (bench/)
+from sb3_extractor import DIFFERENCES, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402  (bench/)
 
 from urbanexp.agents.ppo_gnn import PPOConfig  # noqa: E402
-from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs import FlattenGraph, ScenarioSpec, make_env  # noqa: E402
 from urbanexp.pipelines.run_suite import run_suite  # noqa: E402
 from urbanexp.pipelines.suite import load_suite  # noqa: E402
 from urbanexp.platform.config import from_dict  # noqa: E402
@@ -76,7 +76,7 @@ def sb3(steps: int, n_envs: int, rollout: int, params: dict) -> float:
 
     torch.set_num_threads(os.cpu_count() or 1)
     config = from_dict(PPOConfig, params, "agent-params")
-    venv = DummyVecEnv([lambda: FlattenDict(make_env(ScenarioSpec(**SCENARIO))) for _ in range(n_envs)])
+    venv = DummyVecEnv([lambda: FlattenGraph(make_env(ScenarioSpec(**SCENARIO))) for _ in range(n_envs)])
     model = PPO(
         "MultiInputPolicy",
         venv,

@@ -15,14 +15,15 @@ import torch
 pytest.importorskip("stable_baselines3")
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
-from sb3_extractor import SEPARATOR, FlattenDict, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402
+from sb3_extractor import sb3_policy_kwargs, sb3_ppo_kwargs  # noqa: E402
 from stable_baselines3 import PPO  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
 from urbanexp.agents.base import Rollout  # noqa: E402
 from urbanexp.agents.ppo_gnn import PPOConfig  # noqa: E402
-from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs import FlattenGraph, ScenarioSpec, make_env  # noqa: E402
+from urbanexp.platform.observations import LEAF_SEPARATOR  # noqa: E402
 
 STEPS, ENVS = 16, 2
 PARAMS = {"use_aux": False, "normalize_returns": False, "epochs": 1, "minibatch_size": STEPS * ENVS}
@@ -46,7 +47,7 @@ def nested(flat: dict, space) -> dict:
     """SB3's flattened, channel-first, float-cast buffer arrays as ppo-gnn's observation dict."""
     out: dict = {}
     for key, value in flat.items():
-        outer, _, inner = key.partition(SEPARATOR)
+        outer, _, inner = key.partition(LEAF_SEPARATOR)
         target = space[outer][inner] if inner else space[outer]
         value = np.asarray(value)
         if value.ndim >= 4 and key == "camera":
@@ -63,7 +64,7 @@ def test_one_update_matches_sb3_on_the_same_rollout_and_weights():
     torch.set_num_threads(1)
     spec = ScenarioSpec("straight-road", {})
     config = PPOConfig(**PARAMS)
-    venv = DummyVecEnv([lambda: FlattenDict(make_env(spec)) for _ in range(ENVS)])
+    venv = DummyVecEnv([lambda: FlattenGraph(make_env(spec)) for _ in range(ENVS)])
     venv.seed(0)
     kwargs = {**sb3_ppo_kwargs(config), "vf_coef": config.value_coef / 2}
     model = PPO(

@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.observations import LEAF_SEPARATOR, leaf_spaces, nest_leaves
 
 TOLERANCE = 1e-4  # largest |onnx - torch| action difference accepted on the recorded observations
 OPSET = 17
@@ -26,15 +27,6 @@ OPSET = 17
 
 class ExportError(UrbanexpError):
     """An agent that cannot be exported, or an export that does not match torch."""
-
-
-def leaf_spaces(space: gym.spaces.Dict, prefix: str = "") -> dict[str, gym.Space]:
-    """The leaf spaces of a (nested) Dict space by key, nested keys joined with "/", in the space's order."""
-    leaves: dict[str, gym.Space] = {}
-    for key, sub in space.spaces.items():
-        name = f"{prefix}{key}"
-        leaves.update(leaf_spaces(sub, f"{name}/") if isinstance(sub, gym.spaces.Dict) else {name: sub})
-    return leaves
 
 
 def observation_keys(space: gym.spaces.Dict) -> list[str]:
@@ -47,7 +39,7 @@ def flat_arrays(observations: dict[str, Any], keys: list[str]) -> list[np.ndarra
 
     def leaf(key: str) -> np.ndarray:
         value: Any = observations
-        for part in key.split("/"):
+        for part in key.split(LEAF_SEPARATOR):
             value = value[part]
         return np.ascontiguousarray(value)
 
@@ -56,14 +48,7 @@ def flat_arrays(observations: dict[str, Any], keys: list[str]) -> list[np.ndarra
 
 def nest(keys: list[str], tensors) -> dict[str, Any]:
     """Positional tensors back into the observation dict an encoder reads."""
-    out: dict[str, Any] = {}
-    for key, tensor in zip(keys, tensors, strict=True):
-        *parents, last = key.split("/")
-        node = out
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[last] = tensor
-    return out
+    return nest_leaves(dict(zip(keys, tensors, strict=True)))
 
 
 def session_inputs(session, keys: list[str], arrays: list[np.ndarray]) -> dict[str, np.ndarray]:

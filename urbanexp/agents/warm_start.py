@@ -26,11 +26,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from urbanexp.agents.export import leaf_spaces
 from urbanexp.agents.imitation import batch_of, demo_batch, train_epoch
 from urbanexp.agents.networks import adam
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import open_demos, read_episodes, select_episodes
+from urbanexp.platform.observations import leaf_spaces
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:

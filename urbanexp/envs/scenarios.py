@@ -144,8 +144,16 @@ def wrap_sensors(env: TownEnv, config: ScenarioConfig) -> gym.Env:
     return NoisyObservation(env, 1.0 / config.policy_frequency)
 
 
-def _make_from_gym(scenario: str = "town-grid", params: dict | None = None, render_mode: str | None = None) -> gym.Env:
-    return make_env(ScenarioSpec(scenario, dict(params or {})), render_mode=render_mode)
+def _make_from_gym(
+    scenario: str = "town-grid", params: dict | None = None, render_mode: str | None = None, observation: str = "dict"
+) -> gym.Env:
+    """``gym.make``'s entry point: ``params`` override the scenario's config; ``observation`` picks the form
+    (envs/wrappers.py: ``dict``, the nested Dict; ``flat-dict`` for SB3's MultiInputPolicy; ``box``)."""
+    from urbanexp.envs.wrappers import with_observation_form
+
+    return with_observation_form(
+        make_env(ScenarioSpec(scenario, dict(params or {})), render_mode=render_mode), observation
+    )
 
 
 def register_gym_ids() -> None:

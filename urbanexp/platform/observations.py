@@ -264,6 +264,42 @@ def check_signature(saved: Mapping[str, list[str]], observation_space, where: st
             )
 
 
+# Nested keys of the Dict observation (the graph's nodes, adjacency and mask) joined to their parent's key, as
+# flat forms (envs/wrappers.py), ONNX inputs and demonstration files name them: "graph/nodes".
+LEAF_SEPARATOR = "/"
+
+
+def leaf_spaces(space, prefix: str = "") -> dict:
+    """The leaf spaces of a (nested) Dict space by key, nested keys joined with LEAF_SEPARATOR, in the space's order."""
+    leaves: dict = {}
+    for key, sub in space.spaces.items():
+        name = f"{prefix}{key}"
+        nested = isinstance(getattr(sub, "spaces", None), Mapping)
+        leaves.update(leaf_spaces(sub, f"{name}{LEAF_SEPARATOR}") if nested else {name: sub})
+    return leaves
+
+
+def leaf_values(observation: Mapping, prefix: str = "") -> dict:
+    """An observation's arrays by leaf key (``leaf_spaces``'s keys), in its order."""
+    leaves: dict = {}
+    for key, value in observation.items():
+        name = f"{prefix}{key}"
+        leaves.update(leaf_values(value, f"{name}{LEAF_SEPARATOR}") if isinstance(value, Mapping) else {name: value})
+    return leaves
+
+
+def nest_leaves(leaves: Mapping) -> dict:
+    """``leaf_values`` undone: values by leaf key back into the nested observation dict."""
+    out: dict = {}
+    for key, value in leaves.items():
+        *parents, last = key.split(LEAF_SEPARATOR)
+        node = out
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[last] = value
+    return out
+
+
 # The planning API (docs/architecture.md): what TownEnv.reset puts in its info, key -> meaning.
 RESET_INFO = {
     "road_graph": "networkx DiGraph of the town: node pos [m]; edge length [m], kind, lanes, geometry [m]",
