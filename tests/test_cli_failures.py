@@ -66,6 +66,15 @@ ABSURD = {
         TRAIN.replace("rollout_steps: 16", "rollout_steps: 16, seed: -1"),
         "seed must be a non-negative integer, got -1",
     ),
+    "huge_duration": (with_params("duration: 1e308"), "duration must be more than 0 and at most 3600 s"),
+    "year_long_duration": (with_params("duration: 1e9"), "duration must be more than 0 and at most 3600 s"),
+    "blank_job_name": (GOOD.replace("name: eval", "name: ''"), "job names must not be blank: jobs 0"),
+    "too_many_jobs": (
+        GOOD.split("jobs:")[0]
+        + "jobs:\n"
+        + "".join(f"  - {{name: e{i}, kind: evaluate, agent: {{name: astar}}, episodes: 1}}\n" for i in range(501)),
+        "a suite file may list at most 500 jobs, this one lists 501",
+    ),
     "empty_file": ("", "suite.yaml is empty"),
     "only_a_comment": ("# nothing yet\n", "suite.yaml is empty"),
 }
@@ -93,7 +102,13 @@ def test_absurd_values_and_empty_files_are_one_line(case, here):
     text, message = ABSURD[case]
     (here / "suite.yaml").write_text(text)
     assert_one_line(invoke(["run-suite", "suite.yaml"]), message)
+    assert_one_line(invoke(["run-suite", "suite.yaml", "--plan"]), message)  # --plan shares the bounds
     assert sorted(p.name for p in here.iterdir()) == ["suite.yaml"]
+
+
+def test_a_suite_path_that_is_a_device_is_named_as_such(here):
+    (here / "zero.yaml").symlink_to("/dev/zero")
+    assert_one_line(invoke(["run-suite", "zero.yaml"]), "suite file 'zero.yaml' is a character device, not a regular")
 
 
 def test_a_binary_suite_file_is_one_line(here):
@@ -175,6 +190,27 @@ def test_a_truncated_store_is_one_line_and_left_as_it_was(store, here):
         assert_one_line(invoke([*args, "--tracking-uri", store.uri]), "is damaged (sqlite: ", exit_code=1)
     assert database.read_bytes() == damaged
     assert not (here / "report").exists()
+
+
+def test_adapt_or_export_of_a_run_that_is_no_training_run_is_a_users_mistake(store, here):
+    client = store.client
+    evaluation = next(r for r in client.search_runs([store.experiment_id]) if r.info.run_name == "eval").info.run_id
+    for args in (["adapt", evaluation, "--scenario", "bridge"], ["export-policy", evaluation]):
+        result = invoke([*args, "--tracking-uri", store.uri])
+        assert_one_line(result, f"run '{evaluation}' (eval) is a evaluate run, not a training run", exit_code=2)
+
+
+@pytest.mark.parametrize("command", ["run-suite", "report"])
+def test_a_report_folder_inside_the_artifact_store_is_refused(command, store, here):
+    (here / "suite.yaml").write_text(GOOD)
+    inside = str(here / "mlartifacts" / "somewhere" / "report")
+    args = (
+        ["run-suite", "suite.yaml", "--report-dir", inside]
+        if command == "run-suite"
+        else ["report", "tiny", "--out", inside]
+    )
+    assert_one_line(invoke([*args, "--tracking-uri", store.uri]), "is inside the tracking store's artifact folder")
+    assert not (here / "mlartifacts" / "somewhere").exists()
 
 
 def test_the_closing_hint_for_a_tracking_server_is_its_url():

@@ -101,7 +101,7 @@ def run_suite_command(
             # the store and the report folder too: a bad one must not cost the whole suite's run
             tracking_uri = check_tracking_uri(resolve_tracking_uri(tracking_uri))
             if report:
-                check_output_dir(report_dir, "--report-dir")
+                check_output_dir(report_dir, "--report-dir", tracking_uri)
             columns = [
                 TextColumn("{task.description}"),
                 BarColumn(),
@@ -162,7 +162,7 @@ def report_command(
 
     try:
         uri = _existing_store(tracking_uri)
-        check_output_dir(out, "--out")
+        check_output_dir(out, "--out", uri)
         for line in replay_suite(suite, uri) if replays else []:
             console.print(line)
         page = build_report(suite, uri, out, warn=console.print)
@@ -185,19 +185,20 @@ def ui_command(
     try:
         uri = resolve_tracking_uri(tracking_uri)
         # a tracking server serves its own UI: say so, rather than probe it
-        args = ui_arguments(uri if uri.startswith(("http://", "https://")) else _existing_store(uri), port)
+        args = ui_arguments(uri if uri.startswith(("http://", "https://")) else _existing_store(uri, False), port)
     except UrbanexpError as error:
         raise fail(error) from None
     console.print(f"MLflow UI on http://127.0.0.1:{port} (Ctrl-C stops it)")
     os.execv(args[0], args)
 
 
-def _existing_store(tracking_uri: str | None) -> str:
-    """The resolved tracking URI, which must name a store that exists and answers (commands that only read)."""
+def _existing_store(tracking_uri: str | None, writable: bool = True) -> str:
+    """The resolved tracking URI, which must name a store that exists and answers (commands that read it; all but
+    ``urbanexp ui`` also write to it: the report, an adaptation's runs, the lock files)."""
     from urbanexp.platform.preflight import check_tracking_uri
     from urbanexp.platform.tracking import resolve_tracking_uri
 
-    return check_tracking_uri(resolve_tracking_uri(tracking_uri), must_exist=True)
+    return check_tracking_uri(resolve_tracking_uri(tracking_uri), must_exist=True, writable=writable)
 
 
 @app.command("export-policy")

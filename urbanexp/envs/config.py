@@ -157,6 +157,7 @@ OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 # The most vehicles (or parked obstacles) a lane holds at a standstill: one per 6.7 m (a 4.5 m car and a 2.2 m
 # gap), the jam density [per km of lane]; any density above it describes no road.
 JAM_DENSITY = 150.0
+MAX_DURATION = 3600.0  # [s] an episode's time limit at most (the shipped suites use 12-120 s)
 
 
 @dataclass(frozen=True)
@@ -345,7 +346,11 @@ class ScenarioConfig:
         for name in ("traffic_level", "obstacle_level"):
             level = getattr(self, name)
             require(level is None or 0 <= level < DENSITY_LEVELS, where, f"{name} must be 0-9, got {level}")
-        require(self.duration > 0, where, f"duration must be positive, got {self.duration}")
+        require(
+            0 < self.duration <= MAX_DURATION,
+            where,
+            f"duration must be more than 0 and at most {MAX_DURATION:g} s (an hour), got {self.duration:g}",
+        )
         q = self.traffic_speed_quantiles
         require(
             not q or (len(q) >= 2 and q[0] >= 0 and all(a <= b for a, b in zip(q, q[1:], strict=False))),

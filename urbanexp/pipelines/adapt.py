@@ -160,15 +160,14 @@ def adapt_run(
     from urbanexp.platform.config import require, to_dict
     from urbanexp.platform.errors import UrbanexpError
     from urbanexp.platform.execution import available_cpus, ray_session
-    from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, find_run
+    from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, find_policy_run
 
     progress = progress or SilentProgress()
     require(episodes > 0 and workers > 0 and envs_per_worker > 0, "adapt", "episodes and workers must be positive")
     config = to_dict(from_dict(AdaptConfig, settings, "adapt"))
     towns = {name: scenario_params(ScenarioSpec(name), f"adapt --scenario {name}") for name in scenarios}
     tracker = Tracker(tracking_uri)
-    if find_run(tracker.client, run_id) is None:
-        raise UrbanexpError(f"no run '{run_id}' in {tracker.uri}; pass the run id of a finished training job")
+    find_policy_run(tracker.client, run_id, tracker.uri)
     results = []
     with tempfile.TemporaryDirectory(prefix="urbanexp-adapt-") as tmp:
         try:

@@ -12,7 +12,8 @@ from urbanexp.agents.export import export_onnx
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.train import CHECKPOINT
 from urbanexp.platform.errors import StoreError, UrbanexpError
-from urbanexp.platform.tracking import Tracker, find_run
+from urbanexp.platform.integrity import ArtifactChangedError
+from urbanexp.platform.tracking import Tracker, find_policy_run
 
 RECORDED_STEPS = 64  # observations recorded in the run's own scenario to check the export against torch
 
@@ -23,15 +24,14 @@ def export_policy(run_id: str, out: str | Path, tracking_uri: str | None = None,
     from mlflow.exceptions import MlflowException
 
     tracker = Tracker(tracking_uri)
-    if find_run(tracker.client, run_id) is None:
-        raise UrbanexpError(
-            f"no run '{run_id}' in {tracker.uri}; pass the run id of a training job (MLflow UI or `urbanexp report`)"
-        )
+    find_policy_run(tracker.client, run_id, tracker.uri)
     with tempfile.TemporaryDirectory(prefix="urbanexp-export-") as tmp:
         try:
             checkpoint = tracker.download(run_id, f"checkpoint/{CHECKPOINT}", tmp)
             config = json.loads(Path(tracker.download(run_id, "config.json", tmp)).read_text())
-        except (MlflowException, OSError, StoreError):  # an eval job's run, say: no checkpoint was ever logged
+        except ArtifactChangedError:
+            raise
+        except (MlflowException, OSError, StoreError):  # no checkpoint was ever logged, or it was deleted
             raise UrbanexpError(
                 f"run '{run_id}' has no checkpoint/{CHECKPOINT}; pass the run id of a finished training job"
             ) from None

@@ -13,12 +13,12 @@ from urbanexp.envs.config import HELD_OUT_TOWNS
 from urbanexp.envs.episode.randomization import DRAWN_PARAMS
 from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
 from urbanexp.platform.errors import UnknownNameError
+from urbanexp.platform.tracking import POLICY_KINDS
 
 # Execution kinds of a resolved job -> whether it runs alone: in the driver, one at a time, with a runner in
 # run_suite.RUNNERS (train, adapt and demos); the others (evaluate) run in parallel on the Ray workers.
 # A new kind (issue 9's ``adapt``) adds itself here and, if it runs alone, its runner to run_suite.RUNNERS.
 EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True, "demos": True}
-POLICY_KINDS = ("train", "adapt")  # the kinds whose output is a policy checkpoint (what ``policy_from`` names)
 # A ``demos`` job runs alone but leaves a demonstration dataset, which ``demos_from`` names.
 
 # Bounds no honest suite exceeds (town-ppo trains 102,400 steps per seed; 1e9 steps at 100 steps/s is 4 months):

@@ -22,7 +22,7 @@ from urbanexp.envs.tools.render import frame, save_gif
 from urbanexp.pipelines.rollout import RolloutLoop
 from urbanexp.pipelines.train import CHECKPOINT
 from urbanexp.platform.errors import UrbanexpError
-from urbanexp.platform.records import EPISODES_ARTIFACT
+from urbanexp.platform.records import EPISODES_ARTIFACT, read_records
 from urbanexp.platform.tracking import TAG_JOB_ID, TAG_KIND, Tracker, child_runs, download_artifact
 from urbanexp.reports.build import REPLAYS
 from urbanexp.reports.load import client_for, resolve_suite_run
@@ -41,7 +41,7 @@ def _evaluation_jobs(client, run, tmp: Path) -> list[tuple[object, dict, pd.Data
             continue
         folder = tmp / child.info.run_id
         config = json.loads(download_artifact(client, child.info.run_id, "config.json", folder).read_text())
-        episodes = pd.read_parquet(download_artifact(client, child.info.run_id, EPISODES_ARTIFACT, folder))
+        episodes = read_records(download_artifact(client, child.info.run_id, EPISODES_ARTIFACT, folder), child)
         if "stage" in episodes.columns and not (episodes["stage"] == "evaluate").all():
             continue  # grid, transfer and ablation jobs drive other episodes
         chosen.setdefault(config["agent"]["name"], (child, config, episodes))

@@ -193,10 +193,12 @@ def _run_policy_job(
     resume = None
     if interrupted_run is not None and job.kind == "train":  # go on where the interrupted run stopped
         (workdir / "resume").mkdir(parents=True, exist_ok=True)
-        resume = Path(tracker.download(interrupted_run, "checkpoint", workdir / "resume"))
+        # not checked against the tags: a driver killed between the two files leaves a torn pair, which is expected
+        resume = Path(tracker.download(interrupted_run, "checkpoint", workdir / "resume", verify=False))
         if not checkpoint_is_whole(resume):
             progress.message(
-                f"{job.name}: the checkpoint of run {interrupted_run} was cut short while written: starts over"
+                f"{job.name}: the checkpoint of run {interrupted_run} does not match the SHA-256 its progress.json "
+                "names (cut short while written, or changed since): starts over in a new run"
             )
             resume = None
     if resume is not None:

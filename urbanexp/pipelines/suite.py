@@ -63,9 +63,46 @@ class SuiteSpec:
         }
 
 
+MAX_SUITE_FILE_JOBS = 500  # jobs a suite file lists (the paper suite: 30); each is a stage with a progress line
+MAX_JOBS = 20_000  # resolved jobs (grid cells, methods, towns) of one suite (the paper suite: 1,713)
+MAX_YAML_VALUES = 100_000  # values a suite file may hold once its aliases are expanded (the paper suite: ~500)
+
+
 class SuiteLoader(yaml.SafeLoader):
     """YAML's safe loader that also reads ``3e-4`` and ``1e9`` as numbers (YAML 1.2), not strings: PyYAML follows
-    YAML 1.1, where a float needs a dot and a signed exponent, and ``learning_rate: 3e-4`` would be refused."""
+    YAML 1.1, where a float needs a dot and a signed exponent, and ``learning_rate: 3e-4`` would be refused.
+
+    A document whose aliases expand to more than MAX_YAML_VALUES values is refused before it is built: nested
+    anchors (a "billion laughs" file of 1 KB) are small as a graph and unbounded once walked or printed."""
+
+    def construct_document(self, node):
+        expanded_size(node)
+        return super().construct_document(node)
+
+
+def expanded_size(node, limit: int = MAX_YAML_VALUES) -> int:
+    """The values a YAML node graph holds with every alias written out; raises past ``limit``. Linear in the
+    graph (each shared node is sized once), a node inside itself counts as one."""
+    sizes: dict[int, int] = {}
+
+    def size(n) -> int:
+        if id(n) in sizes:
+            return sizes[id(n)]
+        sizes[id(n)] = 1  # while being sized: a recursive alias counts once
+        children = n.value if isinstance(n.value, list) else []
+        total = 1 + sum(size(c) for item in children for c in (item if isinstance(item, tuple) else (item,)))
+        if total > limit:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"its aliases (*name of an &name anchor) expand to more than {limit:,} values; write the values out "
+                "or nest fewer aliases",
+                n.start_mark,
+            )
+        sizes[id(n)] = total
+        return total
+
+    return size(node)
 
 
 SuiteLoader.add_implicit_resolver(
@@ -87,8 +124,9 @@ def load_suite(name_or_path: str) -> SuiteSpec:
         source = f"shipped suite '{name_or_path}'"
     elif path.suffix in (".yaml", ".yml") or path.exists():
         if not path.is_file():
+            what = "does not exist" if not path.exists() else f"is {_file_kind(path)}, not a regular file"
             raise ConfigError(
-                f"suite file '{name_or_path}' does not exist; give a shipped suite "
+                f"suite file '{name_or_path}' {what}; give a shipped suite "
                 f"({', '.join(shipped_suites())}) or the path of a YAML file"
             )
         text, source = _read_text(path), str(path)
@@ -105,6 +143,16 @@ def load_suite(name_or_path: str) -> SuiteSpec:
             f"{source} is empty; a suite needs at least a name and jobs (see the shipped ones: urbanexp suites)"
         )
     return resolve_suite(from_dict(SuiteConfig, data, "suite"), source)
+
+
+def _file_kind(path: Path) -> str:
+    """What a path that exists but is no regular file is (a symlink is followed): a folder, a device, ..."""
+    import stat
+
+    mode = path.stat().st_mode
+    kinds = [(stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")]
+    kinds += [(stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket")]
+    return next((name for test, name in kinds if test(mode)), "a special file")
 
 
 def _read_text(path: Path) -> str:
@@ -126,10 +174,19 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
     require(len(config.jobs) > 0, "suite.jobs", "a suite needs at least one job")
+    require(
+        len(config.jobs) <= MAX_SUITE_FILE_JOBS,
+        "suite.jobs",
+        f"a suite file may list at most {MAX_SUITE_FILE_JOBS} jobs, this one lists {len(config.jobs):,}; "
+        "a grid (evaluate's grid:) or a stage's list (agents:, towns:, variants:) expands one entry into many",
+    )
+    require(bool(config.name.strip()), "suite", "name must not be blank")
     check_scenario_name(config.scenario.name)
     names = [j.name for j in config.jobs]
     dupes = sorted({n for n in names if names.count(n) > 1})
     require(not dupes, "suite.jobs", f"job names must be unique, repeated: {', '.join(dupes)}")
+    blank = [i for i, n in enumerate(names) if not n.strip()]
+    require(not blank, "suite.jobs", f"job names must not be blank: jobs {', '.join(map(str, blank))} (0 is the first)")
     bad = [n for n in names if "/" in n]
     require(not bad, "suite.jobs", f"job names may not contain '/' (it joins expanded names): {', '.join(bad)}")
     ctx = Context(
@@ -153,5 +210,11 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             )
             ids[spec.job_id] = spec.name
             ctx.jobs[spec.name] = spec
+        require(
+            len(ctx.jobs) <= MAX_JOBS,
+            where,
+            f"the suite expands to more than {MAX_JOBS:,} jobs here ({len(ctx.jobs):,} so far); "
+            "split it into several suites or use smaller grids",
+        )
         ctx.groups[job.name] = [s.name for s in specs]
     return SuiteSpec(config.name, config.description, config.seed, tuple(ctx.jobs.values()), source, tuple(ctx.missing))

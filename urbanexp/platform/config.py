@@ -27,7 +27,9 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | None, where: str = "") -> 
     if data is None:
         data = {}
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{where or cls.__name__}: expected a mapping of keys, got {type(data).__name__} {data!r}")
+        raise ConfigError(
+            f"{where or cls.__name__}: expected a mapping of keys, got {type(data).__name__} {quoted(data)}"
+        )
     hints = _type_hints(cls)
     allowed = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(allowed))
@@ -93,6 +95,21 @@ def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+QUOTE_LIMIT = 120  # [characters] of a value an error message quotes
+
+
+def quoted(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` cut to ``limit`` characters, built without formatting the whole value (a YAML alias bomb
+    is small as a graph of shared objects and huge once written out)."""
+    import reprlib
+
+    short_repr = reprlib.Repr()
+    short_repr.maxlevel, short_repr.maxlist, short_repr.maxdict, short_repr.maxtuple = 3, 6, 6, 6
+    short_repr.maxstring = short_repr.maxother = limit
+    short = short_repr.repr(value)
+    return short if len(short) <= limit else short[: limit - 3] + "..."
+
+
 def require(condition: bool, where: str, message: str) -> None:
     """Raise a ConfigError for ``where`` unless ``condition`` holds (validation, never ``assert``)."""
     if not condition:
@@ -112,7 +129,7 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
         return _coerce_union(args, value, where)
     if origin is typing.Literal:
         if value not in args:
-            raise ConfigError(f"{where}: got {value!r}; allowed values: {', '.join(map(repr, args))}")
+            raise ConfigError(f"{where}: got {quoted(value)}; allowed values: {', '.join(map(repr, args))}")
         return value
     if dataclasses.is_dataclass(tp):
         if value is None:  # `weather: null` must not quietly mean the defaults
@@ -122,7 +139,7 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
         return _coerce_tuple(args, value, where)
     if origin in (dict, Mapping) or tp is dict:
         if not isinstance(value, Mapping):
-            raise ConfigError(f"{where}: expected a mapping, got {value!r}")
+            raise ConfigError(f"{where}: expected a mapping, got {quoted(value)}")
         return dict(value)
     return _coerce_scalar(tp, value, where)
 
@@ -141,11 +158,11 @@ def _coerce_union(args: tuple, value: Any, where: str) -> Any:
 
 def _coerce_tuple(args: tuple, value: Any, where: str) -> tuple:
     if not isinstance(value, (list, tuple)):
-        raise ConfigError(f"{where}: expected a list, got {value!r}")
+        raise ConfigError(f"{where}: expected a list, got {quoted(value)}")
     if len(args) == 2 and args[1] is Ellipsis:
         return tuple(_coerce(args[0], v, f"{where}[{i}]") for i, v in enumerate(value))
     if len(args) != len(value):
-        raise ConfigError(f"{where}: expected a list of {len(args)} values, got {value!r}")
+        raise ConfigError(f"{where}: expected a list of {len(args)} values, got {quoted(value)}")
     return tuple(_coerce(a, v, f"{where}[{i}]") for i, (a, v) in enumerate(zip(args, value, strict=True)))
 
 
@@ -162,7 +179,7 @@ def _coerce_scalar(tp: Any, value: Any, where: str) -> Any:
         str: isinstance(value, str),
     }[tp]
     if not ok:
-        raise ConfigError(f"{where}: expected {_SCALARS[tp]}, got {value!r}")
+        raise ConfigError(f"{where}: expected {_SCALARS[tp]}, got {quoted(value)}")
     if tp is float and not math.isfinite(value):  # YAML's .inf and .nan: no budget, rate or time is infinite
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        raise ConfigError(f"{where}: expected a finite number, got {quoted(value)}")
     return float(value) if tp is float else value

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.errors import StoreError, UrbanexpError
 
 SQLITE_PREFIX = "sqlite:///"
 
@@ -30,14 +30,40 @@ def lock_folder(database: Path) -> Path:
         raise UrbanexpError(
             f"the folder of the tracking store {database} does not exist; create it or give another --tracking-uri"
         )
-    folder.mkdir(exist_ok=True)
+    try:
+        folder.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise _unwritable(folder, exc) from None
     return folder
+
+
+def check_writable(database: Path) -> None:
+    """Raise a StoreError (one line) now if the lock files beside an existing store cannot be written (a read-only
+    filesystem, say), before a command prints or runs anything."""
+    path = lock_folder(database) / "store"
+    try:
+        os.close(os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644))
+    except OSError as exc:
+        raise _unwritable(path, exc) from None
+
+
+def _unwritable(path: Path, exc: OSError) -> StoreError:
+    return StoreError(
+        f"cannot write the lock file {path} beside the tracking store ({exc.strerror}): urbanexp writes to the store's "
+        "folder even to build a report (it logs the report there); make the folder writable or copy the store "
+        "somewhere writable and give that --tracking-uri"
+    )
 
 
 @contextmanager
 def _flock(path: Path, blocking: bool) -> Iterator[bool]:
     """Hold an exclusive flock on ``path``; yields False (holding nothing) when not blocking and it is taken."""
-    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)  # not inherited: Ray's processes must not hold it
+    try:
+        fd = os.open(
+            path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644
+        )  # not inherited: Ray's processes must not hold it
+    except OSError as exc:
+        raise _unwritable(path, exc) from None
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))

@@ -15,16 +15,18 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 from urbanexp.platform.errors import ConfigError, StoreError
-from urbanexp.platform.tracking import sqlite_path
+from urbanexp.platform.locks import check_writable
+from urbanexp.platform.tracking import artifact_root, sqlite_path
 
 PROBE_SECONDS = 5.0  # how long a tracking server has to answer its /health probe
 # The stores MLflow's client accepts (a plain path is a file store).
 SCHEMES = ("sqlite", "http", "https", "file", "postgresql", "mysql", "mssql", "databricks")
 
 
-def check_tracking_uri(uri: str, must_exist: bool = False) -> str:
+def check_tracking_uri(uri: str, must_exist: bool = False, writable: bool = True) -> str:
     """``uri`` when MLflow can use it: a known scheme, an http server that answers within PROBE_SECONDS, an
-    sqlite file that is an intact database (or, unless ``must_exist``, can be created)."""
+    sqlite file that is an intact database (or, unless ``must_exist``, can be created) and, if ``writable``,
+    whose folder takes its lock files (urbanexp ui only reads: it passes False)."""
     scheme = urlparse(uri).scheme
     if scheme not in SCHEMES and not (len(scheme) <= 1 and uri):  # "" or a Windows drive letter: a path
         raise ConfigError(
@@ -37,14 +39,26 @@ def check_tracking_uri(uri: str, must_exist: bool = False) -> str:
     database = sqlite_path(uri)
     if database is not None:
         _check_sqlite(uri, database, must_exist)
+        if writable and database.exists():
+            check_writable(database)
     return uri
 
 
-def check_output_dir(path: str | Path, option: str) -> Path:
-    """``path`` as a folder that exists and is writable, or can be created (nothing is created here)."""
+def check_output_dir(path: str | Path, option: str, tracking_uri: str | None = None) -> Path:
+    """``path`` as a folder that exists and is writable, or can be created (nothing is created here); with an
+    sqlite ``tracking_uri``, also outside that store's artifact folder (a report written there would overwrite
+    the artifacts it is read from, or itself)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise ConfigError(f"{option} '{path}' is a file; give a folder (it is created if missing)")
+    database = sqlite_path(tracking_uri) if tracking_uri else None
+    if database is not None:
+        root = artifact_root(database).resolve()
+        if path.resolve() == root or root in path.resolve().parents:
+            raise ConfigError(
+                f"{option} '{path}' is inside the tracking store's artifact folder {root}; give a folder outside it "
+                "(the report is logged into the store by itself)"
+            )
     existing = next(p for p in (path, *path.absolute().parents) if p.exists())
     if not existing.is_dir():
         raise ConfigError(f"{option} '{path}': '{existing}' is a file, so the folder cannot be created; give another")

@@ -93,3 +93,19 @@ def env_context(**values) -> dict[str, Any]:
     if missing or unknown:
         raise TypeError(f"env_context: missing {missing or 'none'}, unknown {unknown or 'none'}")
     return {k: _PYTHON_TYPES[dtype](values[k]) for k, (dtype, _) in ENV_CONTEXT_COLUMNS.items()}
+
+
+def read_records(path, run):
+    """A run's ``episodes.parquet`` as a DataFrame; a file that parquet cannot read (cut short, damaged) is one
+    line naming the run."""
+    import pandas as pd
+
+    from urbanexp.platform.errors import StoreError
+
+    try:
+        return pd.read_parquet(path)
+    except (OSError, ValueError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        raise StoreError(
+            f"artifact '{EPISODES_ARTIFACT}' of run {run.info.run_id} ({run.info.run_name}) cannot be read as "
+            f"parquet ({str(exc).splitlines()[0][:160]}); run the suite again with --fresh to record it anew"
+        ) from None

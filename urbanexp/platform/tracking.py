@@ -19,11 +19,13 @@ from typing import Any
 
 from urbanexp.platform.config import flatten
 from urbanexp.platform.errors import StoreError, UrbanexpError
+from urbanexp.platform.integrity import check_download, digest_tags
 from urbanexp.platform.locks import SQLITE_PREFIX, sqlite_path, store_lock
 
 EXPERIMENT = "urbanexp"
 CACHE_ENV = "URBANEXP_CACHE_DIR"  # where the empty-store template is kept (schema_template)
 PARAM_VALUE_LIMIT = 6000  # MLflow's limit on a param value [characters]
+TAGS_PER_BATCH = 100  # MLflow's limit on the tags of one log_batch call
 TAG_SUITE, TAG_SUITE_ID, TAG_JOB, TAG_JOB_ID, TAG_KIND = (
     "urbanexp.suite",
     "urbanexp.suite_id",
@@ -67,12 +69,35 @@ def find_run(client, run_id: str):
         raise
 
 
-def download_artifact(client, run_id: str, artifact: str, dst: str | Path) -> Path:
-    """The run's artifact downloaded under ``dst``; a StoreError (one line) where the store no longer has it."""
+POLICY_KINDS = ("train", "adapt")  # job kinds whose runs leave a policy checkpoint (what ``policy_from`` names)
+
+
+def find_policy_run(client, run_id: str, uri: str):
+    """The run ``run_id`` if it is a job run that left a policy (a training or adaptation run); else a user's
+    mistake, one line: no such run, or a run of another kind (an evaluation, a suite, demonstrations)."""
+    run = find_run(client, run_id)
+    if run is None:
+        raise UrbanexpError(
+            f"no run '{run_id}' in {uri}; pass the run id of a finished training job (MLflow UI or `urbanexp report`)"
+        )
+    kind = run.data.tags.get(TAG_KIND)
+    if kind is not None and kind not in POLICY_KINDS:
+        raise UrbanexpError(
+            f"run '{run_id}' ({run.info.run_name}) is a {kind} run, not a training run; pass the run id of a "
+            "finished training job (MLflow UI or `urbanexp report`)"
+        )
+    return run
+
+
+def download_artifact(client, run_id: str, artifact: str, dst: str | Path, verify: bool = True, run=None) -> Path:
+    """The run's artifact downloaded under ``dst``; a StoreError (one line) where the store no longer has it, an
+    ArtifactChangedError where a file differs from the SHA-256 recorded when it was logged (platform/integrity.py;
+    ``verify`` False only for what may legitimately be torn: an interrupted run's last checkpoint, which its
+    progress.json checks). ``run``: the run, if the caller has it (saves a lookup)."""
     from mlflow.exceptions import MlflowException
 
     try:
-        return Path(client.download_artifacts(run_id, artifact, str(dst)))
+        local = Path(client.download_artifacts(run_id, artifact, str(dst)))
     except (MlflowException, OSError) as exc:
         if isinstance(exc, MlflowException) and exc.error_code != "RESOURCE_DOES_NOT_EXIST":
             raise
@@ -80,6 +105,9 @@ def download_artifact(client, run_id: str, artifact: str, dst: str | Path) -> Pa
             f"artifact '{artifact}' of run {run_id} is missing from the store at {client.tracking_uri} (deleted, "
             "or its upload was cut short); restore the artifacts, or run the suite again with --fresh"
         ) from None
+    if verify:
+        check_download(run or client.get_run(run_id), artifact, local)
+    return local
 
 
 def child_runs(client, experiment_id: str, parent_run_id: str, newest_first: bool = False) -> list:
@@ -167,17 +195,28 @@ class Tracker:
         return floor
 
     def log_artifact(self, run_id: str, path: str | Path, artifact_path: str | None = None) -> None:
+        """Upload a file or a folder's files, then tag the run with each file's SHA-256 (platform/integrity.py)."""
         path = Path(path)
         if path.is_dir():
             self.client.log_artifacts(run_id, str(path), artifact_path)
+            name = artifact_path or ""
         else:
             self.client.log_artifact(run_id, str(path), artifact_path)
+            name = f"{artifact_path}/{path.name}" if artifact_path else path.name
+        self._set_tags(run_id, digest_tags(path, name))
 
     def log_dict(self, run_id: str, data: Any, name: str) -> None:
         with tempfile.TemporaryDirectory() as tmp:
             file = Path(tmp) / name
             file.write_text(json.dumps(data, indent=2, sort_keys=True, default=str))
-            self.client.log_artifact(run_id, str(file))
+            self.log_artifact(run_id, file)
+
+    def _set_tags(self, run_id: str, tags: dict[str, str]) -> None:
+        from mlflow.entities import RunTag
+
+        items = [RunTag(k, v) for k, v in tags.items()]
+        for i in range(0, len(items), TAGS_PER_BATCH):
+            self.client.log_batch(run_id, tags=items[i : i + TAGS_PER_BATCH])
 
     def end_run(self, run_id: str, status: str = "FINISHED") -> None:
         self.flush(run_id)
@@ -226,13 +265,17 @@ class Tracker:
                 found[job_id] = r.info.run_id
         return found
 
-    def download(self, run_id: str, artifact: str, dst: str | Path) -> Path:
-        return download_artifact(self.client, run_id, artifact, dst)
+    def download(self, run_id: str, artifact: str, dst: str | Path, verify: bool = True) -> Path:
+        return download_artifact(self.client, run_id, artifact, dst, verify)
+
+
+def artifact_root(database: Path) -> Path:
+    """The artifact folder of an sqlite store: beside the database, not in the working directory."""
+    return database.parent / "mlartifacts"
 
 
 def _artifact_location(database: Path) -> str:
-    """Artifacts beside the database, not in the working directory."""
-    return (database.parent / "mlartifacts").resolve().as_uri()
+    return artifact_root(database).resolve().as_uri()
 
 
 def _create_sqlite_store(database: Path, experiment: str) -> None:

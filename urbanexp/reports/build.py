@@ -12,6 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.tracking import download_artifact
 from urbanexp.reports.claims import claims_table
 from urbanexp.reports.figures import PANELS
 from urbanexp.reports.html import ReportContent, render_html
@@ -153,7 +154,7 @@ def _replays(client, run_id: str, figures: Path) -> list[tuple[str, str, bytes, 
     if "trajectories.parquet" not in names:
         return []
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(client.download_artifacts(run_id, REPLAYS, tmp))
+        folder = download_artifact(client, run_id, REPLAYS, tmp)
         trajectories = pd.read_parquet(folder / "trajectories.parquet")
         town = (folder / "town.png").read_bytes() if (folder / "town.png").exists() else None
         extent = json.loads((folder / "town.json").read_text())["extent"] if (folder / "town.json").exists() else None

@@ -10,7 +10,7 @@ import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.fingerprint import TAG_COMPUTE, TAG_FINGERPRINT, TAG_PACKAGES, TAG_SENSORS
-from urbanexp.platform.records import EPISODES_ARTIFACT
+from urbanexp.platform.records import EPISODES_ARTIFACT, read_records
 from urbanexp.platform.tracking import (
     EXPERIMENT,
     TAG_JOB,
@@ -82,10 +82,10 @@ def load_episodes(client, suite_run) -> pd.DataFrame:
                 continue
             if EPISODES_ARTIFACT not in {a.path for a in client.list_artifacts(run.info.run_id)}:
                 continue
-            path = download_artifact(client, run.info.run_id, EPISODES_ARTIFACT, Path(tmp) / run.info.run_id)
+            path = download_artifact(client, run.info.run_id, EPISODES_ARTIFACT, Path(tmp) / run.info.run_id, run=run)
             params = run.data.params
             frames.append(
-                pd.read_parquet(path).assign(
+                read_records(path, run).assign(
                     run_id=run.info.run_id,
                     group=params.get("group") or run.data.tags.get(TAG_JOB, ""),
                     condition_cell=params.get("condition", ""),
