@@ -7,6 +7,7 @@ as what it needs has finished, on ``workers`` Ray actors; then every evaluation 
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,8 +25,10 @@ from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.suite import SuiteSpec
 from urbanexp.pipelines.train import CHECKPOINT, PROGRESS, checkpoint_is_whole, train, train_from_demos
 from urbanexp.platform.config import to_dict
+from urbanexp.platform.errors import StoreError
 from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_purpose
 from urbanexp.platform.locks import suite_lock
+from urbanexp.platform.remote_store import GuardedClient
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
@@ -92,6 +95,8 @@ def run_suite(
     """
     progress = progress or SilentProgress()
     tracker = Tracker(tracking_uri)
+    if isinstance(tracker.client, GuardedClient):  # a tracking server: say so when it stops answering
+        tracker.client.notify = progress.message
     with suite_lock(tracker.uri, suite.suite_id, suite.name):
         return _run_suite(suite, tracker, address, progress, fresh)
 
@@ -157,7 +162,8 @@ def _run_suite(suite: SuiteSpec, tracker: Tracker, address: str | None, progress
                 else:
                     evaluate_jobs(todo, tracker, start_run, progress, Path(tmp), checkpoints, context)
     except BaseException as exc:
-        tracker.end_run(parent, _stopped_status(exc))
+        with contextlib.suppress(StoreError):  # a store that is down: what stopped the suite is the error to say
+            tracker.end_run(parent, _stopped_status(exc))
         raise
     tracker.end_run(parent)
     return SuiteResult(parent, tracker.uri)
@@ -210,7 +216,8 @@ def _run_policy_job(
         policy = checkpoints.get(job.depends_on) if job.depends_on else None
         checkpoints[job.job_id] = RUNNERS[job.kind](job, tracker, run_id, progress, workdir, resume, policy, context)
     except BaseException as exc:
-        tracker.end_run(run_id, _stopped_status(exc))  # writes what is buffered: a resume skips those steps
+        with contextlib.suppress(StoreError):
+            tracker.end_run(run_id, _stopped_status(exc))  # writes what is buffered: a resume skips those steps
         raise
     tracker.end_run(run_id)
 

@@ -21,6 +21,7 @@ from urbanexp.platform.config import flatten
 from urbanexp.platform.errors import StoreError, UrbanexpError
 from urbanexp.platform.integrity import check_download, digest_tags
 from urbanexp.platform.locks import SQLITE_PREFIX, sqlite_path, store_lock
+from urbanexp.platform.remote_store import GuardedClient, bound_http_requests, is_remote
 
 EXPERIMENT = "urbanexp"
 CACHE_ENV = "URBANEXP_CACHE_DIR"  # where the empty-store template is kept (schema_template)
@@ -50,6 +51,15 @@ def filter_literal(value: str, what: str = "value") -> str:
     raise UrbanexpError(
         f"{what} {value!r} holds both ' and \"; MLflow cannot search for it: give one without one of the two quotes"
     )
+
+
+def guarded_client(client, uri: str):
+    """``client`` as it is for a local store; for a tracking server, a GuardedClient with bounded requests and a
+    bounded wait when it stops answering (platform/remote_store.py)."""
+    if not is_remote(uri):
+        return client
+    bound_http_requests()
+    return GuardedClient(client, uri)
 
 
 def resolve_tracking_uri(uri: str | None) -> str:
@@ -138,7 +148,7 @@ class Tracker:
         with store_lock(self.uri):  # creating the client creates the schema: the lock makes that one process's job
             if database is not None and not database.exists():
                 _create_sqlite_store(database, experiment)
-            self.client = MlflowClient(tracking_uri=self.uri)
+            self.client = guarded_client(MlflowClient(tracking_uri=self.uri), self.uri)
             found = self.client.get_experiment_by_name(experiment)
             if found is None:  # a server store, or an sqlite one made by another tool
                 location = None if database is None else _artifact_location(database)

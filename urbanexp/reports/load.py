@@ -20,6 +20,7 @@ from urbanexp.platform.tracking import (
     download_artifact,
     filter_literal,
     find_run,
+    guarded_client,
 )
 from urbanexp.reports.derived import DEFAULT_STAGE
 from urbanexp.reports.fig6 import CURVE_METRICS
@@ -32,7 +33,7 @@ UNRECORDED = "(not recorded)"  # the fingerprint of runs made before fingerprint
 def client_for(tracking_uri: str):
     from mlflow.tracking import MlflowClient
 
-    return MlflowClient(tracking_uri=tracking_uri)
+    return guarded_client(MlflowClient(tracking_uri=tracking_uri), tracking_uri)
 
 
 def resolve_suite_run(client, suite: str):
