@@ -1,6 +1,12 @@
 """Chaos: SIGKILL the driver of a small suite at random moments, rerun it until it finishes, check nothing was lost.
 
     python bench/chaos.py --kills 10 [--seed 0] [--min-delay 1] [--max-delay 20] [--dir DIR]
+    python bench/chaos.py --target server --kills 5 [--server-wait 10]
+
+With ``--target server`` the store is a real ``mlflow server`` on a loopback port (its sqlite backend and
+artifacts in the folder) and each kill is the server's (SIGKILL, the driver left running): the driver must stop
+by itself, with exit code 1 and one line naming the server, within the requests' bound plus ``--server-wait``
+(the driver's URBANEXP_SERVER_WAIT_S) plus a minute; the server is then started again for the next round.
 
 Each round starts ``urbanexp run-suite`` on the same sqlite store and kills it (SIGKILL, the driver only:
 its Ray has to go by itself) a delay drawn uniformly from [min-delay, max-delay] seconds after the driver's
@@ -54,11 +60,41 @@ jobs:
 EPISODE_METRICS = ("charts/episode", "charts/success", "charts/route", "charts/curriculum")
 
 
-def driver(folder: Path, log) -> subprocess.Popen:
+def driver(folder: Path, log, uri: str, server_wait: float) -> subprocess.Popen:
     command = [sys.executable, "-m", "urbanexp.cli", "run-suite", str(folder / "suite.yaml")]
-    command += ["--tracking-uri", f"sqlite:///{folder / 'mlflow.db'}", "--report-dir", str(folder / "report")]
+    command += ["--tracking-uri", uri, "--report-dir", str(folder / "report")]
     env = {**os.environ, "PYTHONPATH": str(ROOT), "SDL_VIDEODRIVER": "offscreen"}
+    env["URBANEXP_SERVER_WAIT_S"] = str(server_wait)
     return subprocess.Popen(command, cwd=folder, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
+def start_server(folder: Path, port: int) -> subprocess.Popen:
+    """A real MLflow tracking server on 127.0.0.1:``port`` over the folder's sqlite store, once it answers."""
+    import urllib.request
+
+    server = subprocess.Popen(
+        [Path(sys.executable).parent / "mlflow", "server", "--host", "127.0.0.1", "--port", str(port),
+         "--workers", "1", "--backend-store-uri", f"sqlite:///{folder / 'server.db'}",
+         "--artifacts-destination", (folder / "artifacts").as_uri(), "--serve-artifacts"],
+        stdout=(folder / "server.log").open("a"), stderr=subprocess.STDOUT, start_new_session=True,
+    )  # fmt: skip
+    deadline = time.monotonic() + 180
+    while time.monotonic() < deadline:
+        try:
+            with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=2) as answer:
+                if answer.status == 200:
+                    return server
+        except OSError:
+            time.sleep(0.5)
+    raise SystemExit(f"mlflow server did not start; see {folder / 'server.log'}")
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def left_behind(tokens: set[str]) -> list[int]:
@@ -87,11 +123,11 @@ def _running(pid: int) -> bool:
         return False
 
 
-def check_store(folder: Path, suite) -> dict:
+def check_store(uri: str, suite) -> dict:
     """The store's checks: jobs finished once, histories whole, nothing RUNNING."""
     from mlflow.tracking import MlflowClient
 
-    client = MlflowClient(f"sqlite:///{folder / 'mlflow.db'}")
+    client = MlflowClient(uri)
     experiment = client.get_experiment_by_name("urbanexp")
     runs = client.search_runs([experiment.experiment_id], max_results=1000)
     finished: dict[str, int] = {}
@@ -145,6 +181,10 @@ def main(argv: list[str] | None = None) -> int:
         "--steps", type=int, default=None, help="the training job's budget [env steps]; default 100 per kill, >= 200"
     )
     parser.add_argument("--dir", type=Path, default=None, help="where the store goes (default: a temporary folder)")
+    parser.add_argument("--target", choices=("driver", "server"), default="driver", help="what each kill kills")
+    parser.add_argument(
+        "--server-wait", type=float, default=10.0, help="the driver's wait for a dead server [s] (--target server)"
+    )
     args = parser.parse_args(argv)
     folder = args.dir or Path(tempfile.mkdtemp(prefix="urbanexp-chaos-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -154,12 +194,16 @@ def main(argv: list[str] | None = None) -> int:
     rng = random.Random(args.seed)
     tokens: set[str] = set()
     kills, starts, delays, started = 0, 0, [], time.perf_counter()
+    stops: list[dict] = []  # --target server: how each driver ended after its server was killed
+    port = free_port() if args.target == "server" else None
+    server = start_server(folder, port) if port else None
+    uri = f"http://127.0.0.1:{port}" if port else f"sqlite:///{folder / 'mlflow.db'}"
     finished_early = False
     with open(folder / "drivers.log", "w") as log:
         while kills < args.kills:
             delay = rng.uniform(args.min_delay, args.max_delay)
             offset = (folder / "drivers.log").stat().st_size
-            proc = driver(folder, log)
+            proc = driver(folder, log, uri, args.server_wait)
             starts += 1
             tokens.add(reaper.owner_token(proc.pid))
             while proc.poll() is None and "suite chaos:" not in _read_from(folder / "drivers.log", offset):
@@ -170,13 +214,28 @@ def main(argv: list[str] | None = None) -> int:
                 if finished_early:
                     break
             except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait()
+                if server is None:
+                    os.kill(proc.pid, signal.SIGKILL)
+                    proc.wait()
+                else:  # the server dies; the driver must stop by itself
+                    os.killpg(server.pid, signal.SIGKILL)
+                    server.wait()
+                    killed = time.monotonic()
+                    try:
+                        proc.wait(timeout=args.server_wait + 90)
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                        proc.wait()
+                    last = _read_from(folder / "drivers.log", offset).strip().splitlines()[-1:]
+                    stops.append(
+                        {"exit_code": proc.returncode, "stop_s": round(time.monotonic() - killed, 1), "last": last}
+                    )
+                    server = start_server(folder, port)
                 kills += 1
                 delays.append(round(delay, 2))
         finals = []
         while not finished_early and len(finals) < 3:
-            proc = driver(folder, log)
+            proc = driver(folder, log, uri, args.server_wait)
             starts += 1
             tokens.add(reaper.owner_token(proc.pid))
             finals.append(proc.wait())
@@ -184,7 +243,14 @@ def main(argv: list[str] | None = None) -> int:
     deadline = time.monotonic() + 20  # the reapers' time to finish
     while left_behind(tokens) and time.monotonic() < deadline:
         time.sleep(0.2)
-    report = check_store(folder, suite) if finished_early else {"problems": ["the suite never finished"]}
+    report = check_store(uri, suite) if finished_early else {"problems": ["the suite never finished"]}
+    if server is not None:
+        for stop in stops:
+            one_line = stop["last"] and stop["last"][0].startswith(f"error: the tracking server {uri} stopped")
+            if stop["exit_code"] != 1 or not one_line or stop["stop_s"] > args.server_wait + 60:
+                report["problems"].append(f"a driver did not stop in one line within the bound: {stop}")
+        os.killpg(server.pid, signal.SIGKILL)
+        server.wait()
     leftovers = left_behind(tokens)
     if leftovers:
         report["problems"].append(f"Ray processes left: {leftovers}")
@@ -198,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
         "stale_runs_marked_killed": log_text.count("left RUNNING by a killed driver"),
         "ray_processes_left": len(leftovers),
         "seconds": round(time.perf_counter() - started, 1),
-        "store": str(folder / "mlflow.db"),
+        "store": uri,
+        **({"server_kills": stops} if args.target == "server" else {}),
         **report,
         "ok": not report["problems"],
     }
