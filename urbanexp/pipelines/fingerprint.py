@@ -8,6 +8,7 @@ the probe's observations. Neither touches the global random state of the process
 from __future__ import annotations
 
 import hashlib
+import os
 from functools import lru_cache
 
 import numpy as np
@@ -55,7 +56,8 @@ def _probe():
 
 
 def _compute_digest(space, observations: list[dict]) -> str:
-    """``"<digest> (torch cpu AVX512)"``: the exact bits of the encoder's features and gradients on the probe."""
+    """``"<digest> (torch cpu AVX512)"``: the exact bits of the encoder's features and gradients on the probe. They
+    differ between CPUs whose oneDNN convolution kernels differ (AVX2 against AVX-512: docs/learning.md)."""
     import torch
 
     from urbanexp.agents.base import stack_observations
@@ -69,4 +71,6 @@ def _compute_digest(space, observations: list[dict]) -> str:
     h = hashlib.sha256(features.detach().numpy().tobytes())
     for p in encoder.parameters():
         h.update(p.grad.numpy().tobytes())
-    return f"{h.hexdigest()[: fp.FINGERPRINT_CHARS]} (torch cpu {torch.backends.cpu.get_cpu_capability()})"
+    isa = os.environ.get("ONEDNN_MAX_CPU_ISA")  # oneDNN's kernels (the convolutions) capped by the user
+    capped = f", oneDNN at most {isa}" if isa else ""
+    return f"{h.hexdigest()[: fp.FINGERPRINT_CHARS]} (torch cpu {torch.backends.cpu.get_cpu_capability()}{capped})"

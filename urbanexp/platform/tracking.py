@@ -111,6 +111,11 @@ def download_artifact(client, run_id: str, artifact: str, dst: str | Path, verif
     except (MlflowException, OSError) as exc:
         if isinstance(exc, MlflowException) and exc.error_code != "RESOURCE_DOES_NOT_EXIST":
             raise
+        if isinstance(exc, PermissionError):
+            raise StoreError(
+                f"artifact '{artifact}' of run {run_id} cannot be read from the store at {client.tracking_uri} "
+                f"({exc.strerror}: {exc.filename}); give this user read access to the store's artifacts"
+            ) from None
         raise StoreError(
             f"artifact '{artifact}' of run {run_id} is missing from the store at {client.tracking_uri} (deleted, "
             "or its upload was cut short); restore the artifacts, or run the suite again with --fresh"
