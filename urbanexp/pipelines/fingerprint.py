@@ -14,6 +14,7 @@ from functools import lru_cache
 import numpy as np
 
 from urbanexp.platform import fingerprint as fp
+from urbanexp.platform.numerics import ONEDNN_ISA_VARIABLE
 
 PROBE_SCENARIO = "town-grid"
 PROBE_SEED = 0
@@ -27,12 +28,13 @@ def installation_fingerprint() -> dict[str, str]:
     space, observations = _probe()
     digests = " ".join(fp.observation_digest(o) for o in observations)
     sensors = hashlib.sha256(digests.encode()).hexdigest()[: fp.FINGERPRINT_CHARS]
-    compute = _compute_digest(space, observations)
+    compute, label = _compute_digest(space, observations)
     packages = fp.package_versions()
     return {
         fp.TAG_SENSORS: sensors,
-        fp.TAG_COMPUTE: compute,
+        fp.TAG_COMPUTE: f"{compute} ({label})",
         fp.TAG_PACKAGES: packages,
+        # the arithmetic's bits, not how it was set up: an AVX2 CPU and a capped AVX-512 one compute alike
         fp.TAG_FINGERPRINT: fp.installation_digest(sensors, compute, packages),
     }
 
@@ -55,9 +57,11 @@ def _probe():
         env.close()
 
 
-def _compute_digest(space, observations: list[dict]) -> str:
-    """``"<digest> (torch cpu AVX512)"``: the exact bits of the encoder's features and gradients on the probe. They
-    differ between CPUs whose oneDNN convolution kernels differ (AVX2 against AVX-512: docs/learning.md)."""
+def _compute_digest(space, observations: list[dict]) -> tuple[str, str]:
+    """The exact bits of the encoder's features and gradients on the probe, digested, and a label of what shapes
+    them (torch's CPU capability, the oneDNN cap, the threads). The bits differ between CPUs whose oneDNN
+    convolution kernels differ (AVX2 against AVX-512 without the cap: docs/learning.md) and between thread
+    counts."""
     import torch
 
     from urbanexp.agents.base import stack_observations
@@ -71,6 +75,7 @@ def _compute_digest(space, observations: list[dict]) -> str:
     h = hashlib.sha256(features.detach().numpy().tobytes())
     for p in encoder.parameters():
         h.update(p.grad.numpy().tobytes())
-    isa = os.environ.get("ONEDNN_MAX_CPU_ISA")  # oneDNN's kernels (the convolutions) capped by the user
-    capped = f", oneDNN at most {isa}" if isa else ""
-    return f"{h.hexdigest()[: fp.FINGERPRINT_CHARS]} (torch cpu {torch.backends.cpu.get_cpu_capability()}{capped})"
+    isa = os.environ.get(ONEDNN_ISA_VARIABLE, "unset")  # platform/numerics.py: the convolutions' kernels
+    threads = torch.get_num_threads()  # the learner's: a reduction over other threads rounds otherwise too
+    label = f"torch cpu {torch.backends.cpu.get_cpu_capability()}, {ONEDNN_ISA_VARIABLE}={isa}, {threads} threads"
+    return h.hexdigest()[: fp.FINGERPRINT_CHARS], label

@@ -10,6 +10,7 @@ from contextlib import contextmanager, nullcontext
 
 from urbanexp.platform import reaper
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.numerics import ONEDNN_ISA_VARIABLE, pin_onednn_isa
 
 # Workers build torch models and numpy arrays: one thread each, so N actors use N cores, not N².
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "SDL_VIDEODRIVER": "offscreen"}
@@ -102,7 +103,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
                 address=address,
                 num_cpus=None if address else num_cpus,
                 include_dashboard=False,
-                runtime_env={"env_vars": WORKER_ENV},
+                runtime_env={"env_vars": {**WORKER_ENV, ONEDNN_ISA_VARIABLE: pin_onednn_isa()}},
                 **({} if address else {"_node_ip_address": LOOPBACK}),
                 logging_level="ERROR",
                 log_to_driver=True,
