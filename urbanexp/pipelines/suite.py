@@ -63,9 +63,9 @@ class SuiteSpec:
         }
 
 
-MAX_SUITE_FILE_JOBS = 500  # jobs a suite file lists (the paper suite: 30); each is a stage with a progress line
+MAX_SUITE_FILE_JOBS = 500  # jobs a suite file lists (the paper suite: 12); each is a stage with a progress line
 MAX_JOBS = 20_000  # resolved jobs (grid cells, methods, towns) of one suite (the paper suite: 1,713)
-MAX_YAML_VALUES = 100_000  # values a suite file may hold once its aliases are expanded (the paper suite: ~500)
+MAX_YAML_VALUES = 100_000  # values a suite file may hold once its aliases are expanded (the paper suite: 474)
 
 
 class SuiteLoader(yaml.SafeLoader):
