@@ -25,7 +25,10 @@ def test_the_paper_plan_prints_the_graph_and_writes_nothing(tmp_path, monkeypatc
     result = CliRunner().invoke(app, ["run-suite", "paper", "--plan", "--tracking-uri", uri, "--cluster-cpus", "32"])
     assert result.exit_code == 0, result.output
     out = result.output
-    assert "wave 1 (train, one at a time)" in out and "train-ppo-gnn-seed0 [train]: " in out
+    assert "wave 1 (demos, one at a time)" in out and "train-ppo-gnn-seed0 [train]: " in out
+    for agent in ("ppo-gnn", "hrl", "sota-drl", "bc", "resnet-sl"):  # every learning agent over three seeds
+        assert all(f"train-{agent}-seed{seed} [train]: " in out for seed in range(3)), agent
+    assert "adapt-ppo-gnn-seed2 [adapt]: " in out and "demos-astar [demos]: " in out
     assert "weather-noise [grid]: " in out and "density [grid]: " in out and "transfer [transfer]: " in out
     assert "estimated wall time: ~" in out and "on a 32-CPU Ray cluster" in out
     assert list(tmp_path.iterdir()) == []  # no store, no artifacts, no report

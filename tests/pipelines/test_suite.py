@@ -117,7 +117,7 @@ def test_a_ppo_gnn_train_job_that_names_demos_warm_starts_from_them_and_depends_
 
 
 def test_unknown_suite_name_lists_the_shipped_ones():
-    with pytest.raises(UnknownNameError, match="known suites: baselines, paper, quick, smoke"):
+    with pytest.raises(UnknownNameError, match="known suites: baselines, paper, paper-lite, quick, smoke"):
         load_suite("quik")
 
 
