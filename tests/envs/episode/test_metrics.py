@@ -3,7 +3,7 @@ import pytest
 
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.config import VehicleModelConfig
-from urbanexp.envs.episode.metrics import G, battery_energy, min_time_to_collision
+from urbanexp.envs.episode.metrics import G, TractionEnergy, min_time_to_collision
 
 
 def run_constant(params, action=(0.0, 0.0), seed=4):
@@ -40,11 +40,34 @@ def test_speeding_is_timed():
     assert m["speeding_time"] == pytest.approx(m["completion_time"])
 
 
-def test_braking_recovers_energy_at_the_regenerative_share():
+def _drive(energy: TractionEnergy, v: float, acceleration: float, seconds: float, dt: float = 0.2) -> float:
+    for _ in range(round(seconds / dt)):
+        energy.add(v, v + acceleration * dt, acceleration, dt)
+        v += acceleration * dt
+    return v
+
+
+def test_an_accelerate_then_brake_drive_pays_traction_less_the_regenerated_share():
     model = VehicleModelConfig(rolling_resistance=0.0, drag_coefficient=0.0)
-    spent = battery_energy(model, 10.0, 10.0 - 0.2 * 2.0, -2.0, 0.2)
-    wheel = model.mass * -2.0 * np.mean([10.0, 9.6]) * 0.2
-    assert spent == pytest.approx(wheel * model.regenerative_share)
+    energy = TractionEnergy(model)
+    v = _drive(energy, 0.0, 2.0, 5.0)  # 0 -> 10 m/s
+    kinetic = 0.5 * model.mass * v**2
+    assert energy.traction_work_j == pytest.approx(kinetic) and energy.recovered_j == 0.0
+    assert _drive(energy, v, -2.0, 5.0) == pytest.approx(0.0, abs=1e-9)  # 10 -> 0 m/s
+    assert energy.drawn_j == pytest.approx(kinetic / model.drivetrain_efficiency)
+    assert energy.recovered_j == pytest.approx(kinetic * model.regenerative_share)
+    assert energy.joules == pytest.approx(kinetic * (1 / model.drivetrain_efficiency - model.regenerative_share))
+
+
+def test_braking_recovers_no_more_than_traction_put_in():
+    model = VehicleModelConfig(rolling_resistance=0.0, drag_coefficient=0.0)
+    energy = TractionEnergy(model)
+    _drive(energy, 10.0, -2.0, 5.0)  # the start speed braked away: nothing of it was drawn from the battery
+    assert energy.joules == pytest.approx(0.0, abs=1e-6) and energy.recovered_j == pytest.approx(0.0, abs=1e-6)
+    energy.add(0.0, 3.0, 15.0, 0.2)  # a short push, then a crash stops the car at once
+    energy.add(3.0, 0.0, -150.0, 0.02)
+    assert energy.recovered_j == pytest.approx(model.regenerative_share * energy.traction_work_j)
+    assert energy.joules > 0.0
 
 
 def test_time_to_collision_of_a_closing_vehicle():

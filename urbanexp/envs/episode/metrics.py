@@ -55,14 +55,35 @@ def traction_power(model: VehicleModelConfig, speed: np.ndarray, acceleration: f
     return (model.mass * acceleration + rolling + drag) * speed
 
 
-def battery_energy(model: VehicleModelConfig, v0: float, v1: float, acceleration: float, dt: float) -> float:
-    """Energy drawn from the battery [J] over ``dt`` [s] while speed goes v0→v1 (trapezoid over the step).
-
-    Positive wheel power costs power / efficiency; braking power is recovered at ``regenerative_share``.
-    """
+def wheel_work(model: VehicleModelConfig, v0: float, v1: float, acceleration: float, dt: float) -> tuple[float, float]:
+    """(traction, braking) work at the wheels [J], both >= 0, over ``dt`` [s] while speed goes v0→v1 (trapezoid
+    over the step): the positive and the negative part of the wheel power."""
     p = traction_power(model, np.array([v0, v1]), acceleration)
-    p = np.where(p > 0, p / model.drivetrain_efficiency, p * model.regenerative_share)
-    return float(p.mean() * dt)
+    return float(np.maximum(p, 0.0).mean() * dt), float(np.maximum(-p, 0.0).mean() * dt)
+
+
+@dataclass
+class TractionEnergy:
+    """The episode's energy [J]: what traction drew from the battery (wheel work / drivetrain efficiency) less
+    what braking gave back at ``regenerative_share``. Braking gives back at most that share of the work traction
+    has done so far: a car cannot recover the speed it started with or what a crash took (which would make the
+    energy negative), only what its own drive put in. So it is never below 0."""
+
+    model: VehicleModelConfig
+    drawn_j: float = 0.0
+    traction_work_j: float = 0.0
+    recovered_j: float = 0.0
+
+    def add(self, v0: float, v1: float, acceleration: float, dt: float) -> None:
+        traction, braking = wheel_work(self.model, v0, v1, acceleration, dt)
+        self.drawn_j += traction / self.model.drivetrain_efficiency
+        self.traction_work_j += traction
+        share = self.model.regenerative_share
+        self.recovered_j += max(0.0, min(braking * share, share * self.traction_work_j - self.recovered_j))
+
+    @property
+    def joules(self) -> float:
+        return self.drawn_j - self.recovered_j
 
 
 @dataclass
@@ -75,7 +96,7 @@ class EpisodeMetrics:
     hazard_time: float | None = None  # [s] when a placed scripted hazard strikes; None without one
     time: float = 0.0
     path_length: float = 0.0
-    energy_j: float = 0.0
+    energy: TractionEnergy | None = None  # built from ``model`` when not given
     collisions: int = 0
     near_misses: int = 0
     jerk_sum: float = 0.0
@@ -93,6 +114,10 @@ class EpisodeMetrics:
     _in_threat: bool = False
     _escalated: bool = False
     _open_near_misses: list = field(default_factory=list)  # [s] start times of near misses not yet resolved
+
+    def __post_init__(self) -> None:
+        if self.energy is None:
+            self.energy = TractionEnergy(self.model)
 
     def update(
         self,
@@ -114,7 +139,7 @@ class EpisodeMetrics:
         self.steps += 1
         self.time += dt
         self.path_length += distance
-        self.energy_j += battery_energy(self.model, v0, v1, acceleration, dt)
+        self.energy.add(v0, v1, acceleration, dt)
         close = min_ttc < self.near_miss_ttc
         new_near_miss = close and not self._in_near_miss
         self.near_misses += int(new_near_miss)
@@ -173,7 +198,7 @@ class EpisodeMetrics:
             "success": float(success),
             "completion_time": self.time,
             "path_length": self.path_length,
-            "energy": self.energy_j / 1000.0,
+            "energy": self.energy.joules / 1000.0,
             "collisions": float(self.collisions),
             "near_misses": float(self.near_misses),
             "mean_abs_jerk": self.jerk_sum / self.jerk_count if self.jerk_count else 0.0,
