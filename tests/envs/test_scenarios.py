@@ -104,7 +104,7 @@ def test_bad_scenario_params_are_errors():
 @pytest.mark.parametrize(
     "params, match",
     [
-        ({"duration": 0}, "duration must be positive"),
+        ({"duration": 0}, "duration must be more than 0 and at most 3600 s"),
         ({"policy_frequency": 4}, "positive multiple of policy_frequency"),
     ],
 )
