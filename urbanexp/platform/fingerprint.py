@@ -56,15 +56,12 @@ def _quantized(key: str, value) -> list[np.ndarray]:
 
 
 def _scales(key: str, size: int) -> np.ndarray | float:
-    """Each column's network scale (1 where the schema gives 0, a value hidden from the networks)."""
-    layout = {
-        "lidar": schema.lidar_layout,
-        "telemetry": lambda: schema.telemetry_layout_for(size),
-        "graph.nodes": schema.node_layout,
-    }.get(key)
+    """Each column's network scale (1 where the schema gives 0, a value hidden from the networks, or describes
+    no such array)."""
+    layout = schema.layout_for(key, size)
     if layout is None:
         return 1.0
-    scales = layout().scales.astype(np.float64)
+    scales = layout.scales.astype(np.float64)
     return np.where(scales == 0, 1.0, np.abs(scales))
 
 

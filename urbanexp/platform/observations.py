@@ -227,6 +227,16 @@ _READERS: dict[str, Callable[[int], Layout]] = {
 }
 
 
+def layout_for(key: str, size: int) -> Layout | None:
+    """The schema's layout of the named array ``key`` (``graph.nodes`` for the graph's nodes) whose last axis has
+    ``size`` columns; None for an array the schema does not describe or cannot read at that size."""
+    reader = _READERS.get(key)
+    try:
+        return None if reader is None else reader(size)
+    except ObservationLayoutError:
+        return None
+
+
 def _array_sizes(observation_space) -> dict[str, int]:
     spaces = dict(observation_space.spaces)
     if "graph" in spaces:
