@@ -9,7 +9,14 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from urbanexp.cli_common import RichProgress, TrackingUri, console, fail
 from urbanexp.cli_demos import demos_app
@@ -89,9 +96,10 @@ def run_suite_command(
         except UrbanexpError as error:
             raise fail(error) from None
         return
+    from urbanexp.pipelines.plan import clock, planned_seconds, progress_units
     from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
-    from urbanexp.platform.execution import sigterm_as_interrupt
+    from urbanexp.platform.execution import available_cpus, sigterm_as_interrupt
     from urbanexp.platform.preflight import check_output_dir, check_tracking_uri
     from urbanexp.platform.tracking import resolve_tracking_uri
 
@@ -109,10 +117,13 @@ def run_suite_command(
                 TextColumn("{task.fields[unit]}"),
                 TextColumn("{task.fields[rate]}"),
                 TimeElapsedColumn(),
+                TimeRemainingColumn(),  # each job's ETA at its rate so far
             ]
+            planned = clock(planned_seconds(list(spec.jobs), available_cpus()))
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
-                result = run_suite(spec, tracking_uri, address, RichProgress(bars), fresh=fresh)
+                shown = RichProgress(bars, progress_units(list(spec.jobs)), f"{planned} here")
+                result = run_suite(spec, tracking_uri, address, shown, fresh=fresh)
             page = None
             if report:
                 from urbanexp.reports.build import build_report  # scipy, matplotlib, weasyprint: 1.4 s to import

@@ -22,20 +22,48 @@ TrackingUri = Annotated[
 
 
 class RichProgress:
-    """Jobs, steps and steps/s as rich progress bars."""
+    """Jobs, steps and steps/s as rich progress bars; with ``units`` (the names a suite's jobs report under,
+    plan.progress_units) also a first line for the whole suite: jobs done, running and waiting, beside the plan's
+    estimate ``planned``."""
 
-    def __init__(self, progress: Progress) -> None:
+    def __init__(self, progress: Progress, units: set[str] | None = None, planned: str = "") -> None:
         self.progress = progress
         self.tasks: dict[str, int] = {}
+        self.units, self.running, self.done = set(units or ()), set(), set()
+        self.suite_task = None
+        if self.units:
+            rate = f"plan ~{planned}" if planned else ""
+            self.suite_task = progress.add_task("suite", total=len(self.units), unit="jobs", rate=rate)
+            self._suite_line()
+
+    def _suite_line(self) -> None:
+        waiting = len(self.units) - len(self.done) - len(self.running)
+        self.progress.update(
+            self.suite_task,
+            completed=len(self.done),
+            description=f"suite: {len(self.running)} running, {waiting} waiting",
+        )
+
+    def _count(self, job: str, finished: bool) -> None:
+        if self.suite_task is None or job not in self.units:
+            return
+        if finished:
+            self.running.discard(job)
+            self.done.add(job)
+        else:
+            self.running.add(job)
+        self._suite_line()
 
     def job_started(self, job: str, total: int, unit: str) -> None:
         self.tasks[job] = self.progress.add_task(job, total=total, unit=unit, rate="")
+        self._count(job, finished=False)
 
     def job_advanced(self, job: str, done: int, rate: float) -> None:
         unit = self.progress.tasks[self.tasks[job]].fields["unit"]
         self.progress.update(self.tasks[job], completed=done, rate=f"{rate:,.1f} {unit}/s")
 
     def job_finished(self, job: str, note: str) -> None:
+        self._count(job, finished=True)
         if job in self.tasks:
             task = self.tasks[job]
             self.progress.update(task, completed=self.progress.tasks[task].total, rate=note)

@@ -129,6 +129,18 @@ def wave_seconds(wave: list[JobSpec], cpus: int, fit_steps: dict[str, int | None
     return sum(c.cpu_seconds for c in costs) / cpus + JOB_OVERHEAD_S * len(wave)
 
 
+def planned_seconds(jobs: list[JobSpec], cpus: int) -> float:
+    """The plan's estimate of the suite's wall time on ``cpus`` CPUs, every wave in turn."""
+    fit_steps = demo_steps(jobs)
+    return sum(wave_seconds(wave, cpus, fit_steps) for wave in waves(jobs))
+
+
+def progress_units(jobs: list[JobSpec]) -> set[str]:
+    """The names the progress hooks report a suite under: each job that runs alone by its name, the evaluations
+    by their suite-file job (``group``), as run_suite reports them."""
+    return {j.name if j.runs_alone else j.group for j in jobs}
+
+
 def clock(seconds: float) -> str:
     s = int(round(seconds))
     return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}"
@@ -154,13 +166,10 @@ def format_plan(suite, here: int, cluster: int) -> str:
     lines = [f"suite {suite.name}: {len(suite.jobs)} jobs from {suite.source}"]
     for m in suite.missing:
         lines.append(f"  missing: {m.job} ({m.stage}): {m.reason}")
-    totals = [0.0, 0.0]
     fit_steps = demo_steps(suite.jobs)
     for k, wave in enumerate(waves(suite.jobs), start=1):
         kind = "one at a time" if wave[0].runs_alone else f"{len(wave)} jobs in parallel"
         t_here, t_cluster = wave_seconds(wave, here, fit_steps), wave_seconds(wave, cluster, fit_steps)
-        totals[0] += t_here
-        totals[1] += t_cluster
         lines.append(f"wave {k} ({wave[0].kind}, {kind}): ~{clock(t_here)} here, ~{clock(t_cluster)} on {cluster} CPUs")
         groups: dict[str, list[JobSpec]] = {}
         for job in wave:
@@ -177,6 +186,7 @@ def format_plan(suite, here: int, cluster: int) -> str:
             count = f"{len(jobs)} job{'s' if len(jobs) > 1 else ''}, " if len(jobs) > 1 or jobs[0].name != group else ""
             after = f"; after {', '.join(needs[:4])}{' ...' if len(needs) > 4 else ''}" if needs else ""
             lines.append(f"  {group} [{jobs[0].stage}]: {count}{what}{after}")
+    totals = planned_seconds(list(suite.jobs), here), planned_seconds(list(suite.jobs), cluster)
     lines.append(
         f"estimated wall time: ~{clock(totals[0])} on this machine ({here} CPUs; up to "
         f"~{clock(totals[0] * SLOW_DAY_FACTOR)} on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x), "
