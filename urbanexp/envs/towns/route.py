@@ -53,26 +53,33 @@ def sample_route(
 ) -> Route:
     """A random start road edge to a random destination road edge, by shortest path over the road graph."""
     edges = list(town.road_edges)
-    best = None
-    for _ in range(tries):
-        a = edges[rng.integers(len(edges))]
-        b = edges[rng.integers(len(edges))]
+
+    def route_nodes(a, b) -> list | None:
+        """The nodes of the shortest route from road edge ``a`` to ``b``, if it meets the minimums."""
         if a == b:
             if min_segments > 1:
-                continue
+                return None
             nodes = list(a)
         else:
             try:
                 tail = nx.shortest_path(town.graph, a[1], b[0], weight="length")
             except nx.NetworkXNoPath:
-                continue
+                return None
             nodes = [a[0], *tail, b[1]]
         kinds = [town.graph.edges[e]["kind"] for e in zip(nodes[:-1], nodes[1:], strict=False)]
         segments = sum(k == "road" for k in kinds)
         turns = sum(k in TURN_KINDS for k in kinds)
-        if segments >= min_segments and turns >= min_turns and len(set(nodes)) == len(nodes):
-            best = nodes
+        ok = segments >= min_segments and turns >= min_turns and len(set(nodes)) == len(nodes)
+        return nodes if ok else None
+
+    best = None
+    for _ in range(tries):
+        best = route_nodes(edges[rng.integers(len(edges))], edges[rng.integers(len(edges))])
+        if best is not None:
             break
+    if best is None:  # a town with few such routes can miss them all in ``tries`` draws: every pair in random order
+        pairs = [(a, b) for a in edges for b in edges]
+        best = next((n for i in rng.permutation(len(pairs)) if (n := route_nodes(*pairs[i])) is not None), None)
     if best is None:
         raise ValueError(f"no route with {min_segments} segments and {min_turns} turns in this town")
     lane_id = int(rng.integers(lanes))
