@@ -83,7 +83,7 @@ def test_a_plugin_agent_is_listed_trained_evaluated_and_resumed(plugin, tmp_path
     suite = load_suite(str(path))
     uri = f"sqlite:///{tmp_path / 'store.db'}"
     with pytest.raises(KeyboardInterrupt):
-        run_suite(suite, uri, progress=StopAfter("train-mean", 20))
+        run_suite(suite, uri, progress=StopAfter("train-mean", 20), max_concurrent=1)  # train-ppo not started yet
     progress = StopAfter()
     result = run_suite(suite, uri, progress=progress)
     assert any("train-mean: resuming from step 20 (iteration 2 of 3)" in m for m in progress.messages)

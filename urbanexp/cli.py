@@ -81,6 +81,17 @@ def run_suite_command(
         ),
     ] = False,
     cluster_cpus: Annotated[int, typer.Option(help="With --plan: the CPUs of the Ray cluster to estimate for.")] = 64,
+    cluster_gpus: Annotated[
+        int, typer.Option(min=0, help="With --plan: the GPUs of that cluster (for jobs whose learner asks for one).")
+    ] = 0,
+    max_concurrent: Annotated[
+        int,
+        typer.Option(
+            min=0,
+            help="Jobs that learn or collect (train, adapt, demos) at once; 0: as many as the Ray cluster holds "
+            "(each in a placement group of its resources); 1: one at a time. Results do not depend on it.",
+        ),
+    ] = 0,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
     from urbanexp.pipelines.suite import load_suite
@@ -92,7 +103,7 @@ def run_suite_command(
         try:
             if cluster_cpus < 1:
                 raise UrbanexpError(f"--cluster-cpus must be a positive integer, got {cluster_cpus}")
-            typer.echo(format_plan(load_suite(suite), available_cpus(), cluster_cpus))
+            typer.echo(format_plan(load_suite(suite), available_cpus(), cluster_cpus, cluster_gpus))
         except UrbanexpError as error:
             raise fail(error) from None
         return
@@ -123,7 +134,7 @@ def run_suite_command(
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 shown = RichProgress(bars, progress_units(list(spec.jobs)), f"{planned} here")
-                result = run_suite(spec, tracking_uri, address, shown, fresh=fresh)
+                result = run_suite(spec, tracking_uri, address, shown, fresh=fresh, max_concurrent=max_concurrent)
             page = None
             if report:
                 from urbanexp.reports.build import build_report  # scipy, matplotlib, weasyprint: 1.4 s to import
@@ -135,6 +146,8 @@ def run_suite_command(
         raise fail(error) from None
     except Exception as exc:  # a user mistake found on a Ray worker arrives wrapped in a RayTaskError
         cause = getattr(exc, "cause", None)
+        while getattr(cause, "cause", None) is not None:  # raised in a rollout worker of a job's actor: twice
+            cause = cause.cause
         if isinstance(cause, UrbanexpError):
             raise fail(cause) from None
         if sigterm.received:  # SIGTERM sent to the whole process group: Ray's workers died first

@@ -13,7 +13,6 @@ from urbanexp.pipelines.plan import (
     fit_passes,
     format_plan,
     job_cost,
-    wave_seconds,
 )
 from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.demos import episode_summaries
@@ -25,7 +24,8 @@ def test_the_paper_plan_prints_the_graph_and_writes_nothing(tmp_path, monkeypatc
     result = CliRunner().invoke(app, ["run-suite", "paper", "--plan", "--tracking-uri", uri, "--cluster-cpus", "32"])
     assert result.exit_code == 0, result.output
     out = result.output
-    assert "wave 1 (demos, one at a time)" in out and "train-ppo-gnn-seed0 [train]: " in out
+    assert "demos-astar [demos]: 800,000 env steps" in out and "train-ppo-gnn-seed0 [train]: " in out
+    assert "critical path on 32 CPUs: " in out and "CPUs busy on 32 CPUs: " in out
     for agent in ("ppo-gnn", "hrl", "sota-drl", "bc", "resnet-sl"):  # every learning agent over three seeds
         assert all(f"train-{agent}-seed{seed} [train]: " in out for seed in range(3)), agent
     assert "adapt-ppo-gnn-seed2 [adapt]: " in out and "demos-astar [demos]: " in out
@@ -61,10 +61,9 @@ def test_a_warm_start_and_an_offline_fit_are_costed_by_their_passes():
     assert fit_passes(train) == 10 and fit_passes(plain) == 0  # PPOConfig.warm_start_epochs; none without demos
     fit_s = 10 * 25_200 * FIT_S_PER_STEP_PASS["ppo-gnn"]
     assert job_cost(train, 2, 25_200).cpu_seconds == pytest.approx(job_cost(plain, 2).cpu_seconds + fit_s)
-    assert wave_seconds([train], 2, fit_steps) == pytest.approx(wave_seconds([plain], 2) + fit_s)  # the totals too
     plan = format_plan(suite, 2, 64)
     assert "train-ppo-gnn-seed0 [train]: 10 passes over ~25,200 demonstration steps, then 102,400 env steps" in plan
-    assert "train-ppo-gnn-seed0 [train]: 102,400 env steps\n" in format_plan(load_suite("town-ppo"), 2, 64)
+    assert "train-ppo-gnn-seed0 [train]: 102,400 env steps (" in format_plan(load_suite("town-ppo"), 2, 64)
     quick = load_suite("quick")
     bc = next(j for j in quick.jobs if j.name == "train-bc")
     assert fit_passes(bc) == 20 and job_cost(bc, 2, 1000).cpu_seconds == pytest.approx(20 * 1000 * 1.6e-4)
@@ -96,3 +95,31 @@ def _suite(tmp_path, job):
     path = tmp_path / "s.yaml"
     path.write_text(yaml.safe_dump({"name": "s", "scenario": {"name": "straight-road"}, "jobs": [job]}))
     return load_suite(str(path))
+
+
+def test_the_schedule_model_places_jobs_as_they_fit_on_a_toy_graph():
+    from urbanexp.pipelines.jobs import JobSpec
+    from urbanexp.pipelines.schedule_model import simulate
+
+    def job(name, kind="train", workers=1, after=(), episodes=0):
+        return JobSpec(name, kind, {"name": "ppo-gnn", "params": {}}, {}, 0, workers, 1, episodes=episodes, after=after)
+
+    # a: 2 CPUs for 10 s, b: 1 CPU for 4 s, c: 2 CPUs for 5 s after b, e: an evaluation of a, 12 CPU-s in 6 chunks
+    jobs = [
+        job("a", workers=2),
+        job("b"),
+        job("c", workers=2, after=("b",)),
+        job("e", "evaluate", after=("a",), episodes=6),
+    ]
+    seconds = {"a": 10.0, "b": 4.0, "c": 5.0, "e": 12.0}
+    schedule = simulate(jobs, 3, 0, lambda j: seconds[j.name], lambda j: j.episodes)
+    when = {s.job.name: (s.start, s.end) for s in schedule.slots}
+    # a and b start at once (3 CPUs); when b ends c (2 CPUs) does not fit beside a and waits; at 10 s a ends, c starts
+    # on 2 of its CPUs and e on the one left (12 CPU-s on 1 CPU: Ray adds no CPUs to a job's running tasks later)
+    assert when == {"a": (0, 10), "b": (0, 4), "c": (10, 15), "e": (10, 22)}
+    assert schedule.seconds == 22
+    assert [s.job.name for s in schedule.critical_path()] == ["a", "e"]
+    busy = (4 * 3 + 6 * 2 + 5 * 3 + 7 * 1) / (22 * 3)  # CPU-s in use over the run
+    assert schedule.utilisation() == pytest.approx(busy)
+    with pytest.raises(Exception, match="asks for 2 CPUs and 0 GPUs, the planned cluster has 1 CPUs"):
+        simulate(jobs, 1, 0, lambda j: seconds[j.name], lambda j: j.episodes)

@@ -13,19 +13,19 @@ import pytest
 
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
+from urbanexp.pipelines.scheduler import JobsFailedError
 from urbanexp.pipelines.suite import load_suite
 from urbanexp.pipelines.worker_pool import MAX_FAILURES_IN_A_ROW, RESTARTS_METRIC
 from urbanexp.platform import reaper
-from urbanexp.platform.errors import WorkerFailedError
 from urbanexp.platform.execution import ray_session
 
-# 8 iterations of 2 workers x 10 steps.
+# 20 iterations of 2 workers x 10 steps: long enough that the driver sees step 40 while training goes on.
 SUITE = """
 name: worker-faults
 workers: 2
 scenario: {name: straight-road}
 jobs:
-  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 160, rollout_steps: 10}
+  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 400, rollout_steps: 10}
 """
 
 
@@ -83,7 +83,7 @@ def test_a_killed_worker_is_replaced_and_the_job_completes(tmp_path, ray_up):
     assert list(train["status"]) == ["FINISHED"]
     client = mlflow.tracking.MlflowClient(uri)
     run_id = train.iloc[0]["run_id"]
-    assert [m.step for m in client.get_metric_history(run_id, "charts/iteration")] == list(range(20, 180, 20))
+    assert [m.step for m in client.get_metric_history(run_id, "charts/iteration")] == list(range(20, 420, 20))
     restarts = client.get_metric_history(run_id, RESTARTS_METRIC)
     assert restarts[-1].value == 1.0  # counted
     assert restarts[0].value == 0.0
@@ -106,7 +106,7 @@ def test_a_worker_that_keeps_dying_fails_the_job_in_one_line(tmp_path, ray_up):
     killer = threading.Thread(target=kill_every_worker, daemon=True)
     killer.start()
     try:
-        with pytest.raises(WorkerFailedError) as info:
+        with pytest.raises(JobsFailedError) as info:  # the job failed; a suite's other jobs would have gone on
             run_suite(suite, uri)
     finally:
         stop.set()

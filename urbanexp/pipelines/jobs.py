@@ -15,9 +15,9 @@ from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
 from urbanexp.platform.errors import UnknownNameError
 from urbanexp.platform.tracking import POLICY_KINDS
 
-# Execution kinds of a resolved job -> whether it runs alone: in the driver, one at a time, with a runner in
-# run_suite.RUNNERS (train, adapt and demos); the others (evaluate) run in parallel on the Ray workers.
-# A new kind (issue 9's ``adapt``) adds itself here and, if it runs alone, its runner to run_suite.RUNNERS.
+# Execution kinds of a resolved job -> whether it runs alone: in a placement group and a job actor of its own,
+# with a runner in job_actor.RUNNERS (train, adapt and demos); the others (evaluate) run as one-CPU episode tasks.
+# A new kind (issue 9's ``adapt``) adds itself here and, if it runs alone, its runner to job_actor.RUNNERS.
 EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True, "demos": True}
 # A ``demos`` job runs alone but leaves a demonstration dataset, which ``demos_from`` names.
 
@@ -95,6 +95,11 @@ class JobConfig:
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: AdaptConfig overrides (agents/adaptation.py)
     demos_from: str | None = None  # train (an agent that learns from demos): the demos job whose episodes it copies
     demos_dir: str | None = None  # train: or a folder written by `urbanexp demos collect`
+    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources over the suite's
+
+
+# Fields of a JobSpec that say where or under which name it runs, not what it computes: not part of its id.
+NOT_IN_ID = ("name", "group", "after", "resources")
 
 
 @dataclass(frozen=True)
@@ -124,10 +129,15 @@ class JobSpec:
     demos_dir: str | None = None  # train from demos: or a dataset folder (absolute)
     group: str = ""  # the suite file's job this one was expanded from (not part of the id)
     after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
+    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources, resolved (not part of the id)
 
     @functools.cached_property
     def job_id(self) -> str:
-        return stable_id({k: v for k, v in to_dict(self).items() if k not in ("name", "group", "after")})
+        return stable_id(self.identity())
+
+    def identity(self) -> dict[str, Any]:
+        """What the job computes: the fields its id digests."""
+        return {k: v for k, v in to_dict(self).items() if k not in NOT_IN_ID}
 
     @property
     def agent_spec(self) -> AgentSpec:
@@ -139,7 +149,7 @@ class JobSpec:
 
     @property
     def runs_alone(self) -> bool:
-        """Whether the job runs in the driver, one at a time (train, adapt, demos), not in parallel (evaluate)."""
+        """Whether the job runs in a placement group of its own (train, adapt, demos), not as episode tasks."""
         return EXECUTION_KINDS[self.kind]
 
     @property

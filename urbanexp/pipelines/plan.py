@@ -1,6 +1,7 @@
-"""The job graph of a suite in the order it runs (``waves``), and ``urbanexp run-suite --plan``: what each
-job costs in env steps and passes over demonstrations, and an estimate of the wall time here and on an
-N-CPU Ray cluster, from measured speeds. Nothing runs and nothing is written."""
+"""``urbanexp run-suite --plan``: what each job costs in env steps and passes over demonstrations, and when it
+runs here and on an N-CPU (and G-GPU) Ray cluster as the scheduler places it (pipelines/schedule_model.py),
+from measured speeds: the wall time, the critical path and how busy the CPUs are. Nothing runs and nothing is
+written. ``waves`` is the job graph level by level (what could run together)."""
 
 from __future__ import annotations
 
@@ -10,16 +11,26 @@ from dataclasses import dataclass
 from urbanexp.agents import AGENTS
 from urbanexp.envs import ScenarioSpec
 from urbanexp.pipelines.jobs import JobSpec
+from urbanexp.pipelines.placement import learner_threads, resources_of, total
+from urbanexp.pipelines.schedule_model import Schedule, simulate
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.demos import episode_summaries
 from urbanexp.platform.errors import ConfigError
 
 # Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
 # Training: ppo-gnn, 2 workers x 2 envs, 256-step rollouts, 10 epochs of 64 (quick's train job: 61,440 steps
-# in 351 s with the Nature-DQN camera encoder). It is taken to scale with min(workers, CPUs) / 2, an upper
-# bound: the learner is serial.
+# in 351 s with the Nature-DQN camera encoder), of which the learner took LEARNER_SHARE (bench/train_speed.py,
+# 2026-12-20: 0.44 at 2 threads). Rollouts and learning run in series (no policy lag): a job's time per step
+# is the learner's (fixed) plus the rollouts' over its workers, so more workers approach the learner's bound.
 TRAIN_STEPS_PER_S = 175.0  # [env steps/s] with 2 workers
 TRAIN_REFERENCE_WORKERS = 2
+LEARNER_SHARE = 0.44
+LEARN_S_PER_STEP = LEARNER_SHARE / TRAIN_STEPS_PER_S  # [s] per env step, on 2 threads
+ROLLOUT_S_PER_STEP = (1 - LEARNER_SHARE) / TRAIN_STEPS_PER_S * TRAIN_REFERENCE_WORKERS  # [s] per env step, 1 worker
+# The learner at one torch thread against two (bench/onednn_isa.py, 2026-12-21: 6.25 s against 3.68 s per update);
+# more threads than two are not measured and are taken as two.
+ONE_THREAD_LEARNER_SLOWDOWN = 6.25 / 3.68
+GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU learner is planned at the CPU figure
 # Evaluation: env steps per second per CPU (two envs in lockstep, one agent), town-grid with 1.5 vehicles/km.
 EVAL_STEPS_PER_S = {"ppo-gnn": 96.0, "astar": 220.0, "random": 170.0}
 EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn
@@ -104,13 +115,12 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
         return JobCost(0, 0, fit_s)
     if job.kind == "train":
         steps = job.total_steps
-        rate = TRAIN_STEPS_PER_S * min(job.workers, cpus) / TRAIN_REFERENCE_WORKERS
-        seconds = steps / rate + ACTOR_START_S + fit_s
+        seconds = steps * train_s_per_step(job) + ACTOR_START_S + fit_s
         v = job.validation
         if v:  # validations at most every ``every`` steps, on the training actors
             episodes = (steps // v["every"]) * v["episodes"] * len(v["scenarios"])
             per = max(max_episode_steps(s) for s in v["scenarios"].values()) * EPISODE_SHARE_DEFAULT
-            seconds += episodes * per / (EVAL_STEPS_PER_S_DEFAULT * min(job.workers, cpus))
+            seconds += episodes * per / (EVAL_STEPS_PER_S_DEFAULT * job.workers)
             steps += int(episodes * per)
         return JobCost(steps, steps, seconds)
     name = job.agent["name"]
@@ -121,18 +131,35 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
     return JobCost(steps, expected, expected / EVAL_STEPS_PER_S.get(name, EVAL_STEPS_PER_S_DEFAULT))
 
 
-def wave_seconds(wave: list[JobSpec], cpus: int, fit_steps: dict[str, int | None] | None = None) -> float:
-    """``fit_steps``: ``demo_steps`` of the suite."""
-    costs = [job_cost(j, cpus, (fit_steps or {}).get(j.name)) for j in wave]
-    if wave[0].runs_alone:
-        return sum(c.cpu_seconds for c in costs) + JOB_OVERHEAD_S * len(wave)
-    return sum(c.cpu_seconds for c in costs) / cpus + JOB_OVERHEAD_S * len(wave)
+def train_s_per_step(job: JobSpec) -> float:
+    """Wall seconds per env step of an online train job: its learner's, then its rollouts over its workers."""
+    if resources_of(job).learner_gpus > 0 and GPU_LEARN_S_PER_STEP is not None:
+        learn = GPU_LEARN_S_PER_STEP
+    else:
+        learn = LEARN_S_PER_STEP * (ONE_THREAD_LEARNER_SLOWDOWN if learner_threads(job) == 1 else 1.0)
+    return learn + ROLLOUT_S_PER_STEP / job.workers
 
 
-def planned_seconds(jobs: list[JobSpec], cpus: int) -> float:
-    """The plan's estimate of the suite's wall time on ``cpus`` CPUs, every wave in turn."""
+def plan_schedule(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> Schedule:
+    """When each job runs on ``cpus`` CPUs and ``gpus`` GPUs. A local Ray declares at least the largest job's CPUs
+    (run_suite), so there the schedule is made for those and its times stretched by the real cores' share."""
     fit_steps = demo_steps(jobs)
-    return sum(wave_seconds(wave, cpus, fit_steps) for wave in waves(jobs))
+    largest = max((total(j).get("CPU", 1.0) for j in jobs if j.runs_alone), default=1.0)
+    declared = max(float(cpus), largest)
+    stretch = declared / cpus
+
+    def seconds(job: JobSpec) -> float:
+        return (job_cost(job, cpus, fit_steps.get(job.name)).cpu_seconds + JOB_OVERHEAD_S) * stretch
+
+    def chunks(job: JobSpec) -> int:
+        return max(1, -(-job.episodes // job.envs_per_worker))
+
+    return simulate(jobs, declared, gpus, seconds, chunks)
+
+
+def planned_seconds(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> float:
+    """The plan's estimate of the suite's wall time on ``cpus`` CPUs (and ``gpus`` GPUs)."""
+    return plan_schedule(jobs, cpus, gpus).seconds
 
 
 def progress_units(jobs: list[JobSpec]) -> set[str]:
@@ -160,37 +187,47 @@ def _alone_work(job: JobSpec, steps: int, fit_steps: int | None) -> str:
     return ", then ".join(fit + ([f"{steps:,} env steps"] if steps or not fit else []))
 
 
-def format_plan(suite, here: int, cluster: int) -> str:
-    """The job graph wave by wave, one line per suite-file job (its resolved jobs together), with steps and
-    estimated wall times on ``here`` CPUs and on a ``cluster``-CPU Ray cluster."""
+def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
+    """One line per suite-file job (its resolved jobs together) with its steps and when it runs on a
+    ``cluster``-CPU (``gpus``-GPU) Ray cluster; then the critical path, the CPUs' use and the wall times."""
     lines = [f"suite {suite.name}: {len(suite.jobs)} jobs from {suite.source}"]
     for m in suite.missing:
         lines.append(f"  missing: {m.job} ({m.stage}): {m.reason}")
-    fit_steps = demo_steps(suite.jobs)
-    for k, wave in enumerate(waves(suite.jobs), start=1):
-        kind = "one at a time" if wave[0].runs_alone else f"{len(wave)} jobs in parallel"
-        t_here, t_cluster = wave_seconds(wave, here, fit_steps), wave_seconds(wave, cluster, fit_steps)
-        lines.append(f"wave {k} ({wave[0].kind}, {kind}): ~{clock(t_here)} here, ~{clock(t_cluster)} on {cluster} CPUs")
-        groups: dict[str, list[JobSpec]] = {}
-        for job in wave:
-            groups.setdefault(job.group or job.name, []).append(job)
-        for group, jobs in groups.items():
-            costs = [job_cost(j, here, fit_steps.get(j.name)) for j in jobs]
-            needs = sorted({n for j in jobs for n in j.needs})
-            what = (
-                _alone_work(jobs[0], sum(c.steps for c in costs), fit_steps.get(jobs[0].name))
-                if jobs[0].runs_alone
-                else f"{sum(j.episodes for j in jobs):,} episodes, <= {sum(c.steps for c in costs):,} steps "
-                f"(~{sum(c.expected_steps for c in costs):,})"
-            )
-            count = f"{len(jobs)} job{'s' if len(jobs) > 1 else ''}, " if len(jobs) > 1 or jobs[0].name != group else ""
-            after = f"; after {', '.join(needs[:4])}{' ...' if len(needs) > 4 else ''}" if needs else ""
-            lines.append(f"  {group} [{jobs[0].stage}]: {count}{what}{after}")
-    totals = planned_seconds(list(suite.jobs), here), planned_seconds(list(suite.jobs), cluster)
+    jobs = list(suite.jobs)
+    fit_steps = demo_steps(jobs)
+    mine, theirs = plan_schedule(jobs, here), plan_schedule(jobs, cluster, gpus)
+    when = {s.job.name: s for s in theirs.slots}
+    groups: dict[str, list[JobSpec]] = {}
+    for job in jobs:
+        groups.setdefault(job.group or job.name, []).append(job)
+    lines.append(f"jobs, with when they run on {cluster} CPUs{f' and {gpus} GPUs' if gpus else ''} (start-end):")
+    for group, members in groups.items():
+        costs = [job_cost(j, here, fit_steps.get(j.name)) for j in members]
+        needs = sorted({n for j in members for n in j.needs})
+        what = (
+            _alone_work(members[0], sum(c.steps for c in costs), fit_steps.get(members[0].name))
+            if members[0].runs_alone
+            else f"{sum(j.episodes for j in members):,} episodes, <= {sum(c.steps for c in costs):,} steps "
+            f"(~{sum(c.expected_steps for c in costs):,})"
+        )
+        n = len(members)
+        count = f"{n} job{'s' if n > 1 else ''}, " if n > 1 or members[0].name != group else ""
+        after = f"; after {', '.join(needs[:4])}{' ...' if len(needs) > 4 else ''}" if needs else ""
+        start = min(when[j.name].start for j in members)
+        end = max(when[j.name].end for j in members)
+        lines.append(f"  {group} [{members[0].stage}]: {count}{what}{after} ({clock(start)}-{clock(end)})")
+    path = theirs.critical_path()
+    lines.append(f"critical path on {cluster} CPUs: {' -> '.join(s.job.name for s in path)} (~{clock(theirs.seconds)})")
+    training = theirs.utilisation(lambda j: j.kind == "train")
     lines.append(
-        f"estimated wall time: ~{clock(totals[0])} on this machine ({here} CPUs; up to "
-        f"~{clock(totals[0] * SLOW_DAY_FACTOR)} on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x), "
-        f"~{clock(totals[1])} on a "
-        f"{cluster}-CPU Ray cluster (train jobs run one at a time; speeds: urbanexp/pipelines/plan.py)"
+        f"CPUs busy on {cluster} CPUs: {theirs.utilisation():.0%} over the run, {training:.0%} while a job trains"
+    )
+    if any(resources_of(j).learner_gpus > 0 for j in jobs) and GPU_LEARN_S_PER_STEP is None:
+        lines.append("GPU learner speed: not measured; its jobs are planned at the CPU learner's speed")
+    lines.append(
+        f"estimated wall time: ~{clock(mine.seconds)} on this machine ({here} CPUs; up to "
+        f"~{clock(mine.seconds * SLOW_DAY_FACTOR)} on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x), "
+        f"~{clock(theirs.seconds)} on a {cluster}-CPU Ray cluster{f' with {gpus} GPUs' if gpus else ''} (jobs "
+        "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/pipelines/plan.py)"
     )
     return "\n".join(lines)

@@ -3,7 +3,7 @@
 ``train`` trains a policy (with optional early stopping on held-out towns); ``evaluate`` runs seeded
 episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates on held-out towns; ``ablation``
 trains variants of a train job with switches overridden and evaluates each. A new stage adds a Stage here
-(and, if it needs a new execution kind, jobs.EXECUTION_KINDS and run_suite.RUNNERS).
+(and, if it needs a new execution kind, jobs.EXECUTION_KINDS and job_actor.RUNNERS).
 """
 
 from __future__ import annotations
@@ -361,7 +361,7 @@ STAGES: dict[str, Stage] = {
     "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),
     "adapt": Stage(frozenset(_EVAL_FIELDS | {"policy_from", "adapt", "towns"}), expand_adapt),
 }
-COMMON_FIELDS = {"name", "kind", "after"}
+COMMON_FIELDS = {"name", "kind", "after", "resources"}
 FIELD_HINTS = {"seed": " (seed is for train jobs: every evaluation runs the suite's episode seeds)"}
 
 

@@ -22,6 +22,7 @@ from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_param
     scenario_params,
     within,
 )
+from urbanexp.pipelines.placement import JobResources
 from urbanexp.pipelines.stages import STAGES, check_fields
 from urbanexp.platform.config import from_dict, require, stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
@@ -38,6 +39,7 @@ class SuiteConfig:
     envs_per_worker: int = 1  # envs per actor, and episodes per evaluation task
     scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
     optional_agents: tuple[str, ...] = ()  # agents whose jobs are left out (and recorded) while not registered
+    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources of every job that learns
     jobs: tuple[JobConfig, ...] = ()
 
 
@@ -52,7 +54,7 @@ class SuiteSpec:
 
     @property
     def suite_id(self) -> str:
-        return stable_id({"name": self.name, "seed": self.seed, "jobs": [to_dict(j) for j in self.jobs]})
+        return stable_id({"name": self.name, "seed": self.seed, "jobs": [j.identity() for j in self.jobs]})
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -168,6 +170,13 @@ def _read_text(path: Path) -> str:
         raise ConfigError(f"cannot read suite file '{path}': {exc.strerror}") from None
 
 
+def job_resources(suite: dict[str, Any], job: dict[str, Any], where: str) -> dict[str, Any]:
+    """A job's resources: its own over the suite's over JobResources' defaults, checked, as plain data."""
+    resources = from_dict(JobResources, {**suite, **job}, where)
+    resources.validate(where)
+    return to_dict(resources)
+
+
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     """Every job of the suite file through its stage (stages.STAGES) into JobSpecs, in file order."""
     within(config.workers, MAX_WORKERS, "suite", "workers")
@@ -199,7 +208,8 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
             raise UnknownNameError("job kind", job.kind, STAGES, f"(in {where}.kind)")
         check_fields(job, where)
         after = ctx.after(job.after, f"{where}.after")
-        specs = [replace(s, after=s.after + after) for s in STAGES[job.kind].expand(job, ctx, where)]
+        placed = job_resources(config.resources, job.resources, f"{where}.resources")
+        specs = [replace(s, after=s.after + after, resources=placed) for s in STAGES[job.kind].expand(job, ctx, where)]
         for spec in specs:
             other = ids.get(spec.job_id)
             require(

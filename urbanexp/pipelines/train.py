@@ -12,6 +12,7 @@ import numpy as np
 from urbanexp.agents import build_agent, load_agent
 from urbanexp.agents.base import index_observations
 from urbanexp.pipelines.jobs import JobSpec
+from urbanexp.pipelines.placement import resources_of
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
 from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
@@ -32,7 +33,7 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_d
     """``count`` (default ``job.workers``) rollout actors; ``steps_done`` of training already run, when resuming."""
     import ray
 
-    actor = ray.remote(num_cpus=1)(RolloutWorker)
+    actor = ray.remote(num_cpus=resources_of(job).worker_cpus)(RolloutWorker)
     seeds = child_seeds(job.seed, count or job.workers, purpose)
     per_env = steps_done // (job.workers * job.envs_per_worker)
     return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s, per_env) for s in seeds]
@@ -64,7 +65,7 @@ def train(
         start_iteration, done = state["iteration"] + 1, state["steps"]
         stopper.load_state(state.get("validation", {}))
     pool = WorkerPool(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
-    restarts_before = int(tracker.client.get_run(run_id).data.metrics.get(RESTARTS_METRIC, 0))  # of a resumed run
+    restarts_before = int(tracker.last_metric(run_id, RESTARTS_METRIC))  # of a resumed run
     observation_space, action_space = pool.run("spaces", [()])[0]
     agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:

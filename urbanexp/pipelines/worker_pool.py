@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from urbanexp.pipelines.placement import resources_of
 from urbanexp.pipelines.suite import JobSpec
 from urbanexp.pipelines.workers import RolloutWorker
 from urbanexp.platform.errors import WorkerFailedError
@@ -31,7 +32,7 @@ class WorkerPool:
         self.job, self.purpose, self.steps_done = job, purpose, steps_done
         self.count = count or job.workers
         self.restarts = 0
-        self._actor_class = ray.remote(num_cpus=1)(RolloutWorker)
+        self._actor_class = ray.remote(num_cpus=resources_of(job).worker_cpus)(RolloutWorker)
         self._failures = [0] * self.count
         self.actors = [self._new_actor(seed) for seed in child_seeds(job.seed, self.count, purpose)]
 

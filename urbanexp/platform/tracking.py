@@ -195,6 +195,10 @@ class Tracker:
         if len(buf) >= self.flush_every or last is None or time.monotonic() - last > self.flush_seconds:
             self.flush(run_id)
 
+    def last_metric(self, run_id: str, key: str, default: float = 0.0) -> float:
+        """The latest value the store holds of a run's metric (``default`` where it has none)."""
+        return float(self.client.get_run(run_id).data.metrics.get(key, default))
+
     def flush(self, run_id: str) -> None:
         self._flushed_at[run_id] = time.monotonic()
         buf = self._metrics.pop(run_id, [])
