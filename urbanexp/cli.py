@@ -107,7 +107,7 @@ def run_suite_command(
         except UrbanexpError as error:
             raise fail(error) from None
         return
-    from urbanexp.pipelines.plan import clock, planned_seconds, progress_units
+    from urbanexp.pipelines.plan import clock, progress_units, run_estimate
     from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.platform.execution import available_cpus, sigterm_as_interrupt
@@ -130,7 +130,7 @@ def run_suite_command(
                 TimeElapsedColumn(),
                 TimeRemainingColumn(),  # each job's ETA at its rate so far
             ]
-            planned = clock(planned_seconds(list(spec.jobs), available_cpus()))
+            planned = clock(run_estimate(list(spec.jobs), available_cpus()))
             with Progress(*columns, console=console) as bars:
                 bars.console.print(f"suite {spec.name}: {len(spec.jobs)} jobs from {spec.source}")
                 shown = RichProgress(bars, progress_units(list(spec.jobs)), f"{planned} here")

@@ -5,6 +5,7 @@ written. ``waves`` is the job graph level by level (what could run together)."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -162,6 +163,13 @@ def planned_seconds(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> float:
     return plan_schedule(jobs, cpus, gpus).seconds
 
 
+def run_estimate(jobs: list[JobSpec], cpus: int) -> float:
+    """The estimate run-suite shows beside its progress: here, with the GPUs its jobs ask for (whether the cluster
+    has them is run_suite's check, not the plan's)."""
+    gpus = max((total(j).get("GPU", 0.0) for j in jobs if j.runs_alone), default=0.0)
+    return planned_seconds(jobs, cpus, math.ceil(gpus))
+
+
 def progress_units(jobs: list[JobSpec]) -> set[str]:
     """The names the progress hooks report a suite under: each job that runs alone by its name, the evaluations
     by their suite-file job (``group``), as run_suite reports them."""
@@ -195,7 +203,14 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
         lines.append(f"  missing: {m.job} ({m.stage}): {m.reason}")
     jobs = list(suite.jobs)
     fit_steps = demo_steps(jobs)
-    mine, theirs = plan_schedule(jobs, here), plan_schedule(jobs, cluster, gpus)
+    theirs = plan_schedule(jobs, cluster, gpus)
+    try:
+        mine, not_here = plan_schedule(jobs, here), ""
+    except ConfigError as exc:  # a job asks for a GPU this machine lacks
+        mine, not_here = (
+            None,
+            str(exc).replace("the planned cluster", "this machine").replace(": run-suite", ", run-suite"),
+        )
     when = {s.job.name: s for s in theirs.slots}
     groups: dict[str, list[JobSpec]] = {}
     for job in jobs:
@@ -224,9 +239,14 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     )
     if any(resources_of(j).learner_gpus > 0 for j in jobs) and GPU_LEARN_S_PER_STEP is None:
         lines.append("GPU learner speed: not measured; its jobs are planned at the CPU learner's speed")
+    local = (
+        f"~{clock(mine.seconds)} on this machine ({here} CPUs; up to ~{clock(mine.seconds * SLOW_DAY_FACTOR)} on a "
+        f"day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x)"
+        if mine is not None
+        else f"none on this machine ({here} CPUs, no GPU: {not_here})"
+    )
     lines.append(
-        f"estimated wall time: ~{clock(mine.seconds)} on this machine ({here} CPUs; up to "
-        f"~{clock(mine.seconds * SLOW_DAY_FACTOR)} on a day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x), "
+        f"estimated wall time: {local}, "
         f"~{clock(theirs.seconds)} on a {cluster}-CPU Ray cluster{f' with {gpus} GPUs' if gpus else ''} (jobs "
         "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/pipelines/plan.py)"
     )

@@ -78,8 +78,9 @@ def loopback_only() -> Iterator[None]:
 
 
 @contextmanager
-def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iterator[None]:
-    """Join ``address`` (an existing cluster) or start a local Ray with ``num_cpus``; shut down what we started.
+def ray_session(address: str | None = None, num_cpus: int | None = None, num_gpus: int | None = None) -> Iterator[None]:
+    """Join ``address`` (an existing cluster) or start a local Ray with ``num_cpus`` (and ``num_gpus``: declared,
+    for tests of placement; None: Ray counts the machine's); shut down what we started.
 
     A local Ray's processes carry this driver's mark and a reaper kills them when the driver ends, kill -9
     included; leftovers of an earlier driver whose reaper died too are stopped first (``platform/reaper.py``).
@@ -102,6 +103,7 @@ def ray_session(address: str | None = None, num_cpus: int | None = None) -> Iter
             ray.init(
                 address=address,
                 num_cpus=None if address else num_cpus,
+                num_gpus=None if address else num_gpus,
                 include_dashboard=False,
                 runtime_env={"env_vars": {**WORKER_ENV, ONEDNN_ISA_VARIABLE: pin_onednn_isa()}},
                 **({} if address else {"_node_ip_address": LOOPBACK}),
