@@ -13,7 +13,8 @@ its Ray has to go by itself) a delay drawn uniformly from [min-delay, max-delay]
 first line (so that slow imports on a loaded machine do not eat the delay); after the
 kills the suite is rerun until it exits 0. Then it checks, and prints as one JSON object:
 
-- every job of the suite finished exactly once (one FINISHED nested run per job id);
+- every job of the suite (two training jobs, which run at once, and their evaluations) finished exactly once
+  (one FINISHED nested run per job id);
 - every metric history of the finished runs strictly increasing in step, with no gap over one checkpoint
   interval, and ending at the job's budget;
 - no run left RUNNING;
@@ -43,7 +44,8 @@ from urbanexp.pipelines.suite import load_suite  # noqa: E402
 from urbanexp.pipelines.train import CHECKPOINT_SHARE  # noqa: E402
 from urbanexp.platform import reaper  # noqa: E402
 
-# One worker, iterations of 10 steps (a checkpoint every tenth of them), then one evaluation episode.
+# Two training jobs of one worker each, in flight at once on a 2-CPU Ray (iterations of 10 steps, a checkpoint
+# every tenth of them), then one evaluation episode of each policy.
 SUITE = """
 name: chaos
 workers: 1
@@ -54,7 +56,14 @@ jobs:
     agent: {{name: ppo-gnn, params: {{epochs: 1}}}}
     total_steps: {steps}
     rollout_steps: 10
+  - name: train-b
+    kind: train
+    agent: {{name: ppo-gnn, params: {{epochs: 1}}}}
+    total_steps: {steps}
+    rollout_steps: 10
+    seed: 1
   - {{name: eval, kind: evaluate, policy_from: train, episodes: 1}}
+  - {{name: eval-b, kind: evaluate, policy_from: train-b, episodes: 1}}
 """
 
 EPISODE_METRICS = ("charts/episode", "charts/success", "charts/route", "charts/curriculum")
@@ -123,6 +132,19 @@ def _running(pid: int) -> bool:
         return False
 
 
+def most_at_once(runs) -> int:
+    """The most of ``runs`` (finished or cut short by a kill) that were running at one moment."""
+    edges = sorted(
+        [(r.info.start_time, 1) for r in runs] + [(r.info.end_time or r.info.start_time, -1) for r in runs],
+        key=lambda e: (e[0], e[1]),
+    )
+    live = best = 0
+    for _, change in edges:
+        live += change
+        best = max(best, live)
+    return best
+
+
 def check_store(uri: str, suite) -> dict:
     """The store's checks: jobs finished once, histories whole, nothing RUNNING."""
     from mlflow.tracking import MlflowClient
@@ -164,6 +186,7 @@ def check_store(uri: str, suite) -> dict:
         statuses[r.info.status] = statuses.get(r.info.status, 0) + 1
     return {
         "problems": problems,
+        "train_runs_at_once": most_at_once([r for r in runs if r.data.tags.get("urbanexp.kind") == "train"]),
         "runs": statuses,
         "metric_histories": histories,
         "max_step_gap": max_gap,

@@ -1,4 +1,5 @@
-"""The chaos bench at its smallest: two SIGKILLs of the driver, then the suite finishes with nothing lost or doubled."""
+"""The chaos bench at its smallest: two SIGKILLs of the driver with two training jobs in flight, then the suite
+finishes with nothing lost or doubled."""
 
 import json
 import subprocess
@@ -19,3 +20,4 @@ def test_two_kills_of_the_driver_lose_and_double_nothing(tmp_path):
     assert result.returncode == 0 and summary["ok"], result.stdout + result.stderr
     assert summary["problems"] == [] and summary["ray_processes_left"] == 0
     assert summary["runs"].get("RUNNING", 0) == 0
+    assert summary["train_runs_at_once"] == 2  # both training jobs were in flight together

@@ -22,7 +22,8 @@ jobs:
     total_steps: 20
     rollout_steps: 10
     resources: {learner_gpus: 1, learner_cpus: 1}
-  - {name: train-cpu, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 20, rollout_steps: 10, seed: 1}
+  - {name: train-cpu, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 20, rollout_steps: 10,
+     seed: 1}
 """
 
 
