@@ -61,7 +61,7 @@ def run(folder: Path, address: str, suite: Path, max_concurrent: int) -> float:
 
 
 def outcome(folder: Path) -> dict:
-    """Per job: every metric's history but the wall-clock speeds, and the episode records of evaluations."""
+    """Per job: every metric's history but the wall-clock speeds, and the episode records of evaluations, as JSON."""
     import mlflow
     import pandas as pd
 
@@ -79,7 +79,7 @@ def outcome(folder: Path) -> dict:
         if run.data.tags["urbanexp.kind"] == "evaluate":
             path = client.download_artifacts(run.info.run_id, "episodes.parquet", str(folder / name))
             history["episodes"] = pd.read_parquet(path).drop(columns=["suite_run_id"]).to_json()
-        out[name] = history
+        out[name] = json.dumps(history, sort_keys=True)  # as text: a NaN (a KPI without its event) equals itself
     return out
 
 
@@ -88,10 +88,12 @@ def main() -> int:
     parser.add_argument("--cpus", type=int, default=2, help="CPUs the local cluster declares")
     parser.add_argument("--steps", type=int, default=6144, help="env steps of each training job")
     parser.add_argument("--episodes", type=int, default=8, help="evaluation episodes of each policy")
+    parser.add_argument("--dir", type=Path, default=None, help="keep both stores here (default: a temporary folder)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="urbanexp-concurrency-") as tmp:
-        root = Path(tmp)
+        root = args.dir or Path(tmp)
+        root.mkdir(parents=True, exist_ok=True)
         suite = root / "suite.yaml"
         suite.write_text(SUITE.format(steps=args.steps, episodes=args.episodes))
         port = free_port()
@@ -105,9 +107,12 @@ def main() -> int:
             concurrent = run(root / "all", address, suite, 0)
         finally:
             subprocess.run([*ray, "stop", "--force"], capture_output=True)
-        same = outcome(root / "one") == outcome(root / "all")
-    spec = load_suite(str(suite))
-    planned = plan_schedule(list(spec.jobs), args.cpus).seconds
+        one, every = outcome(root / "one"), outcome(root / "all")
+        same = one == every
+        differ = sorted(
+            f"{job}: {key}" for job in one for key in one[job] if one[job][key] != every.get(job, {}).get(key)
+        )
+        planned = plan_schedule(list(load_suite(str(suite)).jobs), args.cpus).seconds
     result = {
         "cpus": args.cpus,
         "steps_per_job": args.steps,
@@ -115,6 +120,7 @@ def main() -> int:
         "concurrent_s": round(concurrent, 1),
         "ratio": round(concurrent / serial, 3),
         "same_metrics_and_records": same,
+        "differ": differ,
         "planned_concurrent_s": round(planned, 1),
         "measured_over_planned": round(concurrent / planned, 3),
     }

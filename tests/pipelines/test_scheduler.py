@@ -201,3 +201,25 @@ def test_a_driver_stopped_with_two_jobs_in_flight_resumes_both(tmp_path, ray_up)
     for run in runs.values():
         steps = [s for s, _ in histories(uri, run)["losses/loss_critic"]]
         assert steps == list(range(10, 110, 10))  # nothing logged twice
+
+
+LAG = f"""
+name: lag
+workers: 1
+scenario: {{name: straight-road, params: {{duration: 10.0}}}}
+jobs:
+  - {{name: in-series, {TRAIN}, total_steps: 60}}
+  - {{name: lagged, {TRAIN}, total_steps: 60, policy_lag: 1}}
+"""
+
+
+@pytest.mark.slow
+def test_a_policy_lag_collects_each_next_rollout_with_the_weights_before_the_update(tmp_path, ray_up):
+    suite, uri = load(tmp_path, LAG)
+    assert suite.jobs[0].job_id != suite.jobs[1].job_id and "policy_lag" not in suite.jobs[0].identity()
+    run_suite(suite, uri)
+    runs = job_runs(uri)
+    series, lagged = histories(uri, runs["in-series"]), histories(uri, runs["lagged"])
+    assert [s for s, _ in lagged["losses/loss_critic"]] == list(range(10, 70, 10))  # every update, as many steps
+    assert lagged["losses/loss_critic"][0] == series["losses/loss_critic"][0]  # the first rollout: the same weights
+    assert lagged["losses/loss_critic"][1] != series["losses/loss_critic"][1]  # the second: one version behind

@@ -62,9 +62,7 @@ class JobActor:
     """Runs one job where Ray placed it; ``drain`` hands over what it logged since the last call."""
 
     def __init__(self, threads: int) -> None:
-        import torch
-
-        torch.set_num_threads(threads)  # the job's own count (placement.learner_threads), not the node's
+        self.threads = threads
         self.log = EventLog()
         self.workdir = Path(tempfile.mkdtemp(prefix="urbanexp-job-"))
 
@@ -81,7 +79,11 @@ class JobActor:
         """Run ``job`` from the files it needs (the interrupted run's checkpoint, the upstream job's output under
         its name); returns the path of its output here, which the driver maps to its own copy."""
         import ray
+        import torch
 
+        # the job's own count (placement.learner_threads), not the node's; set in the thread that runs the job,
+        # as OpenMP's thread count is a setting of each thread (a threaded actor runs calls in a pool of its own)
+        torch.set_num_threads(self.threads)
         resume_dir = unpack(resume, self.workdir / "resume") if resume is not None else None
         upstream_path = None
         if upstream is not None:

@@ -96,10 +96,14 @@ class JobConfig:
     demos_from: str | None = None  # train (an agent that learns from demos): the demos job whose episodes it copies
     demos_dir: str | None = None  # train: or a folder written by `urbanexp demos collect`
     resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources over the suite's
+    policy_lag: int = 0  # train: 1 lets the workers collect the next rollout while the learner updates
 
 
 # Fields of a JobSpec that say where or under which name it runs, not what it computes: not part of its id.
 NOT_IN_ID = ("name", "group", "after", "resources")
+# Fields added after stores held jobs: part of the id only where they differ from these defaults, so the ids of
+# the jobs written before them (and a rerun's skipping of those) stay as they were.
+NEW_FIELD_DEFAULTS = {"policy_lag": 0}
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,10 @@ class JobSpec:
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: the resolved AdaptConfig
     demos_from: str | None = None  # train from demos: the demos job (its id is ``depends_on``)
     demos_dir: str | None = None  # train from demos: or a dataset folder (absolute)
+    # train: 0 (default) the workers wait while the learner updates; 1 they collect the next rollout with the
+    # weights before the update meanwhile (one policy version behind, as RLlib's APPO and IMPALA; PPO's ratio is
+    # taken against the behaviour policy's stored log-probabilities)
+    policy_lag: int = 0
     group: str = ""  # the suite file's job this one was expanded from (not part of the id)
     after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
     resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources, resolved (not part of the id)
@@ -137,7 +145,11 @@ class JobSpec:
 
     def identity(self) -> dict[str, Any]:
         """What the job computes: the fields its id digests."""
-        return {k: v for k, v in to_dict(self).items() if k not in NOT_IN_ID}
+        return {
+            k: v
+            for k, v in to_dict(self).items()
+            if k not in NOT_IN_ID and not (k in NEW_FIELD_DEFAULTS and v == NEW_FIELD_DEFAULTS[k])
+        }
 
     @property
     def agent_spec(self) -> AgentSpec:

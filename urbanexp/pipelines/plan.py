@@ -133,12 +133,17 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
 
 
 def train_s_per_step(job: JobSpec) -> float:
-    """Wall seconds per env step of an online train job: its learner's, then its rollouts over its workers."""
+    """Wall seconds per env step of an online train job: its learner's, then its rollouts over its workers; with
+    ``policy_lag`` and a learner on resources of its own, the slower of the two (they overlap). Not measured:
+    the model's guess from the two measured parts."""
     if resources_of(job).learner_gpus > 0 and GPU_LEARN_S_PER_STEP is not None:
         learn = GPU_LEARN_S_PER_STEP
     else:
         learn = LEARN_S_PER_STEP * (ONE_THREAD_LEARNER_SLOWDOWN if learner_threads(job) == 1 else 1.0)
-    return learn + ROLLOUT_S_PER_STEP / job.workers
+    rollouts = ROLLOUT_S_PER_STEP / job.workers
+    if job.policy_lag and resources_of(job).learner_bundle:  # rollouts during updates, on CPUs of their own
+        return max(learn, rollouts)
+    return learn + rollouts
 
 
 def plan_schedule(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> Schedule:
@@ -204,13 +209,8 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     jobs = list(suite.jobs)
     fit_steps = demo_steps(jobs)
     theirs = plan_schedule(jobs, cluster, gpus)
-    try:
-        mine, not_here = plan_schedule(jobs, here), ""
-    except ConfigError as exc:  # a job asks for a GPU this machine lacks
-        mine, not_here = (
-            None,
-            str(exc).replace("the planned cluster", "this machine").replace(": run-suite", ", run-suite"),
-        )
+    asking = [j.name for j in jobs if j.runs_alone and total(j).get("GPU", 0.0) > 0]
+    mine = None if asking else plan_schedule(jobs, here)  # this machine has no GPU
     when = {s.job.name: s for s in theirs.slots}
     groups: dict[str, list[JobSpec]] = {}
     for job in jobs:
@@ -243,7 +243,7 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
         f"~{clock(mine.seconds)} on this machine ({here} CPUs; up to ~{clock(mine.seconds * SLOW_DAY_FACTOR)} on a "
         f"day as slow as the slowest measured, {SLOW_DAY_FACTOR:g}x)"
         if mine is not None
-        else f"none on this machine ({here} CPUs, no GPU: {not_here})"
+        else f"none on this machine (no GPU; {len(asking)} jobs ask for one, the first {asking[0]})"
     )
     lines.append(
         f"estimated wall time: {local}, "

@@ -175,7 +175,9 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
                 for t in v.towns
             },
         }
+    require(job.policy_lag in (0, 1), where, f"policy_lag must be 0 or 1, got {job.policy_lag}")
     fields = {"total_steps": job.total_steps, "rollout_steps": job.rollout_steps if job.total_steps else 0}
+    fields["policy_lag"] = job.policy_lag
     fields.update(depends_on=demos.job_id if demos else None, demos_from=job.demos_from)
     fields["demos_dir"] = str(Path(job.demos_dir).resolve()) if job.demos_dir else None
     return [job_spec(ctx, job, "train", agent, scenario, where, stage="train", validation=validation, **fields)]
@@ -351,7 +353,17 @@ _EVAL_FIELDS = {"scenario", "episodes", "deterministic"}
 STAGES: dict[str, Stage] = {
     "train": Stage(
         frozenset(
-            {"agent", "scenario", "total_steps", "rollout_steps", "seed", "validation", "demos_from", "demos_dir"}
+            {
+                "agent",
+                "scenario",
+                "total_steps",
+                "rollout_steps",
+                "seed",
+                "validation",
+                "demos_from",
+                "demos_dir",
+                "policy_lag",
+            }
         ),
         expand_train,
     ),

@@ -55,9 +55,8 @@ def train(
     fresh episode seeds for the iterations still to come. With ``demos`` (a demonstration dataset) the agent
     warm-starts from it before the first iteration (``Agent.warm_start``, its ``warm_start/*`` losses logged
     with the pass as the step); a resumed run does not repeat it (``Agent.attach_demos`` instead).
+    With ``job.policy_lag`` the workers collect each next rollout during the update (one version behind).
     """
-    import ray
-
     start_iteration, done = 0, 0
     stopper = EarlyStopping(job.validation)
     if resume is not None:
@@ -80,11 +79,14 @@ def train(
     every = max(1, round(job.iterations * CHECKPOINT_SHARE))
     progress.job_started(job.name, job.iterations * steps_per_iteration, "steps")
     started, done_at_start = time.perf_counter(), done
+    batch = None  # with policy_lag, the rollout sent during the last update
     for iteration in range(start_iteration, job.iterations):
         t0 = time.perf_counter()
-        weights = ray.put(agent.get_weights())
-        results = pool.run("sample", [(weights, job.rollout_steps)] * pool.count)
+        results, batch = pool.gather(batch or _sample(pool, agent, job)), None
         t1 = time.perf_counter()
+        last = iteration + 1 == job.iterations
+        if job.policy_lag and not last:  # the next rollout, collected with these weights while the learner updates
+            batch = _sample(pool, agent, job)
         rollout = concat_rollouts([r[0] for r in results])
         if iteration == 0:  # the first observation of the first worker's first env (a resumed run keeps its tag)
             first = index_observations(index_observations(rollout.observations, 0), 0)
@@ -133,6 +135,13 @@ def train(
     path = _checkpoint(agent, tracker, run_id, workdir, job.iterations - 1, done, stopper.state())
     progress.job_finished(job.name, f"{done} steps")
     return path
+
+
+def _sample(pool: WorkerPool, agent, job: JobSpec):
+    """A rollout of ``job.rollout_steps`` per env from every worker, with the agent's current weights, sent."""
+    import ray
+
+    return pool.submit("sample", [(ray.put(agent.get_weights()), job.rollout_steps)] * pool.count)
 
 
 def _warm_start(agent, job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, demos: Path) -> None:

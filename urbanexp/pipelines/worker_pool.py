@@ -9,6 +9,7 @@ inside a worker (a mistake in the job's config, a bug) is not a death and is rai
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 from urbanexp.pipelines.placement import resources_of
@@ -20,6 +21,16 @@ from urbanexp.platform.seeding import child_seeds
 
 MAX_FAILURES_IN_A_ROW = 3  # deaths of one worker slot without a finished call in between
 RESTARTS_METRIC = "workers/restarts"  # the count of replaced workers, logged by every job
+
+
+@dataclass
+class Calls:
+    """Calls sent to the pool's actors (``WorkerPool.submit``) and their results as they arrive."""
+
+    method: str
+    calls: list[tuple]
+    results: list[Any]
+    pending: dict  # ref -> (call, the actor it went to)
 
 
 class WorkerPool:
@@ -58,36 +69,42 @@ class WorkerPool:
     def run(self, method: str, calls: list[tuple], on_result=None) -> list[Any]:
         """``method(*args)`` for each ``args`` of ``calls``, call i on the actor of slot i % count; the results in
         the order of ``calls``. ``on_result(i, result)`` is called as each one arrives."""
+        return self.gather(self.submit(method, calls), on_result)
+
+    def submit(self, method: str, calls: list[tuple]) -> Calls:
+        """Send the calls of ``run`` and return at once; ``gather`` waits for them."""
+        batch = Calls(method, calls, [None] * len(calls), {})
+        for i in range(len(calls)):
+            self._send(batch, i)
+        return batch
+
+    def _send(self, batch: Calls, i: int) -> None:
+        actor = self.actors[i % self.count]
+        batch.pending[getattr(actor, batch.method).remote(*batch.calls[i])] = (i, actor)
+
+    def gather(self, batch: Calls, on_result=None) -> list[Any]:
+        """The results of ``batch`` in the order of its calls; a call whose actor died runs again on its new one."""
         import ray
         from ray.exceptions import RayActorError
 
-        results: list[Any] = [None] * len(calls)
-        pending: dict[Any, tuple[int, Any]] = {}  # ref -> (call, the actor it went to)
-
-        def submit(i: int) -> None:
-            actor = self.actors[i % self.count]
-            pending[getattr(actor, method).remote(*calls[i])] = (i, actor)
-
-        for i in range(len(calls)):
-            submit(i)
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+        while batch.pending:
+            ready, _ = ray.wait(list(batch.pending), num_returns=1)
             for ref in ready:
-                i, actor = pending.pop(ref)
+                i, actor = batch.pending.pop(ref)
                 slot = i % self.count
                 try:
-                    results[i] = ray.get(ref)
+                    batch.results[i] = ray.get(ref)
                 except RayActorError as exc:
                     if stopped_on_purpose(exc):  # SIGTERM to the process group killed the workers first
                         raise
                     if actor is self.actors[slot]:  # the slot's first call to find this actor dead replaces it
                         self._replace(slot, exc)
-                    submit(i)
+                    self._send(batch, i)
                     continue
                 self._failures[slot] = 0
                 if on_result is not None:
-                    on_result(i, results[i])
-        return results
+                    on_result(i, batch.results[i])
+        return batch.results
 
     def kill(self) -> None:
         import ray
