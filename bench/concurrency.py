@@ -105,13 +105,12 @@ def main() -> int:
             address = f"127.0.0.1:{port}"
             serial = run(root / "one", address, suite, 1)
             concurrent = run(root / "all", address, suite, 0)
+            print(f"one at a time {serial:.1f} s, both at once {concurrent:.1f} s", flush=True)
         finally:
             subprocess.run([*ray, "stop", "--force"], capture_output=True)
         one, every = outcome(root / "one"), outcome(root / "all")
         same = one == every
-        differ = sorted(
-            f"{job}: {key}" for job in one for key in one[job] if one[job][key] != every.get(job, {}).get(key)
-        )
+        differ = sorted(job for job in one if one[job] != every.get(job))
         planned = plan_schedule(list(load_suite(str(suite)).jobs), args.cpus).seconds
     result = {
         "cpus": args.cpus,
