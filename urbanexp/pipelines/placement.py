@@ -30,7 +30,7 @@ class JobResources:
     learner_cpus: float = 0.0  # 0: the learner shares the first rollout worker's CPU (they take turns)
     learner_gpus: float = 0.0  # 1: the learner on a GPU that Ray assigns (torch's device follows)
     worker_cpus: float = 1.0  # per rollout worker (acting stays on CPU)
-    learner_threads: int = 0  # torch threads of the learner; 0: its own CPUs, or (sharing) the job's worker CPUs
+    learner_threads: int = 0  # torch threads of the learner; 0: its CPUs, or (sharing) the job's worker CPUs
 
     def validate(self, where: str) -> None:
         require(self.learner_cpus >= 0, where, f"learner_cpus must be >= 0, got {self.learner_cpus}")
@@ -71,7 +71,13 @@ def bundles(job) -> list[dict[str, float]]:
         own = {"CPU": res.learner_cpus, "GPU": res.learner_gpus}
         out.append({k: v for k, v in own.items() if v > 0})
     out.extend({"CPU": res.worker_cpus} for _ in range(rollout_workers(job)))
-    return out or [{"CPU": 1.0}]  # a job that learns from a dataset only: its learner needs a CPU
+    return out or [{"CPU": dataset_learner_cpus(job)}]
+
+
+def dataset_learner_cpus(job) -> float:
+    """The CPUs of a learner that learns from a dataset only (bc, resnet-sl) and asks for none: those its job's
+    workers would have had, so it fits where the suite's other jobs fit and keeps their thread count."""
+    return max(1.0, resources_of(job).worker_cpus * job.workers)
 
 
 def learner_options(job) -> dict[str, Any]:
@@ -80,7 +86,7 @@ def learner_options(job) -> dict[str, Any]:
     if res.learner_bundle:
         return {"num_cpus": res.learner_cpus, "num_gpus": res.learner_gpus}
     if rollout_workers(job) == 0:
-        return {"num_cpus": 1.0}
+        return {"num_cpus": dataset_learner_cpus(job)}
     return {"num_cpus": 0}
 
 
@@ -89,7 +95,12 @@ def learner_threads(job) -> int:
     res = resources_of(job)
     if res.learner_threads:
         return res.learner_threads
-    cpus = res.learner_cpus if res.learner_bundle else res.worker_cpus * rollout_workers(job)
+    if res.learner_bundle:
+        cpus = res.learner_cpus
+    elif rollout_workers(job) == 0:
+        cpus = dataset_learner_cpus(job)
+    else:
+        cpus = res.worker_cpus * rollout_workers(job)
     return max(1, int(cpus))
 
 

@@ -1,11 +1,12 @@
 # paper-lite: the paper suite's graph (every agent over three training seeds, the demonstrations, every grid,
 # condition and held-out town, the Eq. 12 adaptation, the ablations over three seeds) at a budget one day of a
-# 64-CPU Ray cluster runs: 1 M env steps per online training job (a fiftieth of the paper's 50 M), 500
+# 64-CPU Ray cluster runs (by its plan, with training jobs placed concurrently): 5 M env steps per online
+# training job (a tenth of the paper's 50 M), 500
 # demonstrations, and a fifth of paper's episodes (100 per method on the main comparison, 10 per grid cell).
 # `urbanexp run-suite paper-lite --plan --cluster-cpus 64` prints what it costs; paper.yaml says where the
 # protocol follows the paper and where it differs.
 name: paper-lite
-description: The paper suite's graph (six agents, three seeds each, demonstrations, grids, conditions, held-out towns, adaptation, ablations) at 1 M env steps per online job and a fifth of its episodes - about a day on a 64-CPU Ray cluster.
+description: The paper suite's graph (six agents, three seeds each, demonstrations, grids, conditions, held-out towns, adaptation, ablations) at 5 M env steps per online job and a fifth of its episodes - about a day on a 64-CPU Ray cluster.
 seed: 0
 workers: 8
 envs_per_worker: 4
@@ -23,10 +24,10 @@ jobs:
     kind: train
     agent: {name: ppo-gnn}
     scenario: {randomize: {enabled: true}}
-    total_steps: 1000000
+    total_steps: 5000000
     rollout_steps: 256
     seed: 0
-    validation: {towns: [town-grid-4x4, mixed-town], every: 100000, episodes: 20, patience: 5, min_delta: 0.01}
+    validation: {towns: [town-grid-4x4, mixed-town], every: 500000, episodes: 20, patience: 5, min_delta: 0.01}
   - {<<: *train, name: train-ppo-gnn-seed1, seed: 1}
   - {<<: *train, name: train-ppo-gnn-seed2, seed: 2}
   - {<<: *train, name: train-hrl-seed0, agent: {name: hrl}}
