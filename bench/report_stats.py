@@ -16,7 +16,7 @@ import time
 import numpy as np
 from rliable import metrics as rly_metrics
 
-from urbanexp.reports.stats import iqm, probability_of_improvement, stratified_bootstrap
+from urbanexp.platform.stats import iqm, probability_of_improvement, stratified_bootstrap
 from urbanexp.reports.tables import RELIABLE_RESAMPLES
 
 EPISODES = (40, 20, 12, 5, 4)

@@ -79,8 +79,9 @@ def _job_tags(uri: str, run_id: str) -> dict[str, dict]:
 
 @pytest.mark.slow
 def test_two_runs_of_one_seed_carry_one_fingerprint_and_a_mixed_report_warns(tmp_path):
+    from urbanexp.platform.suite_runs import resolve_suite_run
     from urbanexp.reports.build import build_report
-    from urbanexp.reports.load import fingerprint_warning, load_fingerprints, resolve_suite_run
+    from urbanexp.reports.load import fingerprint_warning, load_fingerprints
 
     path = tmp_path / "suite.yaml"
     path.write_text(SUITE)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from rliable import metrics as rly_metrics
 
-from urbanexp.reports.stats import bootstrap_ci, iqm, probability_of_improvement, ratio_ci, stratified_bootstrap
+from urbanexp.platform.stats import bootstrap_ci, iqm, probability_of_improvement, ratio_ci, stratified_bootstrap
 
 
 @pytest.mark.parametrize(

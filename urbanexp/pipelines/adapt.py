@@ -41,8 +41,8 @@ from urbanexp.pipelines.train import CHECKPOINT, remote_workers
 from urbanexp.pipelines.workers import concat_rollouts
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.seeding import child_seeds
+from urbanexp.platform.stats import bootstrap_ci
 from urbanexp.platform.tracking import Tracker
-from urbanexp.reports.stats import bootstrap_ci
 
 NEVER = -1  # the steps logged for a drop or recovery that did not happen
 FAILURES = ("collision", "off_road", "off_route")  # the env's terminations that count as failures

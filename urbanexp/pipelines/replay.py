@@ -23,9 +23,8 @@ from urbanexp.pipelines.rollout import RolloutLoop
 from urbanexp.pipelines.train import CHECKPOINT
 from urbanexp.platform.errors import UrbanexpError
 from urbanexp.platform.records import EPISODES_ARTIFACT, read_records
+from urbanexp.platform.suite_runs import REPLAYS, client_for, resolve_suite_run
 from urbanexp.platform.tracking import TAG_JOB_ID, TAG_KIND, Tracker, child_runs, download_artifact
-from urbanexp.reports.build import REPLAYS
-from urbanexp.reports.load import client_for, resolve_suite_run
 
 REPLAY_STEPS = 150  # policy steps at most: enough to show each agent's way through the town
 GIF_FRAMES = 24  # frames at most per GIF, evenly spaced over the replay

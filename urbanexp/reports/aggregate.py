@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 from matplotlib import cbook
 
-from urbanexp.reports.stats import bootstrap_ci, ratio_ci
+from urbanexp.platform.stats import bootstrap_ci, ratio_ci
 
 
 def mean_ci(frame: pd.DataFrame, by: list[str], value: str) -> pd.DataFrame:

@@ -12,18 +12,12 @@ from pathlib import Path
 import pandas as pd
 
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.platform.suite_runs import REPLAYS, client_for, resolve_suite_run
 from urbanexp.platform.tracking import download_artifact
 from urbanexp.reports.claims import claims_table
 from urbanexp.reports.figures import PANELS
 from urbanexp.reports.html import ReportContent, render_html
-from urbanexp.reports.load import (
-    client_for,
-    fingerprint_warning,
-    load_episodes,
-    load_fingerprints,
-    load_histories,
-    resolve_suite_run,
-)
+from urbanexp.reports.load import fingerprint_warning, load_episodes, load_fingerprints, load_histories
 from urbanexp.reports.panels import build_panel
 from urbanexp.reports.plotting import figure_bytes
 from urbanexp.reports.tables import (
@@ -36,8 +30,6 @@ from urbanexp.reports.tables import (
     termination_table,
 )
 from urbanexp.reports.trajectories import overlay_plot
-
-REPLAYS = "replays"  # artifact folder of the suite run that pipelines/replay.py writes
 
 
 def build_report(

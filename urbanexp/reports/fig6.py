@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from urbanexp.platform.stats import bootstrap_ci
 from urbanexp.reports.aggregate import mean_ci
 from urbanexp.reports.derived import PAPER_AGENT, efficiency, safety_score, smoothness, stage_rows
 from urbanexp.reports.panels import PanelSpec
 from urbanexp.reports.plotting import bars_with_ci, new_figure, radar
-from urbanexp.reports.stats import bootstrap_ci
 
 # Training curves: the stages' route efficiency where logged, else route completion (both fractions).
 CURVE_METRICS = ("charts/route_efficiency", "charts/route_completion")

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 
 from urbanexp.platform.records import METRIC_UNITS
+from urbanexp.platform.stats import bootstrap_ci, iqm, probability_of_improvement, stratified_bootstrap
 from urbanexp.reports.derived import (
     KPI_COLUMNS,
     PAPER_AGENT,
@@ -17,7 +18,6 @@ from urbanexp.reports.derived import (
 )
 from urbanexp.reports.fig5 import stability_data
 from urbanexp.reports.plotting import ordered
-from urbanexp.reports.stats import bootstrap_ci, iqm, probability_of_improvement, stratified_bootstrap
 
 TABLE_METRICS = [m for m in METRIC_UNITS if m not in ("steps", "route_length")]
 DERIVED = {
