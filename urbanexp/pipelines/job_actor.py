@@ -8,6 +8,7 @@ so the driver's ``drain`` calls take the events while ``run`` is still going.
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -92,7 +93,10 @@ class JobActor:
                 upstream_path = upstream_path / upstream_name
         tracker, progress = RelayTracker(self.log, metrics), RelayProgress(self.log)
         tracker.set_tag(run_id, TAG_LEARNER_GPUS, ",".join(str(i) for i in ray.get_gpu_ids()))
-        path = RUNNERS[job.kind](job, tracker, run_id, progress, self.workdir, resume_dir, upstream_path, context)
+        try:
+            path = RUNNERS[job.kind](job, tracker, run_id, progress, self.workdir, resume_dir, upstream_path, context)
+        finally:  # every file the driver needs went to it in the events: none is left on the node
+            shutil.rmtree(self.workdir, ignore_errors=True)
         return str(path)
 
     def drain(self) -> list[tuple]:
