@@ -11,12 +11,12 @@ import signal
 import mlflow
 import pandas as pd
 import pytest
+from ray_processes import actor_pids
 
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
 from urbanexp.pipelines.scheduler import LEARNER_RESTARTS_METRIC, MAX_LEARNER_DEATHS, JobsFailedError
 from urbanexp.pipelines.suite import load_suite
-from urbanexp.platform import reaper
 from urbanexp.platform.execution import ray_session
 
 TRAIN = "kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, rollout_steps: 10"
@@ -92,21 +92,7 @@ def test_jobs_run_as_soon_as_they_fit_and_give_the_same_numbers_one_at_a_time(tm
 
 
 def job_actors() -> list[int]:
-    """The pids of this test's JobActor processes (of the Ray this process started)."""
-    import ray
-
-    session = ray._private.worker._global_node.get_session_dir_path()
-    mine = reaper.owner_token()
-    ours = reaper.holding_files_in([session]) | {pid for pid, t in reaper.marked_processes().items() if t == mine}
-    found = []
-    for pid in ours:
-        try:
-            with open(f"/proc/{pid}/cmdline", "rb") as f:
-                if f.read().startswith(b"ray::JobActor"):
-                    found.append(pid)
-        except OSError:
-            continue
-    return found
+    return actor_pids("JobActor")
 
 
 class KillLearners(SilentProgress):

@@ -10,13 +10,13 @@ import time
 
 import mlflow
 import pytest
+from ray_processes import actor_pids
 
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
 from urbanexp.pipelines.scheduler import JobsFailedError
 from urbanexp.pipelines.suite import load_suite
 from urbanexp.pipelines.worker_pool import MAX_FAILURES_IN_A_ROW, RESTARTS_METRIC
-from urbanexp.platform import reaper
 from urbanexp.platform.execution import ray_session
 
 # 20 iterations of 2 workers x 10 steps: long enough that the driver sees step 40 while training goes on.
@@ -36,21 +36,7 @@ def ray_up():
 
 
 def rollout_workers() -> list[int]:
-    """The pids of this test's RolloutWorker actors (processes of the Ray this process started)."""
-    import ray
-
-    session = ray._private.worker._global_node.get_session_dir_path()
-    mine = reaper.owner_token()  # not another driver's workers (tests run two files at a time)
-    ours = reaper.holding_files_in([session]) | {pid for pid, t in reaper.marked_processes().items() if t == mine}
-    found = []
-    for pid in ours:
-        try:
-            with open(f"/proc/{pid}/cmdline", "rb") as f:
-                if f.read().startswith(b"ray::RolloutWorker"):
-                    found.append(pid)
-        except OSError:
-            continue
-    return found
+    return actor_pids("RolloutWorker")
 
 
 class KillOneWorker(SilentProgress):
