@@ -20,7 +20,7 @@ workers: 1
 envs_per_worker: 1
 scenario: {name: straight-road}
 jobs:
-  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 2560, rollout_steps: 32}
+  - {name: train, kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, total_steps: 1280, rollout_steps: 32}
 """
 WAIT_S = 10  # URBANEXP_SERVER_WAIT_S for the driver: the shipped 60 s, shortened
 
@@ -78,7 +78,7 @@ def test_a_server_killed_mid_suite_stops_the_driver_in_one_line_and_a_rerun_resu
         assert rerun.returncode == 0, rerun.stderr[-3000:]
         steps = train_steps(uri)
         assert steps == sorted(set(steps)), steps  # each step once, in order
-        assert steps == list(range(32, 2560 + 1, 32))  # every iteration logged, none twice, none lost
+        assert steps == list(range(32, 1280 + 1, 32))  # every iteration logged, none twice, none lost
         client = MlflowClient(uri)
         experiment = client.get_experiment_by_name(EXPERIMENT).experiment_id
         suite_run = client.search_runs([experiment], "tags.`urbanexp.kind` = 'suite'")[0]

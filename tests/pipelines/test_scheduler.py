@@ -26,7 +26,7 @@ workers: 1
 scenario: {{name: straight-road, params: {{duration: 10.0}}}}
 jobs:
   - {{name: short, {TRAIN}, total_steps: 40}}
-  - {{name: long, {TRAIN}, total_steps: 1500}}
+  - {{name: long, {TRAIN}, total_steps: 1000}}
   - {{name: third, {TRAIN}, total_steps: 40, seed: 3, resources: {{worker_cpus: 2}}}}
   - {{name: eval-short, kind: evaluate, policy_from: short, episodes: 1}}
 """

@@ -9,6 +9,7 @@ critical path (the chain of jobs, each needing the one before, that ends last) a
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -38,14 +39,23 @@ class Schedule:
 
     def utilisation(self, only_while: Callable[[JobSpec], bool] | None = None) -> float:
         """The mean share of the CPUs in use, over the whole run or over the times when a job with
-        ``only_while(job)`` runs (e.g. while anything trains)."""
-        times = sorted({s.start for s in self.slots} | {s.end for s in self.slots})
-        busy = span = 0.0
-        for a, b in zip(times, times[1:], strict=False):
-            live = [s for s in self.slots if s.start <= a and s.end >= b]
-            if only_while is not None and not any(only_while(s.job) for s in live):
+        ``only_while(job)`` runs (e.g. while anything trains). One sweep over the slots' starts and ends."""
+        changes: dict[float, list[Slot]] = {}
+        for slot in self.slots:
+            if slot.end > slot.start:  # a slot of no duration covers no time
+                changes.setdefault(slot.start, []).append(slot)
+                changes.setdefault(slot.end, []).append(slot)
+        busy = span = in_use = 0.0
+        marked = 0  # live slots whose job is only_while's
+        times = sorted(changes)
+        for a, b in zip(times, times[1:] + [None], strict=True):
+            for slot in changes[a]:
+                sign = 1 if slot.start == a else -1
+                in_use += sign * slot.cpus
+                marked += sign * (only_while is not None and only_while(slot.job))
+            if b is None or (only_while is not None and marked == 0):
                 continue
-            busy += (b - a) * min(self.cpus, sum(s.cpus for s in live))
+            busy += (b - a) * min(self.cpus, in_use)
             span += (b - a) * self.cpus
         return busy / span if span else 0.0
 
@@ -78,13 +88,19 @@ def simulate(
                 f"job '{job.name}' asks for {need.get('CPU', 0):g} CPUs and {need.get('GPU', 0):g} GPUs, the planned "
                 f"cluster has {cpus:g} CPUs and {gpus:g} GPUs: run-suite would refuse it"
             )
-    waiting, running, ends, slots = list(jobs), [], {}, []
     planned = {j.name for j in jobs}  # a need outside them has finished already
+    order = {j.name: i for i, j in enumerate(jobs)}
+    unfinished = {j.name: len(set(j.needs) & planned) for j in jobs}  # needs that have not ended yet
+    dependents: dict[str, list[JobSpec]] = {}
+    for job in jobs:
+        for name in set(job.needs) & planned:
+            dependents.setdefault(name, []).append(job)
+    ready = [j for j in jobs if unfinished[j.name] == 0]  # in suite order, as the scheduler takes them
+    least_cpus = min((_cpus_to_start(j) for j in jobs), default=0.0)
+    running, slots = [], []
     now, free_cpus, free_gpus = 0.0, float(cpus), float(gpus)
-    while waiting or running:
-        for job in list(waiting):
-            if not all(n not in planned or (n in ends and ends[n] <= now) for n in job.needs):
-                continue
+    while ready or running:
+        for job in list(ready) if free_cpus + 1e-9 >= least_cpus else ():
             if job.runs_alone:
                 need = total(job)
                 c, g = need.get("CPU", 0.0), need.get("GPU", 0.0)
@@ -96,16 +112,25 @@ def simulate(
                     continue
                 c, g = float(min(chunks(job), math.floor(free_cpus + 1e-9))), 0.0
                 duration = seconds(job) / c
-            waiting.remove(job)
+            ready.remove(job)
             free_cpus, free_gpus = free_cpus - c, free_gpus - g
             slot = Slot(job, now, now + duration, c, g)
             running.append(slot)
             slots.append(slot)
-            ends[job.name] = slot.end
         if not running:  # needs name earlier jobs only (suite.resolve_suite), so this is a bug, not a user error
-            raise ConfigError(f"jobs {', '.join(j.name for j in waiting)} wait on each other")
+            waiting = [j.name for j in jobs if unfinished[j.name] > 0]
+            raise ConfigError(f"jobs {', '.join(waiting)} wait on each other")
         now = min(s.end for s in running)
         for slot in [s for s in running if s.end <= now]:
             running.remove(slot)
             free_cpus, free_gpus = free_cpus + slot.cpus, free_gpus + slot.gpus
+            for job in dependents.get(slot.job.name, ()):
+                unfinished[job.name] -= 1
+                if unfinished[job.name] == 0:
+                    bisect.insort(ready, job, key=lambda j: order[j.name])
     return Schedule(slots, float(cpus))
+
+
+def _cpus_to_start(job: JobSpec) -> float:
+    """The fewest free CPUs with which ``job`` can start: its whole group, or one for an evaluation."""
+    return total(job).get("CPU", 0.0) if job.runs_alone else 1.0

@@ -5,8 +5,8 @@
 name: smoke
 description: Every stage (train with early stopping, evaluate, grids, conditions, transfer, ablation) at tiny budgets, a few minutes on 2 cores.
 seed: 0
-workers: 2
-envs_per_worker: 1
+workers: 1  # one rollout actor of 2 envs per train job: two train jobs fit on 2 CPUs at once
+envs_per_worker: 2
 scenario:
   name: town-grid
   params:
