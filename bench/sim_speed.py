@@ -4,10 +4,20 @@ Equal work on both cores: the same scenario (town-grid with every sensor on), th
 vehicle count (10, 20, 40), the same seed, the same number of steps and the same seeded actions, so
 both time the same window of the same episodes (the cores' traffic is bit-for-bit identical,
 bench/sim_equivalence.py). Prints env steps/s of each core, the ratio, and how each grows with the
-vehicle count. ``--json`` prints one object with ``stock_steps_per_s``, ``fast_steps_per_s`` and
-``ratio`` for the 20-vehicle case (the full table under ``by_vehicles``, and ``steps`` and ``seed``).
+vehicle count.
 
-Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--json]
+The worker-shaped mode times what a training worker does: 2 and 16 envs of town-grid (its own traffic,
+every sensor) in lockstep in one process on one thread, an untrained ppo-gnn acting on the whole batch
+through the rollout loop, acting through torch and through onnxruntime (agents/onnx_acting.py, the rollout
+workers' path), the two alternated ``--worker-repeats`` times and the best of each kept (as timeit does: the
+spread between repeats in one process was 10-25 %). Env steps/s count every env's steps.
+
+``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s`` and ``ratio``
+for the 20-vehicle case (the full table under ``by_vehicles``), ``worker_steps_per_s`` (2 envs, onnxruntime)
+with the worker table under ``worker``, and ``vector_steps_per_s``: null, as no vector core exists yet.
+
+Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--worker-steps 200]
+                                 [--worker-envs 2 16] [--json]
 """
 
 from __future__ import annotations
@@ -15,11 +25,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import time
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
+import torch  # noqa: E402
 from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
+from urbanexp.agents import AgentSpec, build_agent, onnx_acting  # noqa: E402
 from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.config import TownSpec  # noqa: E402
 from urbanexp.envs.towns.builder import lane_kilometres  # noqa: E402
@@ -35,11 +48,33 @@ def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
     )
 
 
+def worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int = 0) -> float:
+    """Env steps/s of ``envs`` town-grid envs stepped in lockstep by the rollout loop, ppo-gnn acting."""
+    from urbanexp.pipelines.rollout import RolloutLoop
+
+    torch.set_num_threads(1)
+    batch = [make_env("town-grid") for _ in range(envs)]
+    agent = build_agent(AgentSpec("ppo-gnn"), batch[0].observation_space, batch[0].action_space, seed=seed)
+    if lean:
+        onnx_acting.DECISIONS_BEFORE_TRACE = 0  # steady state: trace before the timed steps
+        agent.use_lean_acting()
+    loop = RolloutLoop(batch, agent, iter(range(seed, seed + 10_000)))
+    for _ in range(5):  # warm-up: first calls allocate
+        loop.step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        loop.step()
+    return steps * envs / (time.perf_counter() - start)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=200, help="env steps timed on each core (the same ones)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes and of the actions")
     parser.add_argument("--vehicles", type=int, nargs="+", default=list(COUNTS), help="background vehicle counts")
+    parser.add_argument("--worker-steps", type=int, default=200, help="lockstep steps of the worker-shaped mode")
+    parser.add_argument("--worker-envs", type=int, nargs="*", default=[2, 16], help="envs per worker process")
+    parser.add_argument("--worker-repeats", type=int, default=2, help="alternated runs of each acting path")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     counts = sorted(args.vehicles)
@@ -52,9 +87,19 @@ def main() -> None:
     }
     for row in table.values():
         row["ratio"] = row["fast_steps_per_s"] / row["stock_steps_per_s"]
+    worker = {}
+    for n in args.worker_envs:
+        runs = [
+            (path, worker_steps_per_s(n, args.worker_steps, lean=path == "onnx", seed=args.seed))
+            for _ in range(args.worker_repeats)
+            for path in ("torch", "onnx")
+        ]
+        worker[n] = {f"{p}_steps_per_s": max(r for q, r in runs if q == p) for p in ("torch", "onnx")}
     if args.json:
         headline = table.get(20, table[counts[len(counts) // 2]])
-        print(json.dumps({**headline, "steps": args.steps, "seed": args.seed, "by_vehicles": table}, indent=2))
+        lean = worker.get(2, next(iter(worker.values()), {})).get("onnx_steps_per_s")
+        summary = {**headline, "vector_steps_per_s": None, "worker_steps_per_s": lean}
+        print(json.dumps({**summary, "steps": args.steps, "seed": args.seed, "by_vehicles": table, "worker": worker}))
         return
     print(f"both cores: the same {args.steps} steps of town-grid, seed {args.seed}, the same seeded actions")
     print("vehicles  stock steps/s  fast steps/s  ratio   stock ms/step  fast ms/step")
@@ -63,6 +108,11 @@ def main() -> None:
             f"{n:8d}  {row['stock_steps_per_s']:13.1f}  {row['fast_steps_per_s']:12.1f}  {row['ratio']:5.1f}x"
             f"  {1000 / row['stock_steps_per_s']:13.1f}  {1000 / row['fast_steps_per_s']:12.1f}"
         )
+    if worker:
+        print(f"worker-shaped: town-grid, every sensor, ppo-gnn acting, {args.worker_steps} lockstep steps")
+        print("envs  torch steps/s  onnxruntime steps/s")
+        for n, row in worker.items():
+            print(f"{n:4d}  {row['torch_steps_per_s']:13.1f}  {row['onnx_steps_per_s']:19.1f}")
     if len(counts) < 2:
         return
     lo, hi = table[counts[0]], table[counts[-1]]

@@ -95,7 +95,7 @@ class HRLAgent(ActorCriticState, Agent):
     @torch.inference_mode()
     def _decide(self, observations: dict, deterministic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Option indices, their log-probabilities and the critic's values for a batch of observations."""
-        logits, value = self.model(to_tensors(observations, self.device))
+        logits, value = self._forward(observations)
         log_probs = torch.log_softmax(logits, dim=-1).cpu()
         if deterministic:
             chosen = log_probs.argmax(-1)
@@ -105,7 +105,7 @@ class HRLAgent(ActorCriticState, Agent):
 
     @torch.inference_mode()
     def _values(self, observations: dict) -> np.ndarray:
-        return self.model(to_tensors(observations, self.device))[1].cpu().numpy()
+        return self._forward(observations)[1].cpu().numpy()
 
     def option_segments(self, rollout: Rollout) -> dict[str, np.ndarray]:
         """One high-level transition per option segment (see the module docstring): arrays over segments of

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from urbanexp.agents import onnx_acting
 from urbanexp.agents.auxiliary import INFO_KEYS, AuxiliaryHeads, auxiliary_losses, collision_within, next_positions
 from urbanexp.agents.base import ActResult, Agent, Rollout, index_observations, stack_observations
 from urbanexp.agents.export import nest, observation_keys
@@ -65,12 +66,12 @@ def policy_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor
     """log π of the raw (pre-squash, pre-clip) action under the policy's action distribution."""
     if squash:
         return squashed_log_prob(mean, log_std, raw)
-    return torch.distributions.Normal(mean, log_std.exp()).log_prob(raw).sum(-1)
+    return torch.distributions.Normal(mean, log_std.exp(), validate_args=False).log_prob(raw).sum(-1)
 
 
 def squashed_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor) -> torch.Tensor:
     """log π(tanh(raw)) for a Gaussian over ``raw``: the Gaussian density with the tanh Jacobian."""
-    gauss = torch.distributions.Normal(mean, log_std.exp()).log_prob(raw)
+    gauss = torch.distributions.Normal(mean, log_std.exp(), validate_args=False).log_prob(raw)
     jacobian = 2.0 * (math.log(2.0) - raw - nn.functional.softplus(-2.0 * raw))
     return (gauss - jacobian).sum(-1)
 
@@ -90,6 +91,8 @@ class ActorCriticState:
         self.return_scaler = ReturnScaler(config.gamma) if config.normalize_returns else None
         self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
         self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
+        self._onnx: onnx_acting.OnnxActorCritic | None = None  # acting path of a process that only acts
+        self._lean_wanted = False  # use_lean_acting was called: trace once the process has acted enough
 
     @cached_property
     def optimizer(self) -> torch.optim.Adam:
@@ -128,15 +131,36 @@ class ActorCriticState:
             self.optimizer.step()
             for k, v in terms.items():
                 stats.setdefault(k, []).append(v.detach())
+        if self._onnx is not None:  # a process that acts through onnxruntime and also learns keeps it current
+            self._onnx.load_weights()
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
         steps_per_epoch = -(-total // cfg.minibatch_size)
         return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
+
+    def use_lean_acting(self) -> bool:
+        """Act through onnxruntime (agents/onnx_acting.py) once this process has acted enough for the trace to pay,
+        kept current by ``set_weights`` and ``load_state``: for processes that only act. A model on a GPU, or one
+        that cannot be traced, stays on torch."""
+        self._lean_wanted = self.device.type == "cpu"
+        return self._lean_wanted
+
+    def _forward(self, observations: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """The model's (action head, value) for a batch of observation arrays, on the process's acting path."""
+        if self._onnx is None and self._lean_wanted and onnx_acting.worth_tracing(len(observations["telemetry"])):
+            example = stack_observations([self.observation_space.sample() for _ in range(2)])
+            self._onnx = onnx_acting.try_onnx(self.model, self.observation_space, example, self.name)
+            self._lean_wanted = self._onnx is not None
+        if self._onnx is not None:
+            return self._onnx(observations)
+        return self.model(to_tensors(observations, self.device))
 
     def get_weights(self) -> dict:
         return {k: v.detach().cpu() for k, v in self.model.state_dict().items()}
 
     def set_weights(self, weights: dict) -> None:
         self.model.load_state_dict(weights)
+        if self._onnx is not None:
+            self._onnx.load_weights()
 
     def state(self) -> dict:
         state = {
@@ -186,8 +210,7 @@ class PPOGNNAgent(ActorCriticState, Agent):
 
     @torch.inference_mode()
     def act(self, observations: dict, deterministic: bool = False) -> ActResult:
-        obs = to_tensors(observations, self.device)
-        mean, value = self.model(obs)
+        mean, value = self._forward(observations)
         if deterministic:
             raw = mean
         else:
@@ -202,7 +225,7 @@ class PPOGNNAgent(ActorCriticState, Agent):
 
     @torch.inference_mode()
     def _values(self, observations: dict) -> np.ndarray:
-        return self.model(to_tensors(observations, self.device))[1].cpu().numpy()
+        return self._forward(observations)[1].cpu().numpy()
 
     def advantages(self, rollout: Rollout) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(advantages, returns, values, dones), each (T, N), of a rollout: GAE over the (scaled) rewards,

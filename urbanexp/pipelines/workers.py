@@ -46,6 +46,7 @@ def run_chunk(
     policy = build_agent(
         AgentSpec(**agent), envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
     )
+    policy.use_lean_acting()
     if weights is not None:
         policy.set_weights(weights)
     return run_episodes(RolloutLoop(envs, policy, iter(seeds)), deterministic=deterministic)
@@ -72,6 +73,7 @@ class RolloutWorker:
             self.envs[0].action_space,
             seed=child_seeds(seed, 1, "agent")[0],
         )
+        self.agent.use_lean_acting()  # this actor only acts: the learner's weights arrive with each sample
         self.seed = seed
         self.agent_spec = agent
         self._train_loop: RolloutLoop | None = None

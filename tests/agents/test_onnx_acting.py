@@ -1,0 +1,102 @@
+"""The lean acting path (agents/onnx_acting.py): the torch policy's actions to 1e-5, before and after new weights."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from urbanexp.agents import AgentSpec, build_agent, onnx_acting
+from urbanexp.agents.base import stack_observations
+from urbanexp.envs import make_env
+from urbanexp.pipelines.rollout import RolloutLoop
+
+ACTION_TOLERANCE = 1e-5
+
+
+@pytest.fixture(scope="module")
+def env():
+    return make_env("town-grid")
+
+
+@pytest.fixture(autouse=True)
+def trace_at_once(monkeypatch):
+    """These tests compare the two paths from the first decision on (a process normally acts through torch
+    until the trace pays for itself)."""
+    monkeypatch.setattr(onnx_acting, "DECISIONS_BEFORE_TRACE", 0)
+
+
+def twin(env, name: str, seed: int = 3):
+    """Two agents built alike from the same seed: one on torch, one acting through onnxruntime."""
+    on_torch = build_agent(AgentSpec(name), env.observation_space, env.action_space, seed=seed)
+    lean = build_agent(AgentSpec(name), env.observation_space, env.action_space, seed=seed)
+    assert lean.use_lean_acting()
+    return on_torch, lean
+
+
+def observations(env, count: int, seed: int = 1) -> dict:
+    obs, _ = env.reset(seed=seed)
+    env.action_space.seed(seed)
+    out = [obs]
+    for _ in range(count - 1):
+        obs = env.step(env.action_space.sample())[0]
+        out.append(obs)
+    return stack_observations(out)
+
+
+@pytest.mark.parametrize("name", ["ppo-gnn", "sota-drl", "hrl"])
+def test_lean_acting_gives_the_torch_actions(env, name):
+    on_torch, lean = twin(env, name)
+    batch = observations(env, 4)
+    for deterministic in (True, False):  # the same generator draws the same noise on both paths
+        a, b = on_torch.act(batch, deterministic=deterministic), lean.act(batch, deterministic=deterministic)
+        assert lean._onnx is not None and on_torch._onnx is None  # each acted on its own path
+        assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE
+        for key in a.extras:
+            assert np.abs(a.extras[key] - b.extras[key]).max() <= ACTION_TOLERANCE, key
+
+
+def test_new_weights_reach_the_lean_path(env):
+    on_torch, lean = twin(env, "ppo-gnn")
+    batch = observations(env, 2)
+    before = lean.act(batch, deterministic=True).actions
+    gen = torch.Generator().manual_seed(0)
+    weights = {
+        k: v + 0.05 * torch.randn(v.shape, generator=gen) if v.is_floating_point() else v
+        for k, v in on_torch.get_weights().items()
+    }
+    on_torch.set_weights(weights)
+    lean.set_weights(weights)
+    after = lean.act(batch, deterministic=True).actions
+    assert np.abs(after - before).max() > 1e-3  # the weights changed what it does
+    assert np.abs(after - on_torch.act(batch, deterministic=True).actions).max() <= ACTION_TOLERANCE
+
+
+def test_a_rollout_acts_alike_on_both_paths():
+    """Two envs in lockstep, 40 steps: each step's actions and values agree to the tolerance."""
+    envs = [[make_env("town-grid") for _ in range(2)] for _ in range(2)]
+    on_torch, lean = twin(envs[0][0], "ppo-gnn", seed=5)
+    loops = [RolloutLoop(e, agent, iter(range(100))) for e, agent in zip(envs, (on_torch, lean), strict=True)]
+    for _ in range(40):
+        a, b = (loop.step() for loop in loops)
+        assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE
+        assert np.abs(a.extras["value"] - b.extras["value"]).max() <= ACTION_TOLERANCE
+
+
+def test_a_process_acts_through_torch_until_the_trace_pays(env, monkeypatch):
+    monkeypatch.setattr(onnx_acting, "DECISIONS_BEFORE_TRACE", 6)
+    monkeypatch.setattr(onnx_acting, "_decisions", 0)
+    monkeypatch.setattr(onnx_acting, "_GRAPHS", {})
+    lean = build_agent(AgentSpec("ppo-gnn"), env.observation_space, env.action_space, seed=3)
+    assert lean.use_lean_acting()
+    batch = observations(env, 2)
+    for _ in range(3):  # 6 rows: not yet
+        lean.act(batch)
+        assert lean._onnx is None
+    lean.act(batch)
+    assert lean._onnx is not None
+
+
+def test_agents_without_a_lean_path_keep_theirs(env):
+    astar = build_agent(AgentSpec("astar"), env.observation_space, env.action_space)
+    assert astar.use_lean_acting() is False
