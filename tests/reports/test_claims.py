@@ -46,3 +46,22 @@ def test_every_claim_points_at_a_panel_and_the_paper_numbers_live_in_one_module(
 @pytest.mark.parametrize("claim", PAPER_CLAIMS, ids=lambda c: c.key)
 def test_each_claim_has_a_direction_and_a_reference_side(claim):
     assert claim.better in ("lower", "higher") and claim.reference in claim.paper
+
+
+def test_a_verdict_over_training_seeds_says_how_many_seeds_support_it(records):
+    """ppo-gnn over three training seeds, one of them slow: pooled over seeds the ordering against A* is not
+    resolved, and the verdict says that two seeds alone support it."""
+    rows = []
+    for seed in range(30):
+        for train_seed, base in ((0, 100.0), (1, 101.0), (2, 150.0)):
+            rows.append(
+                {"agent": "ppo-gnn", "seed": seed, "train_seed": train_seed, "completion_time": base + seed % 3}
+            )
+        rows.append({"agent": "astar", "seed": seed, "completion_time": 130.0 + seed % 3, "run_id": "r-astar"})
+    panels = {p.spec.key: p for p in build_panels(records(rows), records([]).iloc[0:0])}
+    time = claims_table(panels)
+    time = time[time["figure"] == "3a"].set_index("compared")
+    assert time.loc["ppo-gnn vs A*", "verdict"] == (
+        "unresolved (95% intervals overlap); holds on 2 of 3 ppo-gnn training seeds alone"
+    )
+    assert panels["3a"].data.set_index("agent").loc["ppo-gnn", "high"] > 130.0  # the seed spread widens it

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 from rliable import metrics as rly_metrics
 
-from urbanexp.platform.stats import bootstrap_ci, iqm, probability_of_improvement, ratio_ci, stratified_bootstrap
+from urbanexp.platform.stats import (
+    bootstrap_ci,
+    iqm,
+    probability_of_improvement,
+    ratio_ci,
+    seed_bootstrap_ci,
+    stratified_bootstrap,
+)
 
 
 @pytest.mark.parametrize(
@@ -104,3 +111,40 @@ def test_the_interval_is_the_one_a_loop_over_resamples_gives():
         draws.append(probability_of_improvement(*pick))
     point, low, high = stratified_bootstrap(probability_of_improvement, x, y, resamples=300, seed=0)
     assert (low, high) == pytest.approx((np.quantile(draws, 0.025), np.quantile(draws, 0.975)), abs=1e-12)
+
+
+def test_one_training_seed_gives_the_episode_interval_exactly():
+    rng = np.random.default_rng(4)
+    values = rng.random(80)
+    assert seed_bootstrap_ci(values, np.full(80, 2)) == bootstrap_ci(values)
+    assert seed_bootstrap_ci(values, np.full(80, -1)) == bootstrap_ci(values)  # no trained policy
+
+
+def test_the_seed_interval_covers_the_next_seed_s_population_where_the_episode_interval_does_not():
+    """Each training seed's policy succeeds with its own rate (drawn from 0.2-0.9, as quick's ppo-gnn went
+    0.975 to 0.20 between draws); 3 seeds x 100 episodes. The interval over episodes alone is about the
+    three policies drawn and misses the mean over policies most of the time; the one over seeds and
+    episodes is wider and covers it far more often (a percentile bootstrap over 3 seeds still runs narrow)."""
+    rng = np.random.default_rng(5)
+    seed_hits, episode_hits, ratio = [], [], []
+    for i in range(200):
+        rates = rng.uniform(0.2, 0.9, 3)
+        values = np.concatenate([(rng.random(100) < r).astype(float) for r in rates])
+        seeds = np.repeat(np.arange(3), 100)
+        mean, low, high = seed_bootstrap_ci(values, seeds, resamples=1000, seed=i)
+        _, e_low, e_high = bootstrap_ci(values, resamples=1000, seed=i)
+        assert mean == pytest.approx(values.mean()) and low <= mean <= high
+        seed_hits.append(low <= 0.55 <= high)
+        episode_hits.append(e_low <= 0.55 <= e_high)
+        ratio.append((high - low) / (e_high - e_low))
+    assert np.mean(episode_hits) < 0.5 and np.mean(seed_hits) > 0.7  # measured: 0.42 and 0.79
+    assert np.median(ratio) > 2.0  # measured: 3.2
+
+
+def test_with_no_spread_inside_a_seed_it_is_the_bootstrap_over_seed_means():
+    """The limiting case that ties it to rliable's scheme: runs (seeds) resampled, each contributing its score."""
+    means = np.array([0.2, 0.5, 0.6, 0.9, 0.4])
+    values, seeds = np.repeat(means, 50), np.repeat(np.arange(5), 50)
+    _, low, high = seed_bootstrap_ci(values, seeds, resamples=4000)
+    _, ref_low, ref_high = bootstrap_ci(means, resamples=4000)
+    assert low == pytest.approx(ref_low, abs=0.02) and high == pytest.approx(ref_high, abs=0.02)

@@ -1,5 +1,5 @@
-"""Statistics over episode records: percentile-bootstrap intervals, and rliable's IQM and probability of
-improvement with stratified bootstrap intervals.
+"""Statistics over episode records: percentile-bootstrap intervals (over episodes, or over training seeds and
+their episodes), and rliable's IQM and probability of improvement with stratified bootstrap intervals.
 
 The statistics are rliable's (Agarwal et al., 2021; ``rliable.metrics``), written here over a batch of
 resamples at once: calling rliable once per resample took about a quarter of the smoke suite's report build
@@ -26,6 +26,39 @@ def bootstrap_ci(values, level: float = 0.95, resamples: int = 2000, seed: int =
         return (float(x[0]), float(x[0]), float(x[0]))
     rng = np.random.default_rng(seed)
     means = x[rng.integers(0, len(x), (resamples, len(x)))].mean(axis=1)
+    alpha = (1.0 - level) / 2.0
+    return float(x.mean()), float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
+
+
+def seed_bootstrap_ci(
+    values, seeds, level: float = 0.95, resamples: int = 2000, seed: int = 0
+) -> tuple[float, float, float]:
+    """Mean over every episode and its ``level`` interval when the episodes come from several training seeds:
+    each resample draws the training seeds with replacement and then, within each seed drawn, its episodes with
+    replacement (a two-stage bootstrap), so the interval widens with the spread between seeds and not only
+    with that between episodes. One seed (or none: ``seeds`` < 0) gives ``bootstrap_ci`` exactly.
+
+    The episodes of one seed are one stratum, as rliable's ``StratifiedBootstrap`` keeps each task's runs
+    apart; unlike it, the strata (seeds) are resampled too, because here they are the draws in question."""
+    x = np.asarray(values, dtype=np.float64)
+    groups = np.asarray(seeds)
+    keep = np.isfinite(x)
+    x, groups = x[keep], groups[keep]
+    distinct = np.unique(groups[groups >= 0])
+    if len(distinct) < 2 or (groups < 0).any():
+        return bootstrap_ci(x, level, resamples, seed)
+    rng = np.random.default_rng(seed)
+    strata = [x[groups == g] for g in distinct]
+    k = len(strata)
+    drawn = rng.integers(0, k, (resamples, k))  # which seed fills each of the k places of a resample
+    sums, counts = np.zeros(resamples), np.zeros(resamples)
+    for place in range(k):
+        for index, stratum in enumerate(strata):
+            picks = stratum[rng.integers(0, len(stratum), (resamples, len(stratum)))].sum(axis=1)
+            chosen = drawn[:, place] == index
+            sums[chosen] += picks[chosen]
+            counts[chosen] += len(stratum)
+    means = sums / counts
     alpha = (1.0 - level) / 2.0
     return float(x.mean()), float(np.quantile(means, alpha)), float(np.quantile(means, 1.0 - alpha))
 

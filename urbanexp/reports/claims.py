@@ -4,6 +4,11 @@ with its 95% interval, and a verdict on the ordering the paper claims.
 Verdicts compare orderings between methods, never absolute values across simulators: the ordering holds
 when our intervals are disjoint in the paper's direction, does not hold when they are disjoint the other
 way, is unresolved when they overlap, and is not measured (naming the stage) when a side has no data.
+
+Where the claim's reference agent was trained with several seeds, its pooled interval is over seeds and
+episodes (reports/aggregate.py), and the verdict also says on how many of those seeds alone the ordering
+holds: the panel's data rebuilt with the reference agent's episodes of one seed, against the other side's
+pooled interval. A claim that holds pooled but on one seed only says so.
 """
 
 from __future__ import annotations
@@ -57,6 +62,37 @@ def verdict(better: str, ref: tuple[float, float, float], other: tuple[float, fl
     return "unresolved (95% intervals overlap)"
 
 
+def seed_verdicts(claim: PaperClaim, panel: Panel) -> dict[int, Measured]:
+    """Our values per side with the reference agent's episodes of one training seed only, per seed; {} where
+    the reference has fewer than two seeds (or the panel is not over episodes of agents)."""
+    rows = panel.rows
+    if rows is None or panel.spec.source != "episodes" or not {"agent", "train_seed"} <= set(rows.columns):
+        return {}
+    mine = rows["agent"] == claim.reference
+    seeds = sorted(int(s) for s in rows.loc[mine, "train_seed"].unique() if s >= 0)
+    if len(seeds) < 2:
+        return {}
+    out = {}
+    for seed in seeds:
+        data = panel.spec.data(rows[~mine | (rows["train_seed"] == seed)].reset_index(drop=True))
+        out[seed] = measured(claim, Panel(panel.spec, data))
+    return out
+
+
+def seed_support(claim: PaperClaim, per_seed: dict[int, Measured], pooled_other) -> str:
+    """'; holds on k of n ppo-gnn training seeds alone' (or '' without per-seed values)."""
+    if not per_seed:
+        return ""
+    held = [
+        s
+        for s, ours in per_seed.items()
+        if ours.get(claim.reference) is not None
+        and np.isfinite(ours[claim.reference][1])
+        and verdict(claim.better, ours[claim.reference], pooled_other) == "ordering holds"
+    ]
+    return f"; holds on {len(held)} of {len(per_seed)} {claim.reference} training seeds alone"
+
+
 def _fmt(value: tuple[float, float, float] | None) -> str:
     if value is None or not np.isfinite(value[0]):
         return "-"
@@ -74,6 +110,7 @@ def claims_table(panels: dict[str, Panel]) -> pd.DataFrame:
     for claim in PAPER_CLAIMS:
         panel = panels[claim.panel]
         ours = measured(claim, panel)
+        per_seed = seed_verdicts(claim, panel) if not panel.missing else {}
         others = [s for s in claim.paper if s != claim.reference] or sorted(s for s in ours if s != claim.reference)
         if not others:
             others = ["(every other agent)"]
@@ -88,7 +125,7 @@ def claims_table(panels: dict[str, Panel]) -> pd.DataFrame:
                     f"that count, e.g. no successful episode); {panel.spec.fills}"
                 )
             else:
-                outcome = verdict(claim.better, ref, oth)
+                outcome = verdict(claim.better, ref, oth) + seed_support(claim, per_seed, oth)
             p_ref, p_oth = claim.paper.get(claim.reference, np.nan), claim.paper.get(other, np.nan)
             rows.append(
                 {

@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
 import pandas as pd
 
+from urbanexp.reports.aggregate import training_seeds
 from urbanexp.reports.derived import has_values, stage_rows
 
 CAPTION_RUN_IDS = 6  # run ids named in a caption; the full list goes beside the figure's CSV
@@ -42,6 +42,7 @@ class Panel:
     caption: str = ""
     missing: str = ""
     run_ids: list[str] = field(default_factory=list)
+    rows: pd.DataFrame | None = None  # the records the data was aggregated from (claims' per-seed verdicts)
 
     @property
     def name(self) -> str:
@@ -67,7 +68,7 @@ def build_panel(spec: PanelSpec, episodes: pd.DataFrame, histories: pd.DataFrame
     if data.empty:
         return Panel(spec, missing=f"not measured (nothing to aggregate in {len(rows)} records): {spec.fills}")
     run_ids = sorted(set(rows["run_id"])) if "run_id" in rows.columns else []
-    return Panel(spec, data, spec.plot(data), caption(spec, rows, run_ids), run_ids=run_ids)
+    return Panel(spec, data, spec.plot(data), caption(spec, rows, run_ids), run_ids=run_ids, rows=rows)
 
 
 def caption(spec: PanelSpec, rows: pd.DataFrame, run_ids: list[str]) -> str:
@@ -76,7 +77,7 @@ def caption(spec: PanelSpec, rows: pd.DataFrame, run_ids: list[str]) -> str:
         seeds = rows["train_seed"].nunique() if "train_seed" in rows.columns else 0
         amount = f"{len(rows)} logged points of {len(run_ids)} training runs ({seeds} training seeds)"
     else:
-        train_seeds = _train_seeds(rows)
+        train_seeds = training_seeds(rows)
         amount = (
             f"{len(rows)} episodes ({rows['seed'].nunique()} episode seeds"
             f"{f', {train_seeds} training seeds' if train_seeds else ''}) from {len(run_ids)} evaluation runs"
@@ -88,10 +89,3 @@ def caption(spec: PanelSpec, rows: pd.DataFrame, run_ids: list[str]) -> str:
         else ""
     )
     return f"{spec.measured} Data: {amount}; MLflow run ids: {named or '(none)'}{more}."
-
-
-def _train_seeds(rows: pd.DataFrame) -> int:
-    if "train_seed" not in rows.columns:
-        return 0
-    seeds = rows["train_seed"].to_numpy()
-    return int(len(np.unique(seeds[seeds >= 0])))
