@@ -6,18 +6,19 @@ both time the same window of the same episodes (the cores' traffic is bit-for-bi
 bench/sim_equivalence.py). Prints env steps/s of each core, the ratio, and how each grows with the
 vehicle count.
 
-The worker-shaped mode times what a training worker does: 2 and 16 envs of town-grid (its own traffic,
-every sensor) in lockstep in one process on one thread, an untrained ppo-gnn acting on the whole batch
-through the rollout loop, acting through torch and through onnxruntime (agents/onnx_acting.py, the rollout
-workers' path), the two alternated ``--worker-repeats`` times and the best of each kept (as timeit does: the
-spread between repeats in one process was 10-25 %). Env steps/s count every env's steps.
+The worker-shaped mode times what a training worker (and an evaluation task) does: 2 and 16 envs of
+town-grid (its own traffic, every sensor) in lockstep in one process on one thread, an untrained ppo-gnn
+acting on the whole batch through the rollout loop, through torch and through onnxruntime
+(agents/onnx_acting.py, the rollout workers' path), the two alternated ``--worker-repeats`` times and the
+best of each kept (as timeit does: the spread between repeats in one process was 10-25 %); and A* driving
+the same envs once, the speed an evaluation of ppo-gnn is held to. Env steps/s count every env's steps.
 
 ``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s`` and ``ratio``
 for the 20-vehicle case (the full table under ``by_vehicles``), ``worker_steps_per_s`` (2 envs, onnxruntime)
 with the worker table under ``worker``, and ``vector_steps_per_s``: null, as no vector core exists yet.
 
 Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--worker-steps 200]
-                                 [--worker-envs 2 16] [--json]
+                                 [--worker-envs 2 16] [--worker-repeats 2] [--json]
 """
 
 from __future__ import annotations
@@ -48,13 +49,13 @@ def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
     )
 
 
-def worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int = 0) -> float:
-    """Env steps/s of ``envs`` town-grid envs stepped in lockstep by the rollout loop, ppo-gnn acting."""
+def worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int = 0, agent_name: str = "ppo-gnn") -> float:
+    """Env steps/s of ``envs`` town-grid envs stepped in lockstep by the rollout loop, ``agent_name`` acting."""
     from urbanexp.pipelines.rollout import RolloutLoop
 
     torch.set_num_threads(1)
     batch = [make_env("town-grid") for _ in range(envs)]
-    agent = build_agent(AgentSpec("ppo-gnn"), batch[0].observation_space, batch[0].action_space, seed=seed)
+    agent = build_agent(AgentSpec(agent_name), batch[0].observation_space, batch[0].action_space, seed=seed)
     if lean:
         onnx_acting.DECISIONS_BEFORE_TRACE = 0  # steady state: trace before the timed steps
         agent.use_lean_acting()
@@ -95,6 +96,8 @@ def main() -> None:
             for path in ("torch", "onnx")
         ]
         worker[n] = {f"{p}_steps_per_s": max(r for q, r in runs if q == p) for p in ("torch", "onnx")}
+        # the reference an evaluation is held to: A* driving the same envs (it reads no network)
+        worker[n]["astar_steps_per_s"] = worker_steps_per_s(n, args.worker_steps, False, args.seed, "astar")
     if args.json:
         headline = table.get(20, table[counts[len(counts) // 2]])
         lean = worker.get(2, next(iter(worker.values()), {})).get("onnx_steps_per_s")
@@ -110,9 +113,12 @@ def main() -> None:
         )
     if worker:
         print(f"worker-shaped: town-grid, every sensor, ppo-gnn acting, {args.worker_steps} lockstep steps")
-        print("envs  torch steps/s  onnxruntime steps/s")
+        print("envs  ppo-gnn torch steps/s  ppo-gnn onnxruntime steps/s  astar steps/s")
         for n, row in worker.items():
-            print(f"{n:4d}  {row['torch_steps_per_s']:13.1f}  {row['onnx_steps_per_s']:19.1f}")
+            print(
+                f"{n:4d}  {row['torch_steps_per_s']:21.1f}  {row['onnx_steps_per_s']:27.1f}"
+                f"  {row['astar_steps_per_s']:13.1f}"
+            )
     if len(counts) < 2:
         return
     lo, hi = table[counts[0]], table[counts[-1]]

@@ -26,4 +26,5 @@ def test_sim_speed_json_shape():
         assert result[key] > 0, key
     assert result["vector_steps_per_s"] is None  # no vector core yet: the bench says so rather than a number
     row = result["worker"]["2"]
-    assert row["torch_steps_per_s"] > 0 and row["onnx_steps_per_s"] == result["worker_steps_per_s"]
+    assert row["torch_steps_per_s"] > 0 and row["astar_steps_per_s"] > 0
+    assert row["onnx_steps_per_s"] == result["worker_steps_per_s"]

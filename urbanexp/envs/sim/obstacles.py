@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from urbanexp.envs.sim.vehicles import HAZARD_GAP, HazardVehicle, ParkedCar, RoadWorks
+from urbanexp.envs.sim.vehicles import HAZARD_GAP, HazardVehicle, ParkedCar, RoadWorks, traffic_classes
 from urbanexp.envs.towns.builder import Town, lane_kilometres
 from urbanexp.envs.towns.route import Route
 from urbanexp.platform.geometry import heading
@@ -56,7 +56,7 @@ def spawn_hazard(kind: str, trigger_time: float, road, town: Town, route: Route,
         lane_index = (*lane_index[:2], 1 - lane_index[2] if lanes == 2 else (lane_index[2] + 1) % lanes)
     lane = road.network.get_lane(lane_index)
     longitudinal = float(lane.local_coordinates(position)[0]) - (15.0 if kind == "cut_in" else 0.0)
-    vehicle = HazardVehicle.make_on_lane(road, lane_index, longitudinal=longitudinal, speed=ego.speed + 1.0)
+    vehicle = traffic_classes(road)[1].make_on_lane(road, lane_index, longitudinal=longitudinal, speed=ego.speed + 1.0)
     vehicle.hazard, vehicle.trigger_time = kind, trigger_time
     vehicle.target_speed = ego.speed + 1.0
     vehicle.plan_route_to(route.nodes[-1])

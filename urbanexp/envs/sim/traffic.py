@@ -6,7 +6,7 @@ import numpy as np
 from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.sim.fast_road import TownRoad
-from urbanexp.envs.sim.vehicles import TrafficVehicle
+from urbanexp.envs.sim.vehicles import traffic_classes
 from urbanexp.envs.towns.builder import Town, lane_kilometres
 
 
@@ -73,7 +73,7 @@ class TrafficManager:
             speed = float(self.rng.uniform(0.6, 0.9) * desired)
         else:
             speed = float(self.rng.uniform(0.6, 0.9) * lane.speed_limit)
-        vehicle = TrafficVehicle.make_on_lane(road, lane_index, longitudinal=longitudinal, speed=speed)
+        vehicle = traffic_classes(road)[0].make_on_lane(road, lane_index, longitudinal=longitudinal, speed=speed)
         if len(self.speed_quantiles):
             vehicle.target_speed = desired
         else:
