@@ -33,7 +33,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 import torch  # noqa: E402
 from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
-from urbanexp.agents import AgentSpec, build_agent, onnx_acting  # noqa: E402
+from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
 from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
 from urbanexp.envs.config import TownSpec  # noqa: E402
 from urbanexp.envs.towns.builder import lane_kilometres  # noqa: E402
@@ -57,8 +57,7 @@ def worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int = 0, agent_n
     batch = [make_env("town-grid") for _ in range(envs)]
     agent = build_agent(AgentSpec(agent_name), batch[0].observation_space, batch[0].action_space, seed=seed)
     if lean:
-        onnx_acting.DECISIONS_BEFORE_TRACE = 0  # steady state: trace before the timed steps
-        agent.use_lean_acting()
+        agent.use_lean_acting()  # from the first decision: the timed steps are the steady state
     loop = RolloutLoop(batch, agent, iter(range(seed, seed + 10_000)))
     for _ in range(5):  # warm-up: first calls allocate
         loop.step()

@@ -19,13 +19,6 @@ def env():
     return make_env("town-grid")
 
 
-@pytest.fixture(autouse=True)
-def trace_at_once(monkeypatch):
-    """These tests compare the two paths from the first decision on (a process normally acts through torch
-    until the trace pays for itself)."""
-    monkeypatch.setattr(onnx_acting, "DECISIONS_BEFORE_TRACE", 0)
-
-
 def twin(env, name: str, seed: int = 3):
     """Two agents built alike from the same seed: one on torch, one acting through onnxruntime."""
     on_torch = build_agent(AgentSpec(name), env.observation_space, env.action_space, seed=seed)
@@ -44,11 +37,12 @@ def observations(env, count: int, seed: int = 1) -> dict:
     return stack_observations(out)
 
 
+@pytest.mark.parametrize("deterministic", [True, False])  # stochastic: the same generator draws the same noise
 @pytest.mark.parametrize("name", ["ppo-gnn", "sota-drl", "hrl"])
-def test_lean_acting_gives_the_torch_actions(env, name):
-    on_torch, lean = twin(env, name)
+def test_lean_acting_gives_the_torch_actions(env, name, deterministic):
+    on_torch, lean = twin(env, name)  # fresh: hrl decides on its first step only, then holds its option
     batch = observations(env, 4)
-    for deterministic in (True, False):  # the same generator draws the same noise on both paths
+    for _ in range(2):
         a, b = on_torch.act(batch, deterministic=deterministic), lean.act(batch, deterministic=deterministic)
         assert lean._onnx is not None and on_torch._onnx is None  # each acted on its own path
         assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE
@@ -83,18 +77,42 @@ def test_a_rollout_acts_alike_on_both_paths():
         assert np.abs(a.extras["value"] - b.extras["value"]).max() <= ACTION_TOLERANCE
 
 
-def test_a_process_acts_through_torch_until_the_trace_pays(env, monkeypatch):
-    monkeypatch.setattr(onnx_acting, "DECISIONS_BEFORE_TRACE", 6)
-    monkeypatch.setattr(onnx_acting, "_decisions", 0)
-    monkeypatch.setattr(onnx_acting, "_GRAPHS", {})
+def test_an_agent_acts_through_torch_until_the_trace_pays(env):
     lean = build_agent(AgentSpec("ppo-gnn"), env.observation_space, env.action_space, seed=3)
-    assert lean.use_lean_acting()
+    assert lean.use_lean_acting(after=6)
     batch = observations(env, 2)
     for _ in range(3):  # 6 rows: not yet
         lean.act(batch)
         assert lean._onnx is None
     lean.act(batch)
     assert lean._onnx is not None
+
+
+def test_an_update_in_place_reaches_the_lean_path(env):
+    """Weights changed without set_weights (an optimizer step, a fine-tune) are seen at the next decision."""
+    on_torch, lean = twin(env, "ppo-gnn")
+    batch = observations(env, 2)
+    lean.act(batch, deterministic=True)
+    with torch.no_grad():
+        for p in lean.model.parameters():
+            p.mul_(1.05)
+        for p in on_torch.model.parameters():
+            p.mul_(1.05)
+    a, b = on_torch.act(batch, deterministic=True), lean.act(batch, deterministic=True)
+    assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE
+
+
+def test_a_session_that_stops_matching_torch_falls_back_to_it(env, monkeypatch):
+    on_torch, lean = twin(env, "ppo-gnn")
+    batch = observations(env, 2)
+    lean.act(batch)
+    assert lean._onnx is not None
+    monkeypatch.setattr(onnx_acting, "TOLERANCE", -1.0)  # nothing matches any more
+    lean.set_weights(on_torch.get_weights())
+    with pytest.warns(UserWarning, match="acts through torch from now on"):
+        b = lean.act(batch, deterministic=True)
+    assert lean._onnx is None
+    assert np.abs(b.actions - on_torch.act(batch, deterministic=True).actions).max() == 0.0
 
 
 def test_agents_without_a_lean_path_keep_theirs(env):

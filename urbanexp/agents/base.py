@@ -92,9 +92,10 @@ class Agent(abc.ABC):
     def act(self, observations: dict[str, Any], deterministic: bool = False) -> ActResult:
         """Actions for a batch of observations."""
 
-    def use_lean_acting(self) -> bool:
+    def use_lean_acting(self, after: int = 0) -> bool:
         """Called by the processes that only act (rollout workers, evaluation tasks): switch to the cheapest path
-        that gives the same actions (ppo-gnn: onnxruntime, to 1e-5); True if it did. The default keeps acting as is."""
+        that gives the same actions (ppo-gnn: onnxruntime, to 1e-5) after ``after`` decisions (rows); True if it
+        will. The default keeps acting as is."""
         return False
 
     def on_episode_start(self, slot: int, info: dict[str, Any]) -> None:  # noqa: B027 (an optional hook)

@@ -8,16 +8,18 @@ against seconds of rollout per broadcast). The weights go into the model itself,
 builds a session, so overridden values were partly ignored (measured: 2e-4 off torch after one update).
 
 Measured on this machine (one thread, ppo-gnn with every sensor): batch 2, 0.27 ms against torch's 2.9 ms
-for ``act``; batch 16, 1.5 against 3.6 ms. The outputs match torch to about 1e-8; ``TOLERANCE`` is what a
-trace must meet on its example or the agent keeps acting through torch.
+for ``act``; batch 16, 1.5 against 3.6 ms. The outputs match torch to about 1e-8; ``TOLERANCE`` (relative to
+the outputs' size) is what a session must meet on its example, or the agent acts through torch from then on.
 
 A process's first trace costs about 0.9 s (torch's exporter imports ``onnx``, whose ``ml_dtypes`` takes 0.6 s
-to load), about what 500 decisions save, so an agent asked to act lean (``wanted``) keeps acting through torch
-until its process has made ``DECISIONS_BEFORE_TRACE`` decisions: a short job never pays for the trace.
+to load), about what 500 decisions save: a rollout worker's agent acts through torch for its first
+``DECISIONS_BEFORE_TRACE`` decisions, so a short training job never pays for the trace. An evaluation task acts
+lean from its first decision, so what an episode does never depends on what its process ran before.
 """
 
 from __future__ import annotations
 
+import copy
 import io
 import warnings
 
@@ -27,18 +29,10 @@ from torch import nn
 
 from urbanexp.agents.export import OPSET, flat_arrays, nest, observation_keys
 
-TOLERANCE = 1e-5  # largest |onnx - torch| difference of either output accepted on the trace's example
-DECISIONS_BEFORE_TRACE = 500  # torch decisions a process makes before its first trace pays for itself
+TOLERANCE = 1e-5  # largest |onnx - torch| difference accepted on the example, per unit of the outputs' size
+DECISIONS_BEFORE_TRACE = 500  # a rollout worker's torch decisions (rows) before its trace pays for itself
 GRAPH_CACHE_SIZE = 8  # traced graphs a process keeps (an evaluation worker builds an agent per task)
 _GRAPHS: dict[str, bytes] = {}  # structure key (see _structure) -> the traced graph
-_decisions = 0  # this process's decisions through torch by agents that want to act lean
-
-
-def worth_tracing(batch_rows: int) -> bool:
-    """Count a torch decision of ``batch_rows`` rows; True once this process has made enough (or traced before)."""
-    global _decisions
-    _decisions += batch_rows
-    return _decisions > DECISIONS_BEFORE_TRACE or bool(_GRAPHS)
 
 
 class _HeadValue(nn.Module):
@@ -53,7 +47,8 @@ class _HeadValue(nn.Module):
 
 
 class OnnxActorCritic:
-    """``model(observations)``'s two outputs from onnxruntime; ``load_weights`` after the model's weights change."""
+    """``model(observations)``'s two outputs from onnxruntime; ``load_weights`` once the model's weights changed
+    (``stale``)."""
 
     def __init__(self, model: nn.Module, observation_space, example: dict) -> None:
         """``example``: a batch of observations to trace on and to check the session against."""
@@ -69,6 +64,7 @@ class OnnxActorCritic:
         self._graph = onnx.load_from_string(_GRAPHS[key])
         self._example = example
         self.session = None
+        self._versions: list[int] = []
         self.load_weights()
 
     def _trace(self, example: dict) -> bytes:
@@ -95,6 +91,7 @@ class OnnxActorCritic:
         from onnx import ModelProto, numpy_helper
 
         tensors = {**dict(self._module.named_parameters()), **dict(self._module.named_buffers())}
+        self._versions = [t._version for t in tensors.values()]  # torch counts in-place changes
         graph = ModelProto()
         graph.CopyFrom(self._graph)
         for init in graph.graph.initializer:
@@ -108,12 +105,21 @@ class OnnxActorCritic:
         self._kept = [i.name for i in self.session.get_inputs()]
         self.check(self._example)
 
+    @property
+    def stale(self) -> bool:
+        """Whether any weight changed in place since the session was built (an optimizer step, a load)."""
+        tensors = [*self._module.parameters(), *self._module.buffers()]
+        return [t._version for t in tensors] != self._versions
+
     def check(self, observations: dict) -> float:
-        """The largest difference from torch on ``observations``; raises ValueError above TOLERANCE."""
+        """The largest difference from torch on ``observations`` over the outputs' size (at least 1); raises
+        ValueError above TOLERANCE."""
         with torch.inference_mode():
             expected = self._module(*(torch.as_tensor(a) for a in flat_arrays(observations, self.keys)))
         got = self(observations)
-        error = max(float((g - e).abs().max()) for g, e in zip(got, expected, strict=True))
+        error = max(
+            float((g - e).abs().max()) / max(1.0, float(e.abs().max())) for g, e in zip(got, expected, strict=True)
+        )
         if not error <= TOLERANCE:
             raise ValueError(f"the ONNX actor-critic differs from torch by {error:.1e} (> {TOLERANCE:.0e})")
         return error
@@ -131,11 +137,30 @@ def _structure(module: nn.Module, observation_space) -> str:
     return repr((type(module.model).__qualname__, repr(module), shapes, repr(observation_space)))
 
 
-def try_onnx(model: nn.Module, observation_space, example: dict, name: str) -> OnnxActorCritic | None:
+def example_batch(observation_space) -> dict:
+    """Two seeded samples of the space: the same example in every process, to trace on and check with."""
+    from urbanexp.agents.base import stack_observations
+
+    space = copy.deepcopy(observation_space)
+    space.seed(0)
+    return stack_observations([space.sample() for _ in range(2)])
+
+
+def try_onnx(model: nn.Module, observation_space, name: str) -> OnnxActorCritic | None:
     """The onnxruntime path for ``model``, or None (with one warning) where it cannot be traced or does not
     match torch: the agent then acts through torch, as before."""
     try:
-        return OnnxActorCritic(model, observation_space, example)
+        return OnnxActorCritic(model, observation_space, example_batch(observation_space))
     except Exception as error:  # any tracing failure leaves acting on torch
         warnings.warn(f"agent '{name}' acts through torch: its ONNX trace failed ({error})", stacklevel=2)
+        return None
+
+
+def reload_or_none(lean: OnnxActorCritic, name: str) -> OnnxActorCritic | None:
+    """``lean`` with the model's new weights, or None (with one warning) if the session no longer matches torch."""
+    try:
+        lean.load_weights()
+        return lean
+    except Exception as error:  # a mismatch on new weights leaves acting on torch, it never stops a worker
+        warnings.warn(f"agent '{name}' acts through torch from now on ({error})", stacklevel=2)
         return None

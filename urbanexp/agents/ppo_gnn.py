@@ -92,7 +92,7 @@ class ActorCriticState:
         self.budget: int | None = None  # env steps of the training job (plan_training); None: no schedule
         self.steps_learned = 0  # env steps of the rollouts learned from so far (checkpointed)
         self._onnx: onnx_acting.OnnxActorCritic | None = None  # acting path of a process that only acts
-        self._lean_wanted = False  # use_lean_acting was called: trace once the process has acted enough
+        self._lean_after: int | None = None  # use_lean_acting: torch decisions (rows) left before the trace
 
     @cached_property
     def optimizer(self) -> torch.optim.Adam:
@@ -131,25 +131,26 @@ class ActorCriticState:
             self.optimizer.step()
             for k, v in terms.items():
                 stats.setdefault(k, []).append(v.detach())
-        if self._onnx is not None:  # a process that acts through onnxruntime and also learns keeps it current
-            self._onnx.load_weights()
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
         steps_per_epoch = -(-total // cfg.minibatch_size)
         return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
 
-    def use_lean_acting(self) -> bool:
-        """Act through onnxruntime (agents/onnx_acting.py) once this process has acted enough for the trace to pay,
-        kept current by ``set_weights`` and ``load_state``: for processes that only act. A model on a GPU, or one
-        that cannot be traced, stays on torch."""
-        self._lean_wanted = self.device.type == "cpu"
-        return self._lean_wanted
+    def use_lean_acting(self, after: int = 0) -> bool:
+        """Act through onnxruntime (agents/onnx_acting.py) once this agent has made ``after`` decisions (rows)
+        through torch: for processes that only act. The session follows every change of the weights (a broadcast,
+        a checkpoint, an update). A model on a GPU, or one that cannot be traced, stays on torch."""
+        self._lean_after = after if self.device.type == "cpu" else None
+        return self._lean_after is not None
 
     def _forward(self, observations: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """The model's (action head, value) for a batch of observation arrays, on the process's acting path."""
-        if self._onnx is None and self._lean_wanted and onnx_acting.worth_tracing(len(observations["telemetry"])):
-            example = stack_observations([self.observation_space.sample() for _ in range(2)])
-            self._onnx = onnx_acting.try_onnx(self.model, self.observation_space, example, self.name)
-            self._lean_wanted = self._onnx is not None
+        """The model's (action head, value) for a batch of observation arrays, on the agent's acting path."""
+        if self._onnx is None and self._lean_after is not None:
+            self._lean_after -= len(observations["telemetry"])
+            if self._lean_after < 0:
+                self._onnx = onnx_acting.try_onnx(self.model, self.observation_space, self.name)
+                self._lean_after = None  # traced, or acting through torch for good
+        if self._onnx is not None and self._onnx.stale:  # new weights: into the graph, or back to torch
+            self._onnx = onnx_acting.reload_or_none(self._onnx, self.name)
         if self._onnx is not None:
             return self._onnx(observations)
         return self.model(to_tensors(observations, self.device))
@@ -159,8 +160,6 @@ class ActorCriticState:
 
     def set_weights(self, weights: dict) -> None:
         self.model.load_state_dict(weights)
-        if self._onnx is not None:
-            self._onnx.load_weights()
 
     def state(self) -> dict:
         state = {

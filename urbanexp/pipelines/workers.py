@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from urbanexp.agents import AgentSpec, Rollout, build_agent
+from urbanexp.agents.onnx_acting import DECISIONS_BEFORE_TRACE
 from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.rollout import FinishedEpisode, RolloutLoop, Trajectory, collect, record_episodes, run_episodes
 from urbanexp.platform.config import stable_id
@@ -46,7 +47,7 @@ def run_chunk(
     policy = build_agent(
         AgentSpec(**agent), envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
     )
-    policy.use_lean_acting()
+    policy.use_lean_acting()  # from the first decision: an episode never depends on what its process ran before
     if weights is not None:
         policy.set_weights(weights)
     return run_episodes(RolloutLoop(envs, policy, iter(seeds)), deterministic=deterministic)
@@ -73,7 +74,8 @@ class RolloutWorker:
             self.envs[0].action_space,
             seed=child_seeds(seed, 1, "agent")[0],
         )
-        self.agent.use_lean_acting()  # this actor only acts: the learner's weights arrive with each sample
+        # this actor only acts (the learner's weights arrive with each sample), long enough for a trace to pay
+        self.agent.use_lean_acting(after=DECISIONS_BEFORE_TRACE)
         self.seed = seed
         self.agent_spec = agent
         self._train_loop: RolloutLoop | None = None

@@ -41,7 +41,8 @@ def seed_bootstrap_ci(
     The episodes of one seed are one stratum, as rliable's ``StratifiedBootstrap`` keeps each task's runs
     apart; unlike it, the strata (seeds) are resampled too, because here they are the draws in question."""
     x = np.asarray(values, dtype=np.float64)
-    groups = np.asarray(seeds)
+    groups = np.asarray(seeds, dtype=np.float64)
+    groups = np.where(np.isfinite(groups), groups, -1.0)  # records without a training seed
     keep = np.isfinite(x)
     x, groups = x[keep], groups[keep]
     distinct = np.unique(groups[groups >= 0])
