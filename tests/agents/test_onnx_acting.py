@@ -118,3 +118,15 @@ def test_a_session_that_stops_matching_torch_falls_back_to_it(env, monkeypatch):
 def test_agents_without_a_lean_path_keep_theirs(env):
     astar = build_agent(AgentSpec("astar"), env.observation_space, env.action_space)
     assert astar.use_lean_acting() is False
+
+
+def test_rollout_workers_act_lean_only_where_the_agent_asks():
+    """Rollouts stay on torch by default (1e-8 grows into another policy over training); an evaluation task acts
+    lean from its first decision."""
+    from urbanexp.pipelines.workers import RolloutWorker
+
+    scenario = {"name": "straight-road"}
+    default = RolloutWorker(scenario, {"name": "ppo-gnn"}, 1, seed=0)
+    asked = RolloutWorker(scenario, {"name": "ppo-gnn", "params": {"lean_rollouts": True}}, 1, seed=0)
+    assert default.agent._lean_after is None and default.agent._onnx is None
+    assert asked.agent._lean_after == onnx_acting.DECISIONS_BEFORE_TRACE

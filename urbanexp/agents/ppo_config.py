@@ -102,6 +102,12 @@ class PPOConfig:
     demo_loss_decay: float = 0.97  # per update, in (0, 1]: DAPG's λ1 (its paper uses 0.95-0.99)
     demo_minibatch_size: int = 32  # demonstration samples per PPO minibatch step of the term above
     device: str = "auto"  # "auto" takes a GPU where one is visible, else the CPU
+    lean_rollouts: bool = False
+    """Rollout workers (and the training job's validation) act through onnxruntime too (agents/onnx_acting.py;
+    evaluation tasks always do): 1.16-1.29x a worker's env steps/s at 2 envs on 2026-12-21, with the same actions
+    to 1e-5. Off by default because those 1e-8 differences, grown over a training run, give another draw of the
+    same seed: quick with it on gave ppo-gnn 0.425 and sota-drl 0.25, where its torch rollouts had given 0.975
+    and 0.525 (astar, bc and random unchanged; docs/simulation.md), and quick trains one seed."""
 
     def validate(self, where: str) -> None:
         require(0 < self.learning_rate <= 1, where, f"learning_rate must be in (0, 1], got {self.learning_rate:g}")

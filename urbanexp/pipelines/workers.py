@@ -35,11 +35,17 @@ def evaluation_envs(scenario: dict[str, Any], count: int) -> list:
 
 
 def run_chunk(
-    scenario: dict[str, Any], agent: dict[str, Any], weights: dict | None, seeds: list[int], deterministic: bool
+    scenario: dict[str, Any],
+    agent: dict[str, Any],
+    weights: dict | None,
+    seeds: list[int],
+    deterministic: bool,
+    lean: bool = True,
 ) -> list[FinishedEpisode]:
     """One evaluation task: the seeded episodes ``seeds`` of ``agent`` (with ``weights``, if it learned) on
     ``scenario``, one env per seed in lockstep. The agent is built from the first seed, so what an episode does
-    does not depend on which worker ran it or what it ran before."""
+    does not depend on which worker ran it or what it ran before. ``lean``: act through onnxruntime from the first
+    decision (agents/onnx_acting.py); a training job's validation follows its rollouts' path instead."""
     import torch
 
     torch.set_num_threads(1)
@@ -47,7 +53,8 @@ def run_chunk(
     policy = build_agent(
         AgentSpec(**agent), envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
     )
-    policy.use_lean_acting()  # from the first decision: an episode never depends on what its process ran before
+    if lean:
+        policy.use_lean_acting()  # from the first decision: an episode never depends on what its process ran before
     if weights is not None:
         policy.set_weights(weights)
     return run_episodes(RolloutLoop(envs, policy, iter(seeds)), deterministic=deterministic)
@@ -74,8 +81,8 @@ class RolloutWorker:
             self.envs[0].action_space,
             seed=child_seeds(seed, 1, "agent")[0],
         )
-        # this actor only acts (the learner's weights arrive with each sample), long enough for a trace to pay
-        self.agent.use_lean_acting(after=DECISIONS_BEFORE_TRACE)
+        if getattr(self.agent.config, "lean_rollouts", False):  # the agent's choice (PPOConfig.lean_rollouts)
+            self.agent.use_lean_acting(after=DECISIONS_BEFORE_TRACE)  # once enough decisions pay for the trace
         self.seed = seed
         self.agent_spec = agent
         self._train_loop: RolloutLoop | None = None
@@ -101,7 +108,8 @@ class RolloutWorker:
 
     def validate(self, weights: dict, scenario: dict[str, Any], seeds: list[int]) -> list[FinishedEpisode]:
         """Validation episodes of the current weights on another scenario (a held-out town), on this actor's CPU."""
-        return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True)
+        lean = getattr(self.agent.config, "lean_rollouts", False)  # training's choices rest on it: as the rollouts
+        return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True, lean=lean)
 
     def record(self, seeds: list[int], deterministic: bool = True) -> list[Trajectory]:
         """The episodes of ``seeds`` with every step kept (demonstrations)."""
