@@ -112,18 +112,22 @@ def test_hard_braking_is_counted_per_vehicle_second(tmp_path):
 
 def test_recorded_speeds_set_each_vehicles_desired_speed_capped_by_its_lane():
     from urbanexp.envs.sim.traffic import TrafficManager
+    from urbanexp.envs.sim.vehicles import HazardVehicle, TrafficVehicle
+
+    def background(v) -> bool:  # traffic on either core (the fast one's is FastTrafficVehicle), not a hazard
+        return isinstance(v, TrafficVehicle) and not isinstance(v, HazardVehicle)
 
     env = make_env(ScenarioSpec("town-grid", {"traffic_density": 3.0, "traffic_speed_quantiles": [4.0, 10.0]}))
     env.reset(seed=0)
     others = [v for v in env.unwrapped.road.vehicles if v is not env.unwrapped.vehicle]
-    targets = [v.target_speed for v in others if type(v).__name__ == "TrafficVehicle"]
+    targets = [v.target_speed for v in others if background(v)]
     assert targets and all(4.0 <= t <= 10.0 for t in targets) and len(set(targets)) > 1
     fast = TrafficManager(env.unwrapped.town, 1.0, np.random.default_rng(0), speed_quantiles=(30.0, 40.0))
     assert fast.desired_speed() >= 30.0  # drawn from the recording; the lane's limit caps it when spawned
     env = make_env(ScenarioSpec("town-grid", {"traffic_density": 3.0, "traffic_speed_quantiles": [30.0, 40.0]}))
     env.reset(seed=0)
     for v in env.unwrapped.road.vehicles:
-        if type(v).__name__ == "TrafficVehicle":
+        if background(v):
             assert v.target_speed <= v.lane.speed_limit + 1e-9
 
 
