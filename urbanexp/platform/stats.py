@@ -14,7 +14,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
-import scipy.stats
 
 
 def bootstrap_ci(values, level: float = 0.95, resamples: int = 2000, seed: int = 0) -> tuple[float, float, float]:
@@ -116,6 +115,8 @@ def stratified_bootstrap(
 def iqm(tasks: Sequence[np.ndarray]) -> float | np.ndarray:
     """Interquartile mean over all runs of all tasks (rliable's ``aggregate_iqm``: the 25% trimmed mean);
     leading axes are a batch."""
+    import scipy.stats  # here, not at the top: 0.8 s that every job actor and evaluation worker would pay
+
     runs = np.concatenate([np.asarray(t, dtype=np.float64) for t in tasks], axis=-1)
     return scipy.stats.trim_mean(runs, proportiontocut=0.25, axis=-1)
 
@@ -123,6 +124,8 @@ def iqm(tasks: Sequence[np.ndarray]) -> float | np.ndarray:
 def probability_of_improvement(x_tasks: Sequence[np.ndarray], y_tasks: Sequence[np.ndarray]) -> float | np.ndarray:
     """P(X > Y) per task, averaged over tasks (rliable's definition): the Mann-Whitney U of X's runs against Y's
     over n_x · n_y, ties counting half, so runs equal to Y's give 0.5; leading axes are a batch."""
+    import scipy.stats
+
     per_task = []
     for x, y in zip(x_tasks, y_tasks, strict=True):
         x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
