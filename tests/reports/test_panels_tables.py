@@ -3,7 +3,14 @@
 import pandas as pd
 
 from urbanexp.reports.figures import PANELS, build_panels
-from urbanexp.reports.tables import ablation_table, collision_table, main_table, reliable_table, robustness_table
+from urbanexp.reports.tables import (
+    AFTER_VIOLATION,
+    ablation_table,
+    collision_table,
+    main_table,
+    reliable_table,
+    robustness_table,
+)
 
 EMPTY_HISTORIES = pd.DataFrame(columns=["run_id", "job", "agent", "variant", "train_seed", "step", "metric", "value"])
 
@@ -61,3 +68,5 @@ def test_the_collision_table_counts_episodes_by_how_their_first_collision_happen
     assert table.loc["ppo-gnn"].to_dict() == {"junction crossing": 2, "road rear-end": 1}
     assert "astar" not in table.index  # no collision, no row
     assert collision_table(frame.drop(columns="first_collision")).empty  # records from before the column
+    after = frame.assign(violation_collisions=[1.0, 0.0, 0.0, 0.0, 0.0])
+    assert collision_table(after).loc["ppo-gnn", AFTER_VIOLATION] == 1  # one crossing followed a violation

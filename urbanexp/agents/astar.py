@@ -33,6 +33,7 @@ from urbanexp.agents.base import ActResult, Agent
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform import observations as schema
 from urbanexp.platform.geometry import headings
+from urbanexp.platform.right_of_way import YIELD_GAP_TIME
 
 JUNCTION_KINDS = ("straight", "turn_short", "turn_long")
 CURVE_KINDS = ("turn_short", "turn_long", "ring")  # slow down through these
@@ -58,9 +59,10 @@ class AStarConfig:
     ttc_brake: float = 3.0  # [s] below this time to collision the conflict point is a virtual lead
     ttc_emergency: float = 1.2  # [s] below this the ego brakes fully
     conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
-    gap_time: float = 2.0
-    """[s] a vehicle reaching the next junction sooner than this makes us wait (3.5 s timed out more often in
-    town-grid traffic: 3 of 10 episodes against 1 of 10)."""
+    gap_time: float = YIELD_GAP_TIME
+    """[s] a vehicle reaching the next junction sooner than this makes us wait: the right of way's own gap
+    (platform/right_of_way.py), applied to every vehicle we see, whatever its lane's priority, since no
+    observation says it (3.5 s timed out more often in town-grid traffic: 3 of 10 episodes against 1 of 10)."""
     adjacent_headway: float = 0.5
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""

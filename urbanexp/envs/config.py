@@ -102,9 +102,14 @@ class RewardConfig:
     efficiency: float = 1.0
     safety: float = 1.0  # w2; r_safety = -collision_penalty on collision or leaving road/route, -near-miss step
     comfort: float = 0.2  # w3; r_comfort = -(|Δ steering| / steering range + |jerk| / 20 m/s³)
-    legality: float = 0.5  # w4; r_legality = -(relative speeding + wrong-way flag, a U-turn counting as wrong-way)
+    # w4; r_legality = -(relative speeding + wrong-way flag, a U-turn counting as wrong-way, + yield_violation on
+    # the step the ego enters a junction without giving way)
+    legality: float = 0.5
     arrival_bonus: float = 10.0
     collision_penalty: float = 10.0
+    # r_legality's cost of one yield violation (platform/right_of_way.py), once per junction entry: at w4 0.5 it
+    # costs what 2.5 steps of progress at the limit earn, a quarter of the collision it risks
+    yield_violation: float = 5.0
     shaping: bool = True  # ablation ("no shaping"): False pays only the arrival bonus and the failure penalty
     # True: r_efficiency pays at most 1 per step (the town's speed limit · dt), so driving over the limit earns
     # no more progress and its legality cost makes speeding a loss. False (the default) pays every metre: at

@@ -21,6 +21,11 @@ METRIC_UNITS = {
     "speeding_time": "s",
     "off_road_time": "s",
     "wrong_way_time": "s",
+    # The right of way (platform/right_of_way.py): junction lanes entered, entered without giving way, and
+    # collisions that began in a junction entered so.
+    "junction_entries": "count",
+    "yield_violations": "count",
+    "violation_collisions": "count",
     "route_completion": "fraction",
     "route_length": "m",
     "steps": "count",

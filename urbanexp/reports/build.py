@@ -122,7 +122,9 @@ def _tables(episodes: pd.DataFrame) -> dict[str, tuple[str, pd.DataFrame]]:
         "How episodes ended": ("Episode counts by termination.", termination_table(episodes)),
         "How collisions happened": (
             "Episodes with a collision, by where the first one happened (the ego inside a junction box or on a road) "
-            "and how, from the other party's heading against the ego's (docs/records.md, `first_collision`).",
+            "and how, from the other party's heading against the ego's (docs/records.md, `first_collision`); the last "
+            "column counts those that collided in a junction they had entered without giving way "
+            "(`violation_collisions`).",
             collision_table(episodes),
         ),
         "Ablations: every metric per variant": (

@@ -95,13 +95,22 @@ def termination_table(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.groupby(["agent", "termination"]).size().unstack(fill_value=0)
 
 
+AFTER_VIOLATION = "after a yield violation"  # the collision table's column
+
+
 def collision_table(frame: pd.DataFrame) -> pd.DataFrame:
-    """Episodes with a collision per agent, by where and how the first one happened (``first_collision``); empty
-    for records written before that column existed or without a collision."""
+    """Episodes with a collision per agent, by where and how the first one happened (``first_collision``), and of
+    them those with a collision in a junction the ego entered without giving way (``violation_collisions``, where
+    recorded); empty for records written before that column existed or without a collision."""
     if "first_collision" not in frame:
         return pd.DataFrame()
     hit = frame[frame["first_collision"].fillna("") != ""]
-    return hit.groupby(["agent", "first_collision"]).size().unstack(fill_value=0) if not hit.empty else pd.DataFrame()
+    if hit.empty:
+        return pd.DataFrame()
+    table = hit.groupby(["agent", "first_collision"]).size().unstack(fill_value=0)
+    if "violation_collisions" in hit:
+        table[AFTER_VIOLATION] = (hit["violation_collisions"] > 0).groupby(hit["agent"]).sum().astype(int)
+    return table
 
 
 def _tasks(rows: pd.DataFrame, score: str) -> dict[str, np.ndarray]:

@@ -82,6 +82,17 @@ def test_reward_terms_are_named_and_jerk_has_one_definition():
     assert jerk(1.0, None, 0.2) == 0.0
 
 
+def test_a_yield_violation_costs_its_legality_once():
+    step = dict(progress_delta=0.0, progress_scale=1.0, arrived=False, failed=False, near_miss=False)
+    step.update(steering_change=0.0, jerk=0.0, speed_ratio=1.0, wrong_way=False)
+    config = RewardConfig()
+    forced = reward_terms(config, **step, yield_violation=True)
+    assert forced["legality"] == -config.yield_violation == -5.0
+    assert weighted_reward(config, forced) == pytest.approx(-0.5 * 5.0)
+    assert reward_terms(config, **step)["legality"] == 0.0
+    assert reward_terms(RewardConfig(shaping=False), **step, yield_violation=True)["legality"] == 0.0
+
+
 def test_without_shaping_only_the_outcome_is_paid():
     env = make_env(ScenarioSpec("straight-road", {"initial_heading_noise": 0.0, "reward": {"shaping": False}}))
     env.reset(seed=0)

@@ -8,6 +8,7 @@ import numpy as np
 from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.config import DENSITY_LEVELS, OBSTACLES_PER_LEVEL, TRAFFIC_PER_LEVEL, VehicleModelConfig
+from urbanexp.envs.episode.right_of_way import JunctionStep
 
 G = 9.81  # [m/s²]
 # The safety KPIs (docs/records.md "Safety KPIs"): the time scales that define them.
@@ -105,6 +106,9 @@ class EpisodeMetrics:
     speeding_time: float = 0.0
     off_road_time: float = 0.0
     wrong_way_time: float = 0.0
+    junction_entries: int = 0  # regulated lanes entered (junction connectors, roundabout entries and exits)
+    yield_violations: int = 0  # of them, entered without giving way (platform/right_of_way.py)
+    violation_collisions: int = 0  # collisions that began in a junction the ego entered without giving way
     steps: int = 0
     threats: int = 0  # times the time-to-collision fell below the threat threshold
     early_responses: int = 0  # threats that ended without becoming a near miss
@@ -134,6 +138,7 @@ class EpisodeMetrics:
         speeding: bool,
         off_road: bool,
         wrong_way: bool,
+        junction: JunctionStep = JunctionStep(),  # noqa: B008 (frozen)
     ) -> bool:
         """Add one policy step; ``crashed``: a collision began in it. Returns whether a new near miss began."""
         self.steps += 1
@@ -148,8 +153,11 @@ class EpisodeMetrics:
             self._open_near_misses.append(self.time)
         self._track_threat(min_ttc, close)
         self._open_near_misses = [t for t in self._open_near_misses if self.time - t <= MITIGATION_WINDOW]
+        self.junction_entries += int(junction.entered)
+        self.yield_violations += int(junction.violation)
         if crashed:
             self.collisions += 1
+            self.violation_collisions += int(junction.in_violated)
             self.unmitigated += len(self._open_near_misses)
             self._open_near_misses = []
             if self.hazard_time is not None and self.hazard_time <= self.time <= self.hazard_time + EMERGENCY_WINDOW:
@@ -181,11 +189,14 @@ class EpisodeMetrics:
         occasion for one (no near miss, no threat, no hazard that struck). Definitions: docs/records.md."""
         nan = float("nan")
         violations = self.speeding_time + self.wrong_way_time + self.off_road_time
+        gave_way = 1.0 - self.yield_violations / self.junction_entries if self.junction_entries else 1.0
         # A threat still open at the end counts as answered early only if it did not escalate.
         early = self.early_responses + int(self._in_threat and not self._escalated)
         struck = self.hazard_time is not None and self.time >= self.hazard_time
         return {
-            "kpi_policy_compliance": float(np.clip(1.0 - violations / self.time, 0.0, 1.0)) if self.time else nan,
+            "kpi_policy_compliance": float(np.clip(1.0 - violations / self.time, 0.0, 1.0)) * gave_way
+            if self.time
+            else nan,
             "kpi_mitigation": 1.0 - self.unmitigated / self.near_misses if self.near_misses else nan,
             "kpi_emergency_handling": (0.0 if self.hazard_failed else 1.0) if struck else nan,
             "kpi_early_response": early / self.threats if self.threats else nan,
@@ -206,6 +217,9 @@ class EpisodeMetrics:
             "speeding_time": float(self.speeding_time),
             "off_road_time": float(self.off_road_time),
             "wrong_way_time": float(self.wrong_way_time),
+            "junction_entries": float(self.junction_entries),
+            "yield_violations": float(self.yield_violations),
+            "violation_collisions": float(self.violation_collisions),
             "route_completion": float(np.clip(progress / route_length, 0.0, 1.0)) if route_length > 0 else 0.0,
             "route_length": route_length,
             "steps": float(self.steps),

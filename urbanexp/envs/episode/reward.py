@@ -29,13 +29,15 @@ def reward_terms(
     jerk: float,
     speed_ratio: float,
     wrong_way: bool,
+    yield_violation: bool = False,
 ) -> dict[str, float]:
     """The four unweighted terms of one step.
 
     ``progress_delta`` [m]: how much the road distance to the goal shrank (towns/route.py ``GoalDistance``, a
     potential independent of the current plan), capped at the distance driven, over ``progress_scale`` [m]
     (the distance at the speed limit in one step), and with ``config.progress_at_limit`` at most 1;
-    ``steering_change`` as a share of the steering range; ``speed_ratio`` speed over the limit.
+    ``steering_change`` as a share of the steering range; ``speed_ratio`` speed over the limit;
+    ``yield_violation``: the ego entered a junction without giving way in this step (platform/right_of_way.py).
     Without ``config.shaping`` only the sparse outcome is paid: the arrival bonus and the failure penalty.
     """
     if not config.shaping:
@@ -52,7 +54,7 @@ def reward_terms(
         "efficiency": progress + config.arrival_bonus * arrived,
         "safety": -config.collision_penalty * failed - 1.0 * near_miss,
         "comfort": -(abs(steering_change) + jerk / JERK_SCALE),
-        "legality": -(max(speed_ratio - 1.0, 0.0) + float(wrong_way)),
+        "legality": -(max(speed_ratio - 1.0, 0.0) + float(wrong_way) + config.yield_violation * yield_violation),
     }
 
 

@@ -28,6 +28,7 @@ from urbanexp.envs.episode.metrics import (
 )
 from urbanexp.envs.episode.randomization import EpisodeSampler
 from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
+from urbanexp.envs.episode.right_of_way import JunctionEntries, conflict_map
 from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sim.fast_road import TownRoad
 from urbanexp.envs.sim.lane_index import as_stock
@@ -153,6 +154,8 @@ class TownEnv(AbstractEnv):
         self._to_goal, lane_index = self.goal_distance(ego.position, ego.heading)  # [m] the progress potential
         if self._successors_of is not self.town:
             self._successors, self._successors_of = road_successors(self.town), self.town
+            self._conflicts = conflict_map(self.town)
+        self.junction_entries = JunctionEntries(self._conflicts)
         self._road_edge = lane_index[:2] if self.town.graph.edges[lane_index[:2]]["kind"] == "road" else None
         self._last_steering = 0.0
         self._last_acc: float | None = None  # [m/s²] of the previous policy step
@@ -198,6 +201,7 @@ class TownEnv(AbstractEnv):
         if crashed and not self._first_collision:  # before the traffic manager takes the other vehicle away
             parties = (*self.road.vehicles, *self.road.objects)
             self._first_collision = describe_collision(ego, parties, self._in_junction(ego.position))
+        junction = self.junction_entries.step(ego, self.road.vehicles, self.route.nodes)
         self.traffic.step(self.road, ego)
         self._scene = None
 
@@ -241,6 +245,7 @@ class TownEnv(AbstractEnv):
             speeding=speeding,
             off_road=off_road,
             wrong_way=wrong_way,
+            junction=junction,
         )
         arrived = self.progress >= self.route.goal_s - self.scenario.goal_tolerance
         off_route = route_distance > self.scenario.off_route_distance
@@ -260,6 +265,7 @@ class TownEnv(AbstractEnv):
             jerk=step_jerk,
             speed_ratio=ego.speed / limit,
             wrong_way=wrong_way,
+            yield_violation=junction.violation,
         )
         self._last_steering = steering
         reward = weighted_reward(sc.reward, rewards)
@@ -269,6 +275,7 @@ class TownEnv(AbstractEnv):
             "rewards": rewards,
             "route_progress": route_progress,  # [m] along the current plan (re-planning makes it jump)
             "illegal_turn": illegal_turn,
+            "yield_violation": junction.violation,
         }
         if terminated or truncated:
             reason = (

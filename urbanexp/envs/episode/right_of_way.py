@@ -1,0 +1,144 @@
+"""Yield violations, judged from the simulator: the rule is platform/right_of_way.py's, applied to lanes and routes.
+
+A town's regulated lanes are its junction connectors and roundabout entries and exits (graph edges of
+REGULATED_KINDS). Two lanes conflict where their centre lines cross or join (come within CONFLICT_DISTANCE), unless
+they leave from the same node (one approach: that is car following, not the right of way). When the ego enters a
+regulated lane, its lane is the one its route takes from that node (the lane lookup cannot yet tell the connectors
+of one mouth apart), and every other vehicle on, or on the lane just before, a conflicting lane of higher priority
+arrives at the conflict point after its remaining distance at its current speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from urbanexp.platform.right_of_way import arrival_time, must_give_way
+
+REGULATED_KINDS = ("straight", "turn_short", "turn_long")  # connectors of junction boxes, roundabout entries
+PRIORITY_KINDS = (*REGULATED_KINDS, "ring")  # the lanes a regulated lane may have to give way to
+CONFLICT_DISTANCE = 1.0  # [m] centre lines this close cross or join
+SAMPLE_STEP = 0.5  # [m] between the centre-line points compared
+
+
+@dataclass(frozen=True)
+class Conflict:
+    edge: tuple[str, str]  # the other lane's graph edge
+    priority: int
+    at: float  # [m] along the other lane to the point nearest the ego's lane
+
+
+def _centre_lines(network, edge: tuple[str, str]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per lane of ``edge``: (points (P, 2), longitudinal positions (P,)) every SAMPLE_STEP."""
+    out = []
+    for lane in network.graph[edge[0]][edge[1]]:
+        s = np.linspace(0.0, lane.length, max(int(lane.length / SAMPLE_STEP), 1) + 1)
+        out.append((np.array([lane.position(x, 0.0) for x in s]), s))
+    return out
+
+
+_MAPS: dict = {}  # town spec -> its conflict map, for the towns this process built
+MAX_MAPS = 64
+
+
+def conflict_map(town) -> dict[tuple[str, str], tuple[int, tuple[Conflict, ...]]]:
+    """Regulated edge -> (its priority, the lanes of strictly higher priority that conflict with it); once per town
+    layout (``town.spec``: the training sampler builds a town per episode, 3-5 times faster than this map)."""
+    found = _MAPS.get(town.spec)
+    if found is None:
+        if len(_MAPS) >= MAX_MAPS:
+            _MAPS.clear()
+        found = _MAPS[town.spec] = _conflict_map(town)
+    return found
+
+
+def _conflict_map(town) -> dict[tuple[str, str], tuple[int, tuple[Conflict, ...]]]:
+    network = town.network
+    kinds = dict(town.graph.edges.items())
+    edges = [e for e, data in kinds.items() if data["kind"] in PRIORITY_KINDS]
+    lines = {e: _centre_lines(network, e) for e in edges}
+    priority = {e: int(network.graph[e[0]][e[1]][0].priority) for e in edges}
+    boxes = {e: (np.min([p.min(0) for p, _ in ls], 0), np.max([p.max(0) for p, _ in ls], 0)) for e, ls in lines.items()}
+    out = {}
+    for own in (e for e in edges if kinds[e]["kind"] in REGULATED_KINDS):
+        lo, hi = boxes[own]
+        conflicts = []
+        for other in edges:
+            if other[0] == own[0] or priority[other] <= priority[own]:
+                continue
+            if np.any(boxes[other][0] > hi + CONFLICT_DISTANCE) or np.any(boxes[other][1] < lo - CONFLICT_DISTANCE):
+                continue  # another junction
+            best = np.inf, 0.0
+            for p, _ in lines[own]:
+                for q, s in lines[other]:
+                    d = np.linalg.norm(q[:, None, :] - p[None, :, :], axis=2).min(axis=1)  # (Q,) to the ego's lane
+                    k = int(np.argmin(d))
+                    if d[k] < best[0]:
+                        best = float(d[k]), float(s[k])
+            if best[0] <= CONFLICT_DISTANCE:
+                conflicts.append(Conflict(other, priority[other], best[1]))
+        out[own] = (priority[own], tuple(conflicts))
+    return out
+
+
+def _next_edge(vehicle, node: str) -> tuple[str, str] | None:
+    """The edge a background vehicle's route takes from ``node`` (None without a route through it)."""
+    for step in getattr(vehicle, "route", None) or ():
+        if step[0] == node:
+            return step[0], step[1]
+    return None
+
+
+def arrivals(conflicts: tuple[Conflict, ...], vehicles, ego) -> list[tuple[int, float]]:
+    """(priority, arrival time [s] at the conflict point) of each other vehicle on or just before a conflicting
+    lane."""
+    by_edge = {c.edge: c for c in conflicts}
+    out = []
+    for v in vehicles:
+        if v is ego or not v.lane_index:
+            continue
+        here = v.lane_index[:2]
+        along = float(v.lane.local_coordinates(v.position)[0])
+        if here in by_edge:
+            conflict, remaining = by_edge[here], by_edge[here].at - along
+        else:
+            following = _next_edge(v, here[1])
+            if following not in by_edge:
+                continue
+            conflict, remaining = by_edge[following], v.lane.length - along + by_edge[following].at
+        out.append((conflict.priority, arrival_time(remaining, float(v.speed))))
+    return out
+
+
+@dataclass(frozen=True)
+class JunctionStep:
+    """What one policy step did at junctions."""
+
+    entered: bool = False  # the ego entered a regulated lane
+    violation: bool = False  # ... without giving way
+    in_violated: bool = False  # the ego is in a regulated lane it entered without giving way
+
+
+@dataclass
+class JunctionEntries:
+    """Follows the ego from lane to lane: on each entry into a regulated lane, whether it gave way."""
+
+    conflicts: dict = field(default_factory=dict)  # conflict_map of the town
+    _entered_from: str | None = None  # start node of the regulated lane the ego is in; None elsewhere
+    _violated: bool = False  # whether it entered that lane without giving way
+
+    def step(self, ego, vehicles, route_nodes: list[str]) -> JunctionStep:
+        edge = tuple(ego.lane_index[:2]) if ego.lane_index else None
+        if edge not in self.conflicts:
+            self._entered_from, self._violated = None, False
+            return JunctionStep()
+        if edge[0] == self._entered_from:
+            return JunctionStep(in_violated=self._violated)
+        self._entered_from = edge[0]
+        if edge[0] in route_nodes[:-1]:  # the connector the route takes from this mouth
+            planned = (edge[0], route_nodes[route_nodes.index(edge[0]) + 1])
+            edge = planned if planned in self.conflicts else edge
+        own_priority, conflicts = self.conflicts[edge]
+        self._violated = must_give_way(own_priority, arrivals(conflicts, vehicles, ego))
+        return JunctionStep(True, self._violated, self._violated)
