@@ -17,7 +17,7 @@ def vehicle(x, y, vx):
     return schema.pack_nodes(
         LAYOUT,
         "vehicle",
-        {"x": x, "y": y, "vx": vx, "vy": 0.0, "cos_h": 1.0, "sin_h": 0.0, "length": 5.0, "width": 2.0},
+        {"x": x, "y": y, "vx": vx, "vy": 0.0, "cos_h": 1.0, "sin_h": 0.0, "length": 5.0, "width": 2.0, "priority": 1.0},
     )[0]
 
 

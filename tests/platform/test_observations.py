@@ -45,7 +45,7 @@ def test_the_telemetry_layout_is_read_back_from_its_size(waypoints):
 
 
 def test_a_telemetry_size_that_does_not_fit_is_an_error():
-    with pytest.raises(schema.ObservationLayoutError, match="telemetry has 21 values"):
+    with pytest.raises(schema.ObservationLayoutError, match=f"telemetry has {len(schema.TELEMETRY_FIELDS) + 9} values"):
         schema.telemetry_layout_for(len(schema.TELEMETRY_FIELDS) + 9)
     with pytest.raises(schema.ObservationLayoutError, match="graph node has 10 values"):
         schema.node_layout().check_size(10)

@@ -55,6 +55,10 @@ TELEMETRY_FIELDS: tuple[Field, ...] = (
     Field("goal_y", "m", "goal y in the ego frame", 1 / 100, 0.5),
     Field("distance_to_goal", "m", "distance to the goal along the route", 1 / 200, 0.5),
     Field("speed_limit", "m/s", "speed limit of the lane under the ego", 1 / 15, 0.0),
+    # The right of way at the next junction lane on the route (platform/right_of_way.py; 100 m, 0, 10 s without one)
+    Field("junction_distance", "m", "distance along the route to the next junction lane (0 in it)", 1 / 50, 0.5),
+    Field("give_way", "0/1", "that lane must give way to a conflicting lane of higher priority", 1.0, 0.0),
+    Field("conflict_time", "s", "first arrival of a higher-priority vehicle at its conflicts", 1 / 10, 0.1),
 )
 # After the fixed fields, per route waypoint i = 0, 1, ...: waypoint_{i}_x, waypoint_{i}_y.
 WAYPOINT_FIELDS: tuple[Field, ...] = (
@@ -73,6 +77,7 @@ NODE_FEATURES: tuple[Field, ...] = (
     Field("sin_h", "1", "sin of the heading relative to the ego"),
     Field("length", "m", "footprint length (0 for waypoints)", SIZE_SCALE),
     Field("width", "m", "footprint width (0 for waypoints)", SIZE_SCALE),
+    Field("priority", "rank", "priority of the lane under the node (highway-env's; 0 for obstacles)", 1 / 3),
 )  # then the one-hot type, is_<type> for each of NODE_TYPES
 
 LIDAR_HIT_KINDS: tuple[str, ...] = ("nothing", "vehicle", "obstacle", "road_edge")

@@ -4,12 +4,23 @@ drives through town-grid's junction J00 (east-west has priority 3, north-south 1
 import numpy as np
 import pytest
 
-from urbanexp.envs import ScenarioSpec
+from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.envs.episode.metrics import EpisodeMetrics
-from urbanexp.envs.episode.right_of_way import JunctionEntries, JunctionStep, conflict_map
+from urbanexp.envs.episode.right_of_way import (
+    CONFLICT_TIME_CAP,
+    JUNCTION_HORIZON,
+    JunctionAhead,
+    JunctionEntries,
+    JunctionStep,
+    conflict_map,
+    junction_ahead,
+    route_lanes,
+)
 from urbanexp.envs.sim.fast_road import TownRoad
 from urbanexp.envs.sim.vehicles import EgoVehicle, traffic_classes
 from urbanexp.envs.towns.layouts import build_town
+from urbanexp.envs.towns.route import Route, _polyline
+from urbanexp.platform import observations as schema
 from urbanexp.platform.right_of_way import PASSED_MARGIN, YIELD_GAP_TIME, arrival_time, must_give_way
 
 SCENARIO = ScenarioSpec("town-grid").resolve()
@@ -113,3 +124,45 @@ def test_every_junction_town_has_lanes_to_give_way_to(name):
     assert conflicts and any(c for _, c in conflicts.values())
     for priority, cs in conflicts.values():
         assert all(c.priority > priority for c in cs)
+
+
+def ahead(ego_lane, ego_route, other_lane, other_route, ego_start, other_start):
+    """JunctionAhead of the ego ``ego_start`` m along its first route lane, one traffic vehicle at 10 m/s."""
+    road = TownRoad(network=TOWN.network, np_random=np.random.default_rng(0))
+    lane = TOWN.network.get_lane(ego_lane)
+    ego = EgoVehicle(road, lane.position(ego_start, 0.0), heading=lane.heading_at(ego_start), speed=8.0)
+    other = traffic_classes(road)[0].make_on_lane(road, other_lane, longitudinal=other_start, speed=10.0)
+    other.plan_route_to(other_route[-1])
+    road.vehicles += [ego, other]
+    points, s = _polyline(TOWN, ego_route, 0)
+    lanes = route_lanes(TOWN, Route(ego_route, 0, points, s, ego_start, float(s[-1])))
+    return junction_ahead(lanes, ego_start, CONFLICTS, road.vehicles, ego), lanes
+
+
+def test_the_telemetry_says_how_far_the_junction_is_whether_to_give_way_and_when_the_priority_car_arrives():
+    found, lanes = ahead(MINOR_IN, MINOR_ROUTE, MAJOR_IN, MAJOR_ROUTE, 106.0, 101.0)
+    crossing = {c.edge: c for c in CONFLICTS[("J00:S:in", "J00:N:out")][1]}[("J00:E:in", "J00:W:out")]
+    assert found.distance == pytest.approx(126.0 - 106.0)  # to the mouth
+    assert found.give_way
+    assert found.conflict_time == pytest.approx((126.0 - 101.0 + crossing.at) / 10.0)  # 25 m to its mouth, then in
+    assert lanes.priority_at(np.array([100.0, 130.0])).tolist() == [1, 1]  # the minor road and its straight on
+    # the ego on the priority road needs not give way, whoever comes
+    found, lanes = ahead(MAJOR_IN, MAJOR_ROUTE, MINOR_IN, MINOR_ROUTE, 106.0, 101.0)
+    assert found == JunctionAhead(distance=pytest.approx(20.0), give_way=False, conflict_time=CONFLICT_TIME_CAP)
+    assert lanes.priority_at(np.array([100.0])).tolist() == [3]
+
+
+def test_a_town_grid_episode_observes_the_right_of_way():
+    env = make_env(ScenarioSpec("town-grid"))
+    obs, _ = env.reset(seed=3)
+    layout = schema.telemetry_layout_for(obs["telemetry"].shape[0])
+    seen = set()
+    for _ in range(60):
+        obs, *_ = env.step(np.array([0.3, 0.0], dtype=np.float32))
+        tel = obs["telemetry"]
+        assert 0.0 <= tel[layout.index("junction_distance")] <= JUNCTION_HORIZON + 5.0  # with noise off
+        assert 0.0 < tel[layout.index("conflict_time")] <= CONFLICT_TIME_CAP
+        seen.add(float(tel[layout.index("give_way")]))
+    nodes = obs["graph"]["nodes"]
+    priorities = nodes[obs["graph"]["mask"] > 0, schema.node_layout().index("priority")]
+    assert set(np.round(priorities).tolist()) <= {0.0, 1.0, 2.0, 3.0} and seen <= {0.0, 1.0}

@@ -142,3 +142,58 @@ class JunctionEntries:
         own_priority, conflicts = self.conflicts[edge]
         self._violated = must_give_way(own_priority, arrivals(conflicts, vehicles, ego))
         return JunctionStep(True, self._violated, self._violated)
+
+
+JUNCTION_HORIZON = 100.0  # [m] junction_distance of a route with no junction lane ahead (and its cap)
+CONFLICT_TIME_CAP = 10.0  # [s] conflict_time with no vehicle of higher priority arriving (and its cap)
+
+
+@dataclass(frozen=True)
+class JunctionAhead:
+    """The next junction lane on the ego's route, as the telemetry reports it (platform/observations.py)."""
+
+    distance: float = JUNCTION_HORIZON  # [m] along the route to its entry; 0 while in it
+    give_way: bool = False  # the lane has conflicting lanes of higher priority
+    conflict_time: float = CONFLICT_TIME_CAP  # [s] the earliest arrival of a higher-priority vehicle at its conflicts
+
+
+@dataclass(frozen=True)
+class RouteLanes:
+    """Where along a route each of its edges begins, and its lanes' priority (for the graph's waypoint nodes)."""
+
+    starts: np.ndarray  # (E,) [m] along the route
+    ends: np.ndarray  # (E,)
+    edges: tuple[tuple[str, str], ...]
+    priorities: np.ndarray  # (E,) lane priority of each edge
+
+    def priority_at(self, s: np.ndarray) -> np.ndarray:
+        return self.priorities[np.clip(np.searchsorted(self.starts, s, side="right") - 1, 0, len(self.edges) - 1)]
+
+
+def route_lanes(town, route) -> RouteLanes:
+    """Each route edge's start and end [m] along ``route``: its first point in the route's polyline, which samples
+    each edge's lane with ceil(length) points (towns/route.py ``_polyline``, whose lane choice this follows)."""
+    edges = tuple(route.edges)
+    index, first, lane_id = 0, [], route.lane_id
+    for a, b in edges:
+        lane_id = min(lane_id, town.graph.edges[a, b]["lanes"] - 1)
+        first.append(index)
+        index += max(int(np.ceil(town.network.get_lane((a, b, lane_id)).length)), 1)
+    starts = route.s[np.array(first)]
+    ends = np.append(starts[1:], route.s[-1])
+    priorities = np.array([int(town.network.graph[a][b][0].priority) for a, b in edges])
+    return RouteLanes(starts, ends, edges, priorities)
+
+
+def junction_ahead(lanes: RouteLanes, progress: float, conflicts: dict, vehicles, ego) -> JunctionAhead:
+    """The JunctionAhead of an ego at ``progress`` [m] along the route whose RouteLanes are ``lanes``."""
+    for start, end, edge in zip(lanes.starts, lanes.ends, lanes.edges, strict=True):
+        if end <= progress or edge not in conflicts:
+            continue
+        distance = max(start - progress, 0.0)
+        if distance >= JUNCTION_HORIZON:
+            break
+        own_priority, lane_conflicts = conflicts[edge]
+        times = [t for p, t in arrivals(lane_conflicts, vehicles, ego) if p > own_priority]
+        return JunctionAhead(distance, bool(lane_conflicts), min([CONFLICT_TIME_CAP, *times]))
+    return JunctionAhead()

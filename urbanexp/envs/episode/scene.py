@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbanexp.envs.config import WeatherConfig
+from urbanexp.envs.episode.right_of_way import JunctionAhead, RouteLanes, junction_ahead
 from urbanexp.envs.towns.builder import Town
 from urbanexp.envs.towns.route import Route
 
@@ -31,6 +32,10 @@ class Scene:
     vehicle_widths: np.ndarray  # (V,)
     obstacles: np.ndarray  # (O, 5): x, y, heading, length, width
     weather: WeatherConfig  # of this episode: the sensors apply its effects
+    route_lanes: RouteLanes  # where each route edge begins and its lanes' priority
+    junction: JunctionAhead  # the next junction lane on the route
+    ego_priority: float  # priority of the lane under the ego
+    vehicle_priorities: np.ndarray  # (V,) of the lane under each other vehicle
 
     @property
     def rotation(self) -> np.ndarray:
@@ -46,9 +51,50 @@ class Scene:
         s = self.progress + spacing * np.arange(1, count + 1)
         return self.route.position_at(np.minimum(s, self.route.goal_s))
 
+    def waypoint_priorities(self, count: int, spacing: float) -> np.ndarray:
+        """The lane priority at each of the next ``count`` route points (W,)."""
+        s = self.progress + spacing * np.arange(1, count + 1)
+        return self.route_lanes.priority_at(np.minimum(s, self.route.goal_s)).astype(np.float64)
+
     @property
     def distance_to_goal(self) -> float:
         return max(self.route.goal_s - self.progress, 0.0)
+
+
+def build_scene(env) -> Scene:
+    """The sensors' view of a TownEnv's present step."""
+    ego = env.vehicle
+    others = [v for v in env.road.vehicles if v is not ego]
+    if others:
+        vehicles = np.array([[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH] for v in others])
+        widths = np.array([v.WIDTH for v in others])
+        priorities = np.array([float(v.lane.priority) if v.lane is not None else 0.0 for v in others])
+    else:
+        vehicles, widths, priorities = np.zeros((0, 7)), np.zeros(0), np.zeros(0)
+    obstacles = np.array([[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH] for o in env.road.objects])
+    lane = ego.lane
+    return Scene(
+        town=env.town,
+        route=env.route,
+        ego_position=ego.position.copy(),
+        ego_heading=float(ego.heading),
+        ego_speed=float(ego.speed),
+        ego_length=ego.LENGTH,
+        ego_width=ego.WIDTH,
+        acceleration=env._acc,
+        yaw_rate=env._yaw_rate,
+        steering=float(ego.action["steering"]),
+        speed_limit=float(lane.speed_limit or env.scenario.town.speed_limit),
+        progress=env.progress,
+        vehicles=vehicles,
+        vehicle_widths=widths,
+        obstacles=obstacles.reshape(-1, 5),
+        weather=env.scenario.weather,
+        route_lanes=env.route_lanes,
+        junction=junction_ahead(env.route_lanes, env.progress, env.junction_entries.conflicts, env.road.vehicles, ego),
+        ego_priority=float(lane.priority),
+        vehicle_priorities=priorities,
+    )
 
 
 def box_corners(x: np.ndarray, y: np.ndarray, heading: np.ndarray, length: np.ndarray, width: np.ndarray) -> np.ndarray:

@@ -28,8 +28,8 @@ from urbanexp.envs.episode.metrics import (
 )
 from urbanexp.envs.episode.randomization import EpisodeSampler
 from urbanexp.envs.episode.reward import jerk, reward_terms, weighted_reward
-from urbanexp.envs.episode.right_of_way import JunctionEntries, conflict_map
-from urbanexp.envs.episode.scene import Scene
+from urbanexp.envs.episode.right_of_way import JunctionEntries, conflict_map, route_lanes
+from urbanexp.envs.episode.scene import Scene, build_scene
 from urbanexp.envs.sim.fast_road import TownRoad
 from urbanexp.envs.sim.lane_index import as_stock
 from urbanexp.envs.sim.obstacles import place_obstacles, spawn_hazard
@@ -156,6 +156,7 @@ class TownEnv(AbstractEnv):
             self._successors, self._successors_of = road_successors(self.town), self.town
             self._conflicts = conflict_map(self.town)
         self.junction_entries = JunctionEntries(self._conflicts)
+        self.route_lanes = route_lanes(self.town, self.route)
         self._road_edge = lane_index[:2] if self.town.graph.edges[lane_index[:2]]["kind"] == "road" else None
         self._last_steering = 0.0
         self._last_acc: float | None = None  # [m/s²] of the previous policy step
@@ -211,6 +212,7 @@ class TownEnv(AbstractEnv):
             new_route = reroute(self.town, self.route, ego.lane_index[:2], ego.position)
             if new_route is not None:
                 self.route, self.progress, route_distance = new_route, new_route.start_s, 0.0
+                self.route_lanes = route_lanes(self.town, self.route)
                 self.reroutes += 1
         route_progress = remaining_before - self.route.remaining(self.progress)
         # Progress pays the drop of the plan-independent road distance to the goal, at most the distance driven.
@@ -356,37 +358,7 @@ class TownEnv(AbstractEnv):
     def scene(self) -> Scene:
         """The sensors' view of this step (computed once per step, shared by every wrapper)."""
         if self._scene is None:
-            ego = self.vehicle
-            others = [v for v in self.road.vehicles if v is not ego]
-            if others:
-                vehicles = np.array(
-                    [[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH] for v in others]
-                )
-                widths = np.array([v.WIDTH for v in others])
-            else:
-                vehicles, widths = np.zeros((0, 7)), np.zeros(0)
-            obstacles = np.array(
-                [[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH] for o in self.road.objects]
-            ).reshape(-1, 5)
-            lane = ego.lane
-            self._scene = Scene(
-                town=self.town,
-                route=self.route,
-                ego_position=ego.position.copy(),
-                ego_heading=float(ego.heading),
-                ego_speed=float(ego.speed),
-                ego_length=ego.LENGTH,
-                ego_width=ego.WIDTH,
-                acceleration=self._acc,
-                yaw_rate=self._yaw_rate,
-                steering=float(ego.action["steering"]),
-                speed_limit=float(lane.speed_limit or self.scenario.town.speed_limit),
-                progress=self.progress,
-                vehicles=vehicles,
-                vehicle_widths=widths,
-                obstacles=obstacles,
-                weather=self.scenario.weather,
-            )
+            self._scene = build_scene(self)
         return self._scene
 
     # AbstractEnv's abstract hooks: this env computes reward and ends episodes in step() directly.

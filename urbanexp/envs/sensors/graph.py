@@ -41,6 +41,7 @@ def scene_graph(
             sin_h=0.0,
             length=scene.ego_length,
             width=scene.ego_width,
+            priority=scene.ego_priority,
         )
     ]
     v = scene.vehicles
@@ -61,6 +62,7 @@ def scene_graph(
                     sin_h=np.sin(dh),
                     length=v[order, 6],
                     width=scene.vehicle_widths[order],
+                    priority=scene.vehicle_priorities[order],
                 )
             )
     o = scene.obstacles
@@ -80,10 +82,17 @@ def scene_graph(
                     sin_h=np.sin(dh),
                     length=o[order, 3],
                     width=o[order, 4],
+                    priority=0.0,
                 )
             )
     wp = scene.to_ego(scene.waypoints(config.waypoints, spacing))
-    blocks.append(pack("waypoint", x=wp[:, 0], y=wp[:, 1], vx=0.0, vy=0.0, cos_h=1.0, sin_h=0.0, length=0.0, width=0.0))
+    priority = scene.waypoint_priorities(config.waypoints, spacing)
+    blocks.append(
+        pack(
+            "waypoint", x=wp[:, 0], y=wp[:, 1], vx=0.0, vy=0.0, cos_h=1.0, sin_h=0.0, length=0.0, width=0.0,
+            priority=priority,
+        )
+    )  # fmt: skip
 
     feats = np.concatenate(blocks)
     count = len(feats)

@@ -35,6 +35,9 @@ TELEMETRY_MEASURES: dict[str, Callable[[Scene], float]] = {
     "goal_y": lambda s: _goal_ego(s)[1],
     "distance_to_goal": lambda s: s.distance_to_goal,
     "speed_limit": lambda s: s.speed_limit,
+    "junction_distance": lambda s: s.junction.distance,
+    "give_way": lambda s: float(s.junction.give_way),
+    "conflict_time": lambda s: s.junction.conflict_time,
 }
 
 
