@@ -31,13 +31,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.stats import bootstrap_ci
 from urbanexp.platform.suite_runs import client_for, resolve_suite_run
 from urbanexp.platform.tracking import TAG_JOB, TAG_KIND, child_runs
 from urbanexp.reports.derived import stage_rows
 from urbanexp.reports.load import load_episodes
 from urbanexp.reports.plotting import ordered
+from urbanexp.suites.suite import load_suite
 
 MAIN_JOB = "main"  # the suite-file job of the main comparison on the training distribution
 SUFFIXES = (("mean", ""), ("low", "_low"), ("high", "_high"))  # adapt's logged success and its interval

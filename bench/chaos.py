@@ -40,9 +40,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from urbanexp.pipelines.suite import load_suite  # noqa: E402
 from urbanexp.pipelines.train import CHECKPOINT_SHARE  # noqa: E402
 from urbanexp.platform import reaper  # noqa: E402
+from urbanexp.suites.suite import load_suite  # noqa: E402
 
 # Two training jobs of one worker each, in flight at once on a 2-CPU Ray (iterations of 10 steps, a checkpoint
 # every tenth of them), then one evaluation episode of each policy.

@@ -25,8 +25,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from urbanexp.pipelines.plan import plan_schedule  # noqa: E402
-from urbanexp.pipelines.suite import load_suite  # noqa: E402
+from urbanexp.suites.plan import plan_schedule  # noqa: E402
+from urbanexp.suites.suite import load_suite  # noqa: E402
 
 # Two ppo-gnn jobs of one worker (2 envs) each on quick's distribution, so the plan's measured speeds apply.
 SUITE = """

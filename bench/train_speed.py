@@ -30,8 +30,8 @@ from sb3_extractor import DIFFERENCES, sb3_policy_kwargs, sb3_ppo_kwargs  # noqa
 from urbanexp.agents.ppo_gnn import PPOConfig  # noqa: E402
 from urbanexp.envs import FlattenGraph, ScenarioSpec, make_env  # noqa: E402
 from urbanexp.pipelines.run_suite import run_suite  # noqa: E402
-from urbanexp.pipelines.suite import load_suite  # noqa: E402
 from urbanexp.platform.config import from_dict  # noqa: E402
+from urbanexp.suites.suite import load_suite  # noqa: E402
 
 SCENARIO = {"name": "town-grid", "params": {"traffic_density": 1.5, "duration": 60.0}}
 

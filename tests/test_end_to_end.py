@@ -10,10 +10,10 @@ from typer.testing import CliRunner
 
 from urbanexp.agents import AGENTS
 from urbanexp.cli import app
-from urbanexp.pipelines.stages import VARIANTS
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.records import EPISODE_COLUMNS
 from urbanexp.reports.load import load_episodes, load_histories
+from urbanexp.suites.stages import VARIANTS
+from urbanexp.suites.suite import load_suite
 
 
 @pytest.mark.slow

@@ -17,9 +17,9 @@ from urbanexp.agents import load_agent
 from urbanexp.cli import app
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.records import EPISODES_ARTIFACT
 from urbanexp.platform.tracking import TAG_JOB
+from urbanexp.suites.suite import load_suite
 
 PACKAGE = Path(__file__).parent / "plugin_pkg"
 DISTRIBUTION = "urbanexp-test-plugin"

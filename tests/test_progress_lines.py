@@ -7,8 +7,8 @@ from rich.console import Console
 from rich.progress import Progress
 
 from urbanexp.cli_common import RichProgress
-from urbanexp.pipelines.plan import progress_units
-from urbanexp.pipelines.suite import load_suite
+from urbanexp.suites.plan import progress_units
+from urbanexp.suites.suite import load_suite
 
 
 def test_the_suite_line_counts_jobs_done_running_and_waiting():

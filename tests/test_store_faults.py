@@ -155,7 +155,7 @@ def test_a_yaml_alias_bomb_is_refused_within_a_memory_limit(tmp_path):
     def limit_memory():  # the whole process, imports included: far below the 8 GB the bomb reached
         resource.setrlimit(resource.RLIMIT_AS, (6 << 30, 6 << 30))
 
-    code = "from urbanexp.pipelines.suite import load_suite; import sys; load_suite(sys.argv[1])"
+    code = "from urbanexp.suites.suite import load_suite; import sys; load_suite(sys.argv[1])"
     done = subprocess.run(
         [sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120, preexec_fn=limit_memory
     )

@@ -94,11 +94,11 @@ def run_suite_command(
     ] = 0,
 ) -> None:
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
-    from urbanexp.pipelines.suite import load_suite
+    from urbanexp.suites.suite import load_suite
 
     if plan:
-        from urbanexp.pipelines.plan import format_plan
         from urbanexp.platform.execution import available_cpus
+        from urbanexp.suites.plan import format_plan
 
         try:
             if cluster_cpus < 1:
@@ -107,12 +107,12 @@ def run_suite_command(
         except UrbanexpError as error:
             raise fail(error) from None
         return
-    from urbanexp.pipelines.plan import clock, progress_units, run_estimate
     from urbanexp.pipelines.replay import replay_suite
     from urbanexp.pipelines.run_suite import run_suite
     from urbanexp.platform.execution import available_cpus, sigterm_as_interrupt
     from urbanexp.platform.preflight import check_output_dir, check_tracking_uri
     from urbanexp.platform.tracking import resolve_tracking_uri
+    from urbanexp.suites.plan import clock, progress_units, run_estimate
 
     try:
         with sigterm_as_interrupt() as sigterm:  # a scheduler's SIGTERM takes Ctrl-C's way: runs KILLED, Ray stopped
@@ -288,7 +288,7 @@ def adapt_command(
 @app.command("suites")
 def suites_command() -> None:
     """List the shipped suites."""
-    from urbanexp.pipelines.suite import load_suite, shipped_suites
+    from urbanexp.suites.suite import load_suite, shipped_suites
 
     for name in shipped_suites():
         typer.echo(f"{name}: {load_suite(name).description}")

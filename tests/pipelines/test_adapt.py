@@ -10,10 +10,10 @@ from urbanexp.agents import load_agent
 from urbanexp.cli import app
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.errors import ConfigError
 from urbanexp.platform.execution import ray_session
 from urbanexp.platform.tracking import TAG_JOB
+from urbanexp.suites.suite import load_suite
 
 SUITE = """
 name: baselines-tiny

@@ -8,8 +8,8 @@ from typer.testing import CliRunner
 
 from urbanexp.cli import app
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.demos import episode_summaries
+from urbanexp.suites.suite import load_suite
 
 COLLECT = ["demos", "collect", "--agent", "astar", "--scenario", "straight-road", "--workers", "1", "--seed", "3"]
 

@@ -8,9 +8,9 @@ from urbanexp.envs import make_env
 from urbanexp.envs.sensors import lidar
 from urbanexp.pipelines import fingerprint
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform import fingerprint as fp
 from urbanexp.platform.tracking import EXPERIMENT, TAG_JOB, child_runs
+from urbanexp.suites.suite import load_suite
 
 SUITE = """
 name: fingerprinted

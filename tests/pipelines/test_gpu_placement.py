@@ -8,8 +8,8 @@ from typer.testing import CliRunner
 from urbanexp.cli import app
 from urbanexp.pipelines.job_actor import TAG_LEARNER_GPUS
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.execution import ray_session
+from urbanexp.suites.suite import load_suite
 
 SUITE = """
 name: gpu

@@ -6,7 +6,7 @@ import pytest
 
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
+from urbanexp.suites.suite import load_suite
 
 SUITE = """
 name: grid-resume

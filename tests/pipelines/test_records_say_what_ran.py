@@ -7,9 +7,9 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.records import ENV_CONTEXT_COLUMNS, EPISODES_ARTIFACT
 from urbanexp.platform.tracking import EXPERIMENT, TAG_JOB, child_runs
+from urbanexp.suites.suite import load_suite
 
 # Both towns register their own duration (40 s and 100 s): the suite's 12 s must win over them.
 SUITE = """

@@ -12,7 +12,7 @@ import pytest
 
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
-from urbanexp.pipelines.suite import load_suite
+from urbanexp.suites.suite import load_suite
 
 # 20 iterations of 10 steps, a checkpoint every second one (steps 20, 40, ...); the learning rate falls linearly
 # over the 200 steps.

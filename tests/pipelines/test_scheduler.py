@@ -16,8 +16,8 @@ from ray_processes import actor_pids
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
 from urbanexp.pipelines.scheduler import LEARNER_RESTARTS_METRIC, MAX_LEARNER_DEATHS, JobsFailedError
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.execution import ray_session
+from urbanexp.suites.suite import load_suite
 
 TRAIN = "kind: train, agent: {name: ppo-gnn, params: {epochs: 1}}, rollout_steps: 10"
 SUITE = f"""

@@ -15,9 +15,9 @@ from ray_processes import actor_pids
 from urbanexp.pipelines.progress import SilentProgress
 from urbanexp.pipelines.run_suite import run_suite
 from urbanexp.pipelines.scheduler import JobsFailedError
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.pipelines.worker_pool import MAX_FAILURES_IN_A_ROW, RESTARTS_METRIC
 from urbanexp.platform.execution import ray_session
+from urbanexp.suites.suite import load_suite
 
 # 20 iterations of 2 workers x 10 steps: long enough that the driver sees step 40 while training goes on.
 SUITE = """

@@ -33,7 +33,6 @@ from urbanexp.agents.adaptation import (
     require_fine_tunable,
 )
 from urbanexp.pipelines.evaluate import episode_seeds, job_context
-from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
 from urbanexp.pipelines.rollout import FinishedEpisode
@@ -43,6 +42,7 @@ from urbanexp.platform.config import from_dict
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.stats import bootstrap_ci
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
 
 NEVER = -1  # the steps logged for a drop or recovery that did not happen
 FAILURES = ("collision", "off_road", "off_route")  # the env's terminations that count as failures
@@ -156,11 +156,11 @@ def adapt_run(
     from urbanexp.pipelines.fingerprint import installation_fingerprint
     from urbanexp.pipelines.progress import SilentProgress
     from urbanexp.pipelines.run_suite import SPLIT
-    from urbanexp.pipelines.suite import scenario_params
     from urbanexp.platform.config import require, to_dict
     from urbanexp.platform.errors import UrbanexpError
     from urbanexp.platform.execution import available_cpus, ray_session
     from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, find_policy_run
+    from urbanexp.suites.jobs import scenario_params
 
     progress = progress or SilentProgress()
     require(episodes > 0 and workers > 0 and envs_per_worker > 0, "adapt", "episodes and workers must be positive")

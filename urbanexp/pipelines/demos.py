@@ -15,10 +15,11 @@ from typing import Any
 
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.rollout import Trajectory
-from urbanexp.pipelines.suite import JobConfig, JobSpec, NamedParams, SuiteConfig, resolve_suite
 from urbanexp.pipelines.train import remote_workers
 from urbanexp.platform.demos import FILTERS, DemoEpisode, DemoWriter, collection_of, episode_summaries, kept_by
 from urbanexp.platform.seeding import child_seeds
+from urbanexp.suites.jobs import JobConfig, JobSpec, NamedParams
+from urbanexp.suites.suite import SuiteConfig, resolve_suite
 
 DEMOS_ARTIFACT = "demos"  # the dataset folder among a demos job's MLflow artifacts
 

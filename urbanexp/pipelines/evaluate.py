@@ -17,7 +17,6 @@ import numpy as np
 import pandas as pd
 
 from urbanexp.agents import load_agent
-from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
 from urbanexp.pipelines.rollout import FinishedEpisode
@@ -28,6 +27,7 @@ from urbanexp.platform.fingerprint import TAG_OBSERVATIONS
 from urbanexp.platform.records import EPISODES_ARTIFACT, METRIC_UNITS
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
 
 
 def episode_seeds(job: JobSpec) -> list[int]:

@@ -1,6 +1,6 @@
 """A job that learns or collects (train, adapt, demos), run in a Ray actor of its own: the learner off the driver.
 
-The actor is created in the job's placement group (pipelines/placement.py) with its child tasks captured,
+The actor is created in the job's placement group (suites/resources.py) with its child tasks captured,
 so the rollout actors it starts land in the group's other bundles. Its runner (``RUNNERS``: kind -> how
 the job runs) writes through a RelayTracker and a RelayProgress (pipelines/relay.py); the actor is threaded,
 so the driver's ``drain`` calls take the events while ``run`` is still going.
@@ -16,10 +16,10 @@ from pathlib import Path
 from urbanexp.agents import AGENTS
 from urbanexp.pipelines.adapt import adapt
 from urbanexp.pipelines.demos import DEMOS_ARTIFACT, collect_demos
-from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.relay import EventLog, Files, RelayProgress, RelayTracker, unpack
 from urbanexp.pipelines.train import train, train_from_demos
+from urbanexp.suites.jobs import JobSpec
 
 # runner(job, tracker, run_id, progress, workdir, resume, upstream, context) -> the path of the job's output (a
 # checkpoint, a dataset folder), logged as an artifact. ``resume``: the interrupted run's checkpoint folder (or

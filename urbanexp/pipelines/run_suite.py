@@ -16,11 +16,8 @@ from pathlib import Path
 
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.fingerprint import installation_fingerprint
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import check_fits, cluster_resources, total
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.scheduler import Scheduler, output_artifact
-from urbanexp.pipelines.suite import SuiteSpec
 from urbanexp.pipelines.train import PROGRESS
 from urbanexp.platform.config import to_dict
 from urbanexp.platform.errors import StoreError
@@ -28,6 +25,9 @@ from urbanexp.platform.execution import available_cpus, ray_session, stopped_on_
 from urbanexp.platform.locks import suite_lock
 from urbanexp.platform.remote_store import GuardedClient
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import check_fits, cluster_resources, total
+from urbanexp.suites.suite import SuiteSpec
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.
 SPLIT = {"train": list(TRAINING_TOWNS), "held_out": list(HELD_OUT_TOWNS)}

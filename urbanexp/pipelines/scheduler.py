@@ -1,6 +1,6 @@
 """The driver's loop: every job starts as soon as the jobs it needs have finished and the cluster has room.
 
-A job that learns or collects (train, adapt, demos) asks Ray for its placement group (pipelines/placement.py)
+A job that learns or collects (train, adapt, demos) asks Ray for its placement group (suites/resources.py)
 and, once Ray has placed it whole, runs in a ``JobActor`` there; an evaluation submits its episode chunks as
 one-CPU tasks (pipelines/evaluate.py). The driver waits on all of them at once with ``ray.wait``: placement
 groups becoming ready, jobs ending, episode chunks coming in, and the events each running job relays
@@ -24,13 +24,13 @@ from typing import Any
 from urbanexp.pipelines.demos import DEMOS_ARTIFACT
 from urbanexp.pipelines.evaluate import Evaluations
 from urbanexp.pipelines.job_actor import JobActor
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import bundles, learner_options, learner_threads
 from urbanexp.pipelines.relay import EventSink, pack
 from urbanexp.pipelines.train import CHECKPOINT, checkpoint_is_whole
 from urbanexp.pipelines.worker_pool import death_cause
 from urbanexp.platform.errors import UrbanexpError, WorkerFailedError
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import bundles, learner_options, learner_threads
 
 MAX_LEARNER_DEATHS = 3  # deaths of a job's actor without a new checkpoint in between before the job fails
 LEARNER_RESTARTS_METRIC = "learner/restarts"

@@ -11,8 +11,6 @@ import numpy as np
 
 from urbanexp.agents import build_agent, load_agent
 from urbanexp.agents.base import index_observations
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import resources_of
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
 from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
@@ -21,6 +19,8 @@ from urbanexp.platform.fingerprint import TAG_OBSERVATIONS, observation_digest
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import resources_of
 
 TAG_STOPPED_EARLY = "urbanexp.stopped_early"  # on a train run that early stopping ended: the step it stopped at
 

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.platform.seeding import child_seeds
+from urbanexp.suites.jobs import JobSpec
 
 
 def validate(job: JobSpec, workers: list, weights: dict) -> dict[str, float]:

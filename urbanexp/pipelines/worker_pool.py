@@ -12,12 +12,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from urbanexp.pipelines.placement import resources_of
-from urbanexp.pipelines.suite import JobSpec
 from urbanexp.pipelines.workers import RolloutWorker
 from urbanexp.platform.errors import WorkerFailedError
 from urbanexp.platform.execution import stopped_on_purpose
 from urbanexp.platform.seeding import child_seeds
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import resources_of
 
 MAX_FAILURES_IN_A_ROW = 3  # deaths of one worker slot without a finished call in between
 RESTARTS_METRIC = "workers/restarts"  # the count of replaced workers, logged by every job

@@ -123,7 +123,7 @@ def test_the_schedule_reaches_the_last_level_within_its_steps_even_without_succe
 
 
 def test_a_randomized_training_job_gets_its_schedule_at_half_its_budget():
-    from urbanexp.pipelines.suite import load_suite
+    from urbanexp.suites.suite import load_suite
 
     suite = load_suite("smoke")
     train = next(j for j in suite.jobs if j.kind == "train")

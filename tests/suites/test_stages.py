@@ -3,9 +3,9 @@
 import pytest
 
 from urbanexp.pipelines.evaluate import episode_seeds
-from urbanexp.pipelines.plan import waves
-from urbanexp.pipelines.suite import load_suite
 from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.plan import waves
+from urbanexp.suites.suite import load_suite
 
 HEAD = """
 name: stages

@@ -1,5 +1,5 @@
 """``urbanexp run-suite --plan``: what each job costs in env steps and passes over demonstrations, and when it
-runs here and on an N-CPU (and G-GPU) Ray cluster as the scheduler places it (pipelines/schedule_model.py),
+runs here and on an N-CPU (and G-GPU) Ray cluster as the scheduler places it (suites/schedule_model.py),
 from measured speeds: the wall time, the critical path and how busy the CPUs are. Nothing runs and nothing is
 written. ``waves`` is the job graph level by level (what could run together)."""
 
@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 from urbanexp.agents import AGENTS
 from urbanexp.envs import ScenarioSpec
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import learner_threads, resources_of, total
-from urbanexp.pipelines.schedule_model import Schedule, simulate
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.demos import episode_summaries
 from urbanexp.platform.errors import ConfigError
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import learner_threads, resources_of, total
+from urbanexp.suites.schedule_model import Schedule, simulate
 
 # Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
 # Training: ppo-gnn, 2 workers x 2 envs, 256-step rollouts, 10 epochs of 64 (quick's train job: 61,440 steps
@@ -252,6 +252,6 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     lines.append(
         f"estimated wall time: {local}, "
         f"~{clock(theirs.seconds)} on a {cluster}-CPU Ray cluster{f' with {gpus} GPUs' if gpus else ''} (jobs "
-        "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/pipelines/plan.py)"
+        "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/suites/plan.py)"
     )
     return "\n".join(lines)

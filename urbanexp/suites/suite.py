@@ -10,7 +10,9 @@ from typing import Any
 
 import yaml
 
-from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_params are imported from here)
+from urbanexp.platform.config import from_dict, require, stable_id, to_dict
+from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.jobs import (
     MAX_ENVS_PER_WORKER,
     MAX_WORKERS,
     Context,
@@ -19,15 +21,12 @@ from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_param
     Missing,
     NamedParams,
     check_scenario_name,
-    scenario_params,
     within,
 )
-from urbanexp.pipelines.placement import JobResources
-from urbanexp.pipelines.stages import STAGES, check_fields
-from urbanexp.platform.config import from_dict, require, stable_id, to_dict
-from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.resources import JobResources
+from urbanexp.suites.stages import STAGES, check_fields
 
-SUITES_PACKAGE = "urbanexp.pipelines.suites"
+SUITES_PACKAGE = "urbanexp.suites.shipped"
 
 
 @dataclass(frozen=True)
@@ -39,7 +38,7 @@ class SuiteConfig:
     envs_per_worker: int = 1  # envs per actor, and episodes per evaluation task
     scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
     optional_agents: tuple[str, ...] = ()  # agents whose jobs are left out (and recorded) while not registered
-    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources of every job that learns
+    resources: dict[str, Any] = field(default_factory=dict)  # resources.JobResources of every job that learns
     jobs: tuple[JobConfig, ...] = ()
 
 

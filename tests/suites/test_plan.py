@@ -5,7 +5,8 @@ import yaml
 from typer.testing import CliRunner
 
 from urbanexp.cli import app
-from urbanexp.pipelines.plan import (
+from urbanexp.platform.demos import episode_summaries
+from urbanexp.suites.plan import (
     FIT_S_PER_STEP_PASS,
     SLOW_DAY_FACTOR,
     clock,
@@ -14,8 +15,7 @@ from urbanexp.pipelines.plan import (
     format_plan,
     job_cost,
 )
-from urbanexp.pipelines.suite import load_suite
-from urbanexp.platform.demos import episode_summaries
+from urbanexp.suites.suite import load_suite
 
 
 def test_the_paper_plan_prints_the_graph_and_writes_nothing(tmp_path, monkeypatch):
@@ -98,8 +98,8 @@ def _suite(tmp_path, job):
 
 
 def test_the_schedule_model_places_jobs_as_they_fit_on_a_toy_graph():
-    from urbanexp.pipelines.jobs import JobSpec
-    from urbanexp.pipelines.schedule_model import simulate
+    from urbanexp.suites.jobs import JobSpec
+    from urbanexp.suites.schedule_model import simulate
 
     def job(name, kind="train", workers=1, after=(), episodes=0):
         return JobSpec(name, kind, {"name": "ppo-gnn", "params": {}}, {}, 0, workers, 1, episodes=episodes, after=after)

@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 from urbanexp.agents import AGENTS
 from urbanexp.envs import ScenarioSpec
-from urbanexp.pipelines.suite import SUITES_PACKAGE, load_suite
 from urbanexp.platform.config import flatten, to_dict
 from urbanexp.platform.errors import UrbanexpError
+from urbanexp.suites.suite import SUITES_PACKAGE, load_suite
 
 SMOKE = yaml.safe_load(resources.files(SUITES_PACKAGE).joinpath("smoke.yaml").read_text())
 

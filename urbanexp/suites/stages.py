@@ -18,8 +18,11 @@ from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
 from urbanexp.agents.adaptation import AdaptConfig, fine_tunable
 from urbanexp.envs import ScenarioSpec
 from urbanexp.envs.config import HELD_OUT_TOWNS
-from urbanexp.pipelines.grid import grid_cells
-from urbanexp.pipelines.jobs import (
+from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
+from urbanexp.platform.errors import ConfigError
+from urbanexp.suites.demo_sources import check_demo_loss, check_demo_sources
+from urbanexp.suites.grid import grid_cells
+from urbanexp.suites.jobs import (
     MAX_EPISODES,
     MAX_ROLLOUT_STEPS,
     MAX_TOTAL_STEPS,
@@ -32,9 +35,6 @@ from urbanexp.pipelines.jobs import (
     scheduled_curriculum,
     within,
 )
-from urbanexp.pipelines.train_demos import check_demo_loss, check_demo_sources
-from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
-from urbanexp.platform.errors import ConfigError
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 import pytest
 
-from urbanexp.pipelines.suite import load_suite, shipped_suites
 from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.suite import load_suite, shipped_suites
 
 SUITE = """
 name: tiny

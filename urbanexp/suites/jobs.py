@@ -95,7 +95,7 @@ class JobConfig:
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: AdaptConfig overrides (agents/adaptation.py)
     demos_from: str | None = None  # train (an agent that learns from demos): the demos job whose episodes it copies
     demos_dir: str | None = None  # train: or a folder written by `urbanexp demos collect`
-    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources over the suite's
+    resources: dict[str, Any] = field(default_factory=dict)  # resources.JobResources over the suite's
     policy_lag: int = 0  # train: 1 lets the workers collect the next rollout while the learner updates
 
 
@@ -137,7 +137,7 @@ class JobSpec:
     policy_lag: int = 0
     group: str = ""  # the suite file's job this one was expanded from (not part of the id)
     after: tuple[str, ...] = ()  # names of jobs that must finish first (not part of the id)
-    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources, resolved (not part of the id)
+    resources: dict[str, Any] = field(default_factory=dict)  # resources.JobResources, resolved (not part of the id)
 
     @functools.cached_property
     def job_id(self) -> str:

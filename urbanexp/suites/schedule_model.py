@@ -14,9 +14,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import total
 from urbanexp.platform.errors import ConfigError
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import total
 
 
 @dataclass(frozen=True)

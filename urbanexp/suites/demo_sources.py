@@ -11,8 +11,8 @@ from __future__ import annotations
 from typing import Any
 
 from urbanexp.agents import AGENTS
-from urbanexp.pipelines.jobs import JobConfig
 from urbanexp.platform.config import from_dict, require
+from urbanexp.suites.jobs import JobConfig
 
 
 def check_demo_sources(job: JobConfig, agent_class, where: str) -> None:

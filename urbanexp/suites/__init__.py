@@ -1,0 +1,1 @@
+"""Resolving a suite: suite files into typed job specs, the job graph and the plan."""
