@@ -16,6 +16,7 @@ from pathlib import Path
 
 from urbanexp.envs.config import HELD_OUT_TOWNS, TRAINING_TOWNS
 from urbanexp.pipelines.fingerprint import installation_fingerprint
+from urbanexp.pipelines.placement import check_fits, cluster_resources
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.scheduler import Scheduler, output_artifact
 from urbanexp.pipelines.train import PROGRESS
@@ -26,7 +27,7 @@ from urbanexp.platform.locks import suite_lock
 from urbanexp.platform.remote_store import GuardedClient
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 from urbanexp.suites.jobs import JobSpec
-from urbanexp.suites.resources import check_fits, cluster_resources, total
+from urbanexp.suites.resources import total
 from urbanexp.suites.suite import SuiteSpec
 
 # The town split that makes "transfer to unseen layouts" well defined, in every run's params.

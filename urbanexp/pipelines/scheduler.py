@@ -24,13 +24,14 @@ from typing import Any
 from urbanexp.pipelines.demos import DEMOS_ARTIFACT
 from urbanexp.pipelines.evaluate import Evaluations
 from urbanexp.pipelines.job_actor import JobActor
+from urbanexp.pipelines.placement import learner_options
 from urbanexp.pipelines.relay import EventSink, pack
 from urbanexp.pipelines.train import CHECKPOINT, checkpoint_is_whole
 from urbanexp.pipelines.worker_pool import death_cause
 from urbanexp.platform.errors import UrbanexpError, WorkerFailedError
 from urbanexp.platform.tracking import Tracker
 from urbanexp.suites.jobs import JobSpec
-from urbanexp.suites.resources import bundles, learner_options, learner_threads
+from urbanexp.suites.resources import bundles, learner_threads
 
 MAX_LEARNER_DEATHS = 3  # deaths of a job's actor without a new checkpoint in between before the job fails
 LEARNER_RESTARTS_METRIC = "learner/restarts"

@@ -1,5 +1,4 @@
-"""What a job asks of a Ray cluster (``JobResources``), the placement group that holds it whole, and the check
-that the cluster can ever hold it.
+"""What a job asks of a Ray cluster (``JobResources``) and the bundles of the placement group that holds it whole.
 
 A job that learns or collects (train, adapt, demos) runs in one placement group: a bundle per rollout worker
 (``worker_cpus`` each) and, where the job asks for CPUs or GPUs of its own for the learner, a bundle for the
@@ -11,11 +10,9 @@ the two take turns (collect, then learn), as they did in one process on 2 cores.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 from urbanexp.agents import AGENTS
 from urbanexp.platform.config import require
-from urbanexp.platform.errors import ConfigError
 
 MAX_GPUS = 8  # GPUs one learner may ask for (a node's)
 MAX_THREADS = 256
@@ -80,16 +77,6 @@ def dataset_learner_cpus(job) -> float:
     return max(1.0, resources_of(job).worker_cpus * job.workers)
 
 
-def learner_options(job) -> dict[str, Any]:
-    """The learner actor's own resources inside bundle 0 of its group (none where it shares a worker's)."""
-    res = resources_of(job)
-    if res.learner_bundle:
-        return {"num_cpus": res.learner_cpus, "num_gpus": res.learner_gpus}
-    if rollout_workers(job) == 0:
-        return {"num_cpus": dataset_learner_cpus(job)}
-    return {"num_cpus": 0}
-
-
 def learner_threads(job) -> int:
     """torch's threads for the learner: fixed by the job, so its numbers are the same on any node."""
     res = resources_of(job)
@@ -111,42 +98,3 @@ def total(job) -> dict[str, float]:
         for k, v in bundle.items():
             out[k] = out.get(k, 0.0) + v
     return out
-
-
-class ClusterTooSmallError(ConfigError):
-    """A job asks for more of a resource than the cluster has: it would wait forever."""
-
-
-def check_fits(jobs, cluster: dict[str, float], largest_node: dict[str, float]) -> None:
-    """Refuse (one line, exit 2) a suite with a job that this cluster can never place: a group larger than the
-    cluster's total, or one bundle larger than its largest node. Checked before any job runs."""
-    for job in jobs:
-        if job.kind == "evaluate":
-            continue
-        for resource, needed in sorted(total(job).items()):
-            offered = cluster.get(resource, 0.0)
-            if needed > offered:
-                raise ClusterTooSmallError(
-                    f"job '{job.name}' asks for {needed:g} {resource} (resources: {job.resources}), the Ray cluster "
-                    f"offers {offered:g} {resource} in all; lower the job's resources or use a cluster that has them"
-                )
-        for bundle in bundles(job):
-            for resource, needed in bundle.items():
-                if needed > largest_node.get(resource, 0.0):
-                    raise ClusterTooSmallError(
-                        f"job '{job.name}' asks for {needed:g} {resource} on one node, the Ray cluster's largest "
-                        f"node has {largest_node.get(resource, 0.0):g}; lower the job's resources"
-                    )
-
-
-def cluster_resources() -> tuple[dict[str, float], dict[str, float]]:
-    """The joined Ray cluster's total resources and, per resource, its largest alive node's."""
-    import ray
-
-    largest: dict[str, float] = {}
-    for node in ray.nodes():
-        if not node.get("Alive"):
-            continue
-        for k, v in node.get("Resources", {}).items():
-            largest[k] = max(largest.get(k, 0.0), float(v))
-    return {k: float(v) for k, v in ray.cluster_resources().items()}, largest
