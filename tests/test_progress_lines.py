@@ -7,6 +7,7 @@ from rich.console import Console
 from rich.progress import Progress
 
 from urbanexp.cli_common import RichProgress
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.plan import progress_units
 from urbanexp.suites.suite import load_suite
 
@@ -30,6 +31,6 @@ def test_the_suite_line_counts_jobs_done_running_and_waiting():
 def test_the_units_are_what_run_suite_reports_jobs_under():
     suite = load_suite("quick")
     units = progress_units(list(suite.jobs))
-    alone = {j.name for j in suite.jobs if j.runs_alone}
+    alone = {j.name for j in suite.jobs if runs_alone(j)}
     assert alone <= units and "weather-noise" in units and "main" in units
-    assert not any(j.name in units for j in suite.jobs if not j.runs_alone and j.name != j.group)  # grid cells
+    assert not any(j.name in units for j in suite.jobs if not runs_alone(j) and j.name != j.group)  # grid cells

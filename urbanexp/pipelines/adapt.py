@@ -48,6 +48,11 @@ NEVER = -1  # the steps logged for a drop or recovery that did not happen
 FAILURES = ("collision", "off_road", "off_route")  # the env's terminations that count as failures
 
 
+def run_adapt_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The adapt kind's runner (job_actor.Runner): ``adapt`` from ``upstream``, its policy_from job's checkpoint."""
+    return adapt(job, tracker, run_id, progress, workdir, upstream, context)[1]
+
+
 def adapt(
     job: JobSpec, tracker: Tracker, run_id: str, progress: Progress, workdir: Path, checkpoint: Path, context: dict
 ) -> tuple[dict[str, float], Path]:

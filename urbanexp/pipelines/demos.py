@@ -56,6 +56,19 @@ def manifest(job: JobSpec) -> dict[str, Any]:
     return {"agent": job.agent, "scenario": job.scenario, "seed": job.seed, "deterministic": job.deterministic}
 
 
+def run_demos_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The demos kind's runner (job_actor.Runner): the job's episodes collected into ``workdir``, the dataset and
+    its outcome shares logged to the run."""
+    folder = workdir / DEMOS_ARTIFACT
+    summary = collect_demos(job, folder, progress)
+    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
+    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
+    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
+    tracker.log_metrics(run_id, metrics, step=0)
+    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
+    return folder
+
+
 def collect_demos(job: JobSpec, out: str | Path, progress: Progress | None = None) -> dict[str, Any]:
     """Record the episodes of ``job`` (kind ``demos``) not yet in ``out``; returns ``summarize(out)``.
 

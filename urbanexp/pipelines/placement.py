@@ -6,6 +6,7 @@ from __future__ import annotations
 from typing import Any
 
 from urbanexp.platform.errors import ConfigError
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.resources import bundles, dataset_learner_cpus, resources_of, rollout_workers, total
 
 
@@ -27,7 +28,7 @@ def check_fits(jobs, cluster: dict[str, float], largest_node: dict[str, float]) 
     """Refuse (one line, exit 2) a suite with a job that this cluster can never place: a group larger than the
     cluster's total, or one bundle larger than its largest node. Checked before any job runs."""
     for job in jobs:
-        if job.kind == "evaluate":
+        if not runs_alone(job):
             continue
         for resource, needed in sorted(total(job).items()):
             offered = cluster.get(resource, 0.0)

@@ -27,6 +27,7 @@ from urbanexp.platform.locks import suite_lock
 from urbanexp.platform.remote_store import GuardedClient
 from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, TAG_SUITE, TAG_SUITE_ID, Tracker
 from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.resources import total
 from urbanexp.suites.suite import SuiteSpec
 
@@ -92,7 +93,7 @@ def _run_suite(
     interrupted = tracker.interrupted_job_runs(parent, f"checkpoint/{PROGRESS}")
     context = {"suite": suite.name, "suite_run_id": parent}
     outputs: dict[str, Path] = {}  # job id -> the driver's copy of a policy job's checkpoint or dataset
-    cpus = max((total(j).get("CPU", 1.0) for j in suite.jobs if j.runs_alone), default=1.0)
+    cpus = max((total(j).get("CPU", 1.0) for j in suite.jobs if runs_alone(j)), default=1.0)
 
     def start_run(job: JobSpec) -> str:
         tags = {TAG_SUITE: suite.name, TAG_JOB: job.name, TAG_JOB_ID: job.job_id, TAG_KIND: job.kind}
@@ -109,7 +110,7 @@ def _run_suite(
             check_fits(suite.jobs, *cluster_resources())  # before any job runs: no job may wait forever
             todo = [j for j in suite.jobs if j.job_id not in finished]
             for job in suite.jobs:
-                if job.job_id in finished and job.runs_alone:  # what the jobs still to run need of it
+                if job.job_id in finished and runs_alone(job):  # what the jobs still to run need of it
                     folder = Path(tmp) / job.job_id
                     folder.mkdir(parents=True, exist_ok=True)
                     outputs[job.job_id] = tracker.download(finished[job.job_id], output_artifact(job), folder)
@@ -133,7 +134,7 @@ def _skipped(jobs: tuple[JobSpec, ...], todo: list[JobSpec], progress: Progress)
     groups: dict[str, int] = {}
     for job in jobs:
         if job.group not in left:
-            key = job.name if job.runs_alone else job.group  # a job that runs alone has a wave (and a bar) of its own
+            key = job.name if runs_alone(job) else job.group  # a job that runs alone has a wave (and a bar) of its own
             groups[key] = groups.get(key, 0) + 1
     for group, count in groups.items():
         what = (

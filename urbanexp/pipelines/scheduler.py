@@ -31,6 +31,7 @@ from urbanexp.pipelines.worker_pool import death_cause
 from urbanexp.platform.errors import UrbanexpError, WorkerFailedError
 from urbanexp.platform.tracking import Tracker
 from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.resources import bundles, learner_threads
 
 MAX_LEARNER_DEATHS = 3  # deaths of a job's actor without a new checkpoint in between before the job fails
@@ -87,7 +88,7 @@ class Scheduler:
         self.workdir, self.outputs, self.context = workdir, outputs, context
         self.interrupted, self.max_concurrent = interrupted, max_concurrent
         self.evaluations = Evaluations(
-            [j for j in todo if not j.runs_alone], tracker, start_run, progress, workdir, outputs, context
+            [j for j in todo if not runs_alone(j)], tracker, start_run, progress, workdir, outputs, context
         )
         self.running: dict[str, PolicyJob] = {}
         self.failed: dict[str, str] = {}  # job name -> why
@@ -129,7 +130,7 @@ class Scheduler:
                 continue
             if not all(n in self.done for n in job.needs):
                 continue
-            if not job.runs_alone:
+            if not runs_alone(job):
                 self.waiting.remove(job)
                 self.evaluations.submit(job)
             elif not self.max_concurrent or len(self.running) < self.max_concurrent:

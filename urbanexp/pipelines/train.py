@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from urbanexp.agents import build_agent, load_agent
+from urbanexp.agents import AGENTS, build_agent, load_agent
 from urbanexp.agents.base import index_observations
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
@@ -37,6 +37,17 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_d
     seeds = child_seeds(job.seed, count or job.workers, purpose)
     per_env = steps_done // (job.workers * job.envs_per_worker)
     return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s, per_env) for s in seeds]
+
+
+def run_train_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The train kind's runner (job_actor.Runner): online on the rollout workers, or (an agent that
+    ``learns_from_demos``) on a demos dataset: the output of its ``demos_from`` job or the folder ``demos_dir``
+    (``upstream``: the driver sends either). An online job that names demonstrations warm-starts from them first
+    (``warm_starts_from_demos`` agents)."""
+    demos = upstream if upstream is not None else (Path(job.demos_dir) if job.demos_dir else None)
+    if AGENTS.get(job.agent["name"]).learns_from_demos:
+        return train_from_demos(job, tracker, run_id, progress, workdir, demos)
+    return train(job, tracker, run_id, progress, workdir, resume, demos)
 
 
 def train(

@@ -15,12 +15,6 @@ from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
 from urbanexp.platform.errors import UnknownNameError
 from urbanexp.platform.tracking import POLICY_KINDS
 
-# Execution kinds of a resolved job -> whether it runs alone: in a placement group and a job actor of its own,
-# with a runner in job_actor.RUNNERS (train, adapt and demos); the others (evaluate) run as one-CPU episode tasks.
-# A new kind (issue 9's ``adapt``) adds itself here and, if it runs alone, its runner to job_actor.RUNNERS.
-EXECUTION_KINDS = {"train": True, "evaluate": False, "adapt": True, "demos": True}
-# A ``demos`` job runs alone but leaves a demonstration dataset, which ``demos_from`` names.
-
 # Bounds no honest suite exceeds (town-ppo trains 102,400 steps per seed; 1e9 steps at 100 steps/s is 4 months):
 # a value past them is a typo (an extra zero, 10**12), stopped here and not after hours on a worker.
 MAX_TOTAL_STEPS = 10**9  # env steps of one train job
@@ -72,7 +66,7 @@ class ValidationConfig:
 
 @dataclass(frozen=True)
 class JobConfig:
-    """One job as written in a suite file; which fields a kind takes is in stages.STAGES."""
+    """One job as written in a suite file; which fields a kind takes is in kinds.JOB_KINDS."""
 
     name: str
     kind: str
@@ -111,7 +105,7 @@ class JobSpec:
     """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
 
     name: str
-    kind: str  # execution kind: a key of EXECUTION_KINDS
+    kind: str  # a key of kinds.JOB_KINDS that resolved jobs have: train, evaluate, adapt or demos
     agent: dict[str, Any]
     scenario: dict[str, Any]
     seed: int
@@ -158,11 +152,6 @@ class JobSpec:
     @property
     def iterations(self) -> int:
         return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
-
-    @property
-    def runs_alone(self) -> bool:
-        """Whether the job runs in a placement group of its own (train, adapt, demos), not as episode tasks."""
-        return EXECUTION_KINDS[self.kind]
 
     @property
     def needs(self) -> tuple[str, ...]:

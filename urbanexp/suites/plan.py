@@ -15,6 +15,7 @@ from urbanexp.platform.config import from_dict
 from urbanexp.platform.demos import episode_summaries
 from urbanexp.platform.errors import ConfigError
 from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.resources import learner_threads, resources_of, total
 from urbanexp.suites.schedule_model import Schedule, simulate
 
@@ -64,7 +65,7 @@ def waves(jobs: Iterable[JobSpec]) -> list[list[JobSpec]]:
         ready = [j for j in remaining if all(n in done for n in j.needs)]
         if not ready:  # needs name earlier jobs only (suite.resolve_suite), so this is a bug, not a user error
             raise ConfigError(f"jobs {', '.join(j.name for j in remaining)} wait on each other")
-        alone = [j for j in ready if j.runs_alone]
+        alone = [j for j in ready if runs_alone(j)]
         wave = alone[:1] or ready
         out.append(wave)
         done.update(j.name for j in wave)
@@ -154,7 +155,7 @@ def plan_schedule(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> Schedule:
     """When each job runs on ``cpus`` CPUs and ``gpus`` GPUs. A local Ray declares at least the largest job's CPUs
     (run_suite), so there the schedule is made for those and its times stretched by the real cores' share."""
     fit_steps = demo_steps(jobs)
-    largest = max((total(j).get("CPU", 1.0) for j in jobs if j.runs_alone), default=1.0)
+    largest = max((total(j).get("CPU", 1.0) for j in jobs if runs_alone(j)), default=1.0)
     declared = max(float(cpus), largest)
     stretch = declared / cpus
 
@@ -175,14 +176,14 @@ def planned_seconds(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> float:
 def run_estimate(jobs: list[JobSpec], cpus: int) -> float:
     """The estimate run-suite shows beside its progress: here, with the GPUs its jobs ask for (whether the cluster
     has them is run_suite's check, not the plan's)."""
-    gpus = max((total(j).get("GPU", 0.0) for j in jobs if j.runs_alone), default=0.0)
+    gpus = max((total(j).get("GPU", 0.0) for j in jobs if runs_alone(j)), default=0.0)
     return planned_seconds(jobs, cpus, math.ceil(gpus))
 
 
 def progress_units(jobs: list[JobSpec]) -> set[str]:
     """The names the progress hooks report a suite under: each job that runs alone by its name, the evaluations
     by their suite-file job (``group``), as run_suite reports them."""
-    return {j.name if j.runs_alone else j.group for j in jobs}
+    return {j.name if runs_alone(j) else j.group for j in jobs}
 
 
 def clock(seconds: float) -> str:
@@ -213,7 +214,7 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     jobs = list(suite.jobs)
     fit_steps = demo_steps(jobs)
     theirs = plan_schedule(jobs, cluster, gpus)
-    asking = [j.name for j in jobs if j.runs_alone and total(j).get("GPU", 0.0) > 0]
+    asking = [j.name for j in jobs if runs_alone(j) and total(j).get("GPU", 0.0) > 0]
     mine = None if asking else plan_schedule(jobs, here)  # this machine has no GPU
     when = {s.job.name: s for s in theirs.slots}
     groups: dict[str, list[JobSpec]] = {}
@@ -225,7 +226,7 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
         needs = sorted({n for j in members for n in j.needs})
         what = (
             _alone_work(members[0], sum(c.steps for c in costs), fit_steps.get(members[0].name))
-            if members[0].runs_alone
+            if runs_alone(members[0])
             else f"{sum(j.episodes for j in members):,} episodes, <= {sum(c.steps for c in costs):,} steps "
             f"(~{sum(c.expected_steps for c in costs):,})"
         )

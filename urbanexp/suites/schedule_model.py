@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 from urbanexp.platform.errors import ConfigError
 from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.kinds import runs_alone
 from urbanexp.suites.resources import total
 
 
@@ -82,7 +83,7 @@ def simulate(
     """List scheduling of ``jobs`` as the scheduler runs them; ``seconds(job)``: a policy job's wall time, or an
     evaluation's CPU-seconds; ``chunks(job)``: an evaluation's episode chunks (its most CPUs at once)."""
     for job in jobs:
-        need = total(job) if job.runs_alone else {"CPU": 1.0}
+        need = total(job) if runs_alone(job) else {"CPU": 1.0}
         if need.get("CPU", 0.0) > cpus or need.get("GPU", 0.0) > gpus:
             raise ConfigError(
                 f"job '{job.name}' asks for {need.get('CPU', 0):g} CPUs and {need.get('GPU', 0):g} GPUs, the planned "
@@ -101,7 +102,7 @@ def simulate(
     now, free_cpus, free_gpus = 0.0, float(cpus), float(gpus)
     while ready or running:
         for job in list(ready) if free_cpus + 1e-9 >= least_cpus else ():
-            if job.runs_alone:
+            if runs_alone(job):
                 need = total(job)
                 c, g = need.get("CPU", 0.0), need.get("GPU", 0.0)
                 if c > free_cpus + 1e-9 or g > free_gpus + 1e-9:
@@ -133,4 +134,4 @@ def simulate(
 
 def _cpus_to_start(job: JobSpec) -> float:
     """The fewest free CPUs with which ``job`` can start: its whole group, or one for an evaluation."""
-    return total(job).get("CPU", 0.0) if job.runs_alone else 1.0
+    return total(job).get("CPU", 0.0) if runs_alone(job) else 1.0

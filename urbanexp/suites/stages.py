@@ -1,15 +1,15 @@
-"""The suite's stages: how each kind of job in a suite file becomes resolved jobs (``STAGES``: kind -> Stage).
+"""The suite's stages: how a job of each kind in a suite file expands into resolved jobs (``expand_<kind>``,
+named by its JobKind in suites/kinds.py).
 
-``train`` trains a policy (with optional early stopping on held-out towns); ``evaluate`` runs seeded
-episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates on held-out towns; ``ablation``
-trains variants of a train job with switches overridden and evaluates each. A new stage adds a Stage here
-(and, if it needs a new execution kind, jobs.EXECUTION_KINDS and job_actor.RUNNERS).
+``train`` trains a policy (with optional early stopping on held-out towns); ``demos`` records an expert's
+episodes; ``evaluate`` runs seeded episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates
+on held-out towns; ``ablation`` trains variants of a train job with switches overridden and evaluates each;
+``adapt`` fine-tunes a trained policy in held-out towns.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,6 @@ from urbanexp.agents.adaptation import AdaptConfig, fine_tunable
 from urbanexp.envs import ScenarioSpec
 from urbanexp.envs.config import HELD_OUT_TOWNS
 from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
-from urbanexp.platform.errors import ConfigError
 from urbanexp.suites.demo_sources import check_demo_loss, check_demo_sources
 from urbanexp.suites.grid import grid_cells
 from urbanexp.suites.jobs import (
@@ -339,51 +338,3 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         )
         for town in job.towns
     ]
-
-
-@dataclass(frozen=True)
-class Stage:
-    """A kind of job in a suite file: the JobConfig fields it takes and how it expands into JobSpecs."""
-
-    fields: frozenset[str]
-    expand: Callable[[JobConfig, Context, str], list[JobSpec]]
-
-
-_EVAL_FIELDS = {"scenario", "episodes", "deterministic"}
-STAGES: dict[str, Stage] = {
-    "train": Stage(
-        frozenset(
-            {
-                "agent",
-                "scenario",
-                "total_steps",
-                "rollout_steps",
-                "seed",
-                "validation",
-                "demos_from",
-                "demos_dir",
-                "policy_lag",
-            }
-        ),
-        expand_train,
-    ),
-    "demos": Stage(frozenset({"agent", "scenario", "episodes", "deterministic", "seed"}), expand_demos),
-    "evaluate": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "grid"}), expand_evaluate),
-    "transfer": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "towns"}), expand_transfer),
-    "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),
-    "adapt": Stage(frozenset(_EVAL_FIELDS | {"policy_from", "adapt", "towns"}), expand_adapt),
-}
-COMMON_FIELDS = {"name", "kind", "after", "resources"}
-FIELD_HINTS = {"seed": " (seed is for train jobs: every evaluation runs the suite's episode seeds)"}
-
-
-def check_fields(job: JobConfig, where: str) -> None:
-    """Fields a kind does not take must be left out (a ``grid`` on a train job is a mistake, not ignored)."""
-    allowed = STAGES[job.kind].fields | COMMON_FIELDS
-    defaults = JobConfig(name="", kind="")
-    for f in dataclasses.fields(JobConfig):
-        if f.name not in allowed and getattr(job, f.name) != getattr(defaults, f.name):
-            raise ConfigError(
-                f"{where}: '{f.name}' is not a field of {job.kind} jobs{FIELD_HINTS.get(f.name, '')}; "
-                f"they take {', '.join(sorted(allowed))}"
-            )

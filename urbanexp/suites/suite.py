@@ -23,8 +23,8 @@ from urbanexp.suites.jobs import (
     check_scenario_name,
     within,
 )
+from urbanexp.suites.kinds import JOB_KINDS, check_fields
 from urbanexp.suites.resources import JobResources
-from urbanexp.suites.stages import STAGES, check_fields
 
 SUITES_PACKAGE = "urbanexp.suites.shipped"
 
@@ -177,7 +177,7 @@ def job_resources(suite: dict[str, Any], job: dict[str, Any], where: str) -> dic
 
 
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
-    """Every job of the suite file through its stage (stages.STAGES) into JobSpecs, in file order."""
+    """Every job of the suite file expanded by its kind (kinds.JOB_KINDS) into JobSpecs, in file order."""
     within(config.workers, MAX_WORKERS, "suite", "workers")
     within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
@@ -203,12 +203,14 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     ids: dict[str, str] = {}
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
-        if job.kind not in STAGES:
-            raise UnknownNameError("job kind", job.kind, STAGES, f"(in {where}.kind)")
+        if job.kind not in JOB_KINDS:
+            raise UnknownNameError("job kind", job.kind, JOB_KINDS, f"(in {where}.kind)")
         check_fields(job, where)
         after = ctx.after(job.after, f"{where}.after")
         placed = job_resources(config.resources, job.resources, f"{where}.resources")
-        specs = [replace(s, after=s.after + after, resources=placed) for s in STAGES[job.kind].expand(job, ctx, where)]
+        specs = [
+            replace(s, after=s.after + after, resources=placed) for s in JOB_KINDS[job.kind].expand(job, ctx, where)
+        ]
         for spec in specs:
             other = ids.get(spec.job_id)
             require(
