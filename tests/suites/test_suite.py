@@ -1,5 +1,6 @@
 import pytest
 
+from urbanexp.platform.config import stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
 from urbanexp.suites.suite import load_suite, shipped_suites
 
@@ -143,3 +144,16 @@ def test_train_jobs_may_take_their_own_seed_and_evaluations_keep_the_suites(tmp_
 def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
     text = SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {learning_rate: 3e-4}}")
     assert load_suite(write(tmp_path, text)).jobs[0].agent["params"]["learning_rate"] == 3e-4
+
+
+def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():
+    """A rerun finds its finished jobs by these ids, and the runs hold these params: computed before JobSpec held
+    typed agent, scenario and validation specs, they stay (a change of the suite files changes them)."""
+    smoke, quick = load_suite("smoke"), load_suite("quick")
+    jobs = {j.name: j for j in smoke.jobs}
+    assert (smoke.suite_id, quick.suite_id) == ("33c39b3833f1", "b505b5042a23")  # every job's id
+    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("d15ac3714e43", "520236722f75")
+    assert jobs["ablation/no-gnn/train"].job_id == "90abb9f6b844"
+    # what a job logs (its params and config.json): the smoke train job's validation towns included
+    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "3972c394785c"
+    assert stable_id(to_dict(quick.jobs[0])) == "899517574dc1"
