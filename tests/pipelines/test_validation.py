@@ -1,8 +1,9 @@
 """Early stopping: validation falls due every ``every`` steps and stops training once it stops improving."""
 
 from urbanexp.pipelines.validation import EarlyStopping
+from urbanexp.suites.jobs import ValidationSpec
 
-CONFIG = {"every": 100, "episodes": 2, "patience": 2, "min_delta": 0.05, "scenarios": {}}
+CONFIG = ValidationSpec(every=100, episodes=2, patience=2, min_delta=0.05)
 
 
 def test_training_stops_after_patience_validations_without_improvement():

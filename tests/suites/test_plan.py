@@ -98,11 +98,13 @@ def _suite(tmp_path, job):
 
 
 def test_the_schedule_model_places_jobs_as_they_fit_on_a_toy_graph():
+    from urbanexp.agents import AgentSpec
+    from urbanexp.envs import ScenarioSpec
     from urbanexp.suites.jobs import JobSpec
     from urbanexp.suites.schedule_model import simulate
 
     def job(name, kind="train", workers=1, after=(), episodes=0):
-        return JobSpec(name, kind, {"name": "ppo-gnn", "params": {}}, {}, 0, workers, 1, episodes=episodes, after=after)
+        return JobSpec(name, kind, AgentSpec("ppo-gnn"), ScenarioSpec(), 0, workers, 1, episodes=episodes, after=after)
 
     # a: 2 CPUs for 10 s, b: 1 CPU for 4 s, c: 2 CPUs for 5 s after b, e: an evaluation of a, 12 CPU-s in 6 chunks
     jobs = [

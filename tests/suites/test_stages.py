@@ -32,9 +32,9 @@ def test_a_grid_is_one_job_per_cell_and_agents_share_each_cells_episodes(tmp_pat
     cells = [j for j in suite.jobs if j.group == "g"]
     assert len(cells) == 2 * (2 * 3 * 3)  # two methods x weather x severity x noise
     cell = next(j for j in cells if j.name == "g/astar/weather:fog/severity:2/noise_level:7")
-    weather = cell.scenario["params"]["weather"]
+    weather = cell.scenario.params["weather"]
     assert (weather["kind"], weather["severity"]) == ("fog", 2)
-    assert cell.scenario["params"]["noise"]["level"] == {"lidar": 7, "camera": 7, "telemetry": 7}
+    assert cell.scenario.params["noise"]["level"] == {"lidar": 7, "camera": 7, "telemetry": 7}
     assert cell.stage == "grid" and cell.policy_from is None and cell.train_seed == -1
     twin = next(j for j in cells if j.name == "g/train/weather:fog/severity:2/noise_level:7")
     assert twin.policy_from == "train" and twin.train_seed == 0 and twin.depends_on == suite.jobs[0].job_id
@@ -47,7 +47,7 @@ def test_conditions_label_their_jobs_and_set_the_weather(tmp_path):
         tmp_path, "  - {name: c, kind: evaluate, agent: {name: astar}, episodes: 1, grid: {condition: [night]}}\n"
     )
     (job,) = [j for j in suite.jobs if j.group == "c"]
-    assert job.condition == "night" and job.scenario["params"]["weather"]["kind"] == "night"
+    assert job.condition == "night" and job.scenario.params["weather"]["kind"] == "night"
 
 
 def test_transfer_runs_on_held_out_towns_under_the_suites_protocol(tmp_path):
@@ -57,22 +57,22 @@ def test_transfer_runs_on_held_out_towns_under_the_suites_protocol(tmp_path):
     jobs = {j.name: j for j in suite.jobs if j.group == "t"}
     assert set(jobs) == {"t/bridge", "t/roundabout-town"}
     bridge = jobs["t/bridge"]
-    assert bridge.stage == "transfer" and bridge.scenario["name"] == "bridge"
-    assert bridge.scenario["params"]["town"]["layout"] == "bridge" and bridge.scenario["params"]["duration"] == 10.0
+    assert bridge.stage == "transfer" and bridge.scenario.name == "bridge"
+    assert bridge.scenario.params["town"]["layout"] == "bridge" and bridge.scenario.params["duration"] == 10.0
 
 
 def test_an_ablation_trains_each_variant_with_its_switch_and_evaluates_it(tmp_path):
     suite = load(tmp_path, "  - {name: a, kind: ablation, base: train, episodes: 1}\n")
     jobs = {j.name: j for j in suite.jobs if j.group == "a"}
     assert "a/full/train" not in jobs and jobs["a/full"].policy_from == "train"  # full is the base job itself
-    assert jobs["a/no-gnn/train"].agent["params"] == {"use_graph": False}
-    assert jobs["a/no-multimodal/train"].agent["params"] == {"use_camera": False, "use_lidar": False}
-    assert jobs["a/no-aux/train"].agent["params"] == {"use_aux": False}
-    assert jobs["a/no-shaping/train"].scenario["params"]["reward"]["shaping"] is False
-    assert jobs["a/no-curriculum/train"].scenario["params"]["randomize"]["curriculum"] is False
+    assert jobs["a/no-gnn/train"].agent.params == {"use_graph": False}
+    assert jobs["a/no-multimodal/train"].agent.params == {"use_camera": False, "use_lidar": False}
+    assert jobs["a/no-aux/train"].agent.params == {"use_aux": False}
+    assert jobs["a/no-shaping/train"].scenario.params["reward"]["shaping"] is False
+    assert jobs["a/no-curriculum/train"].scenario.params["randomize"]["curriculum"] is False
     evaluation = jobs["a/no-gnn"]
     assert (evaluation.stage, evaluation.variant, evaluation.policy_from) == ("ablation", "no-gnn", "a/no-gnn/train")
-    assert "randomize" not in evaluation.scenario["params"] or not evaluation.scenario["params"]["randomize"]["enabled"]
+    assert "randomize" not in evaluation.scenario.params or not evaluation.scenario.params["randomize"]["enabled"]
 
 
 def test_jobs_for_unregistered_optional_agents_are_left_out_and_recorded(tmp_path):
@@ -191,7 +191,7 @@ def test_an_adapt_job_runs_once_per_held_out_town_in_that_towns_scenario(tmp_pat
     suite = load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [bridge, five-way], episodes: 2}\n")
     adapts = {j.name: j for j in suite.jobs if j.kind == "adapt"}
     assert sorted(adapts) == ["a/bridge", "a/five-way"]
-    assert {j.scenario["name"] for j in adapts.values()} == {"bridge", "five-way"}
+    assert {j.scenario.name for j in adapts.values()} == {"bridge", "five-way"}
     assert all(j.depends_on == suite.jobs[0].job_id and j.stage == "adapt" for j in adapts.values())
     assert {j.group for j in adapts.values()} == {"a"} and len({j.job_id for j in adapts.values()}) == 2
     single = load(tmp_path, "  - {name: a, kind: adapt, policy_from: train, towns: [bridge], episodes: 2}\n")

@@ -37,8 +37,8 @@ def test_job_ids_are_stable_and_the_eval_job_depends_on_its_train_job(tmp_path):
 
 def test_scenario_params_are_resolved_into_the_job(tmp_path):
     suite = load_suite(write(tmp_path, SUITE.replace("{name: town-grid}", "{name: town-grid, params: {duration: 9}}")))
-    assert suite.jobs[0].scenario["params"]["duration"] == 9.0
-    assert suite.jobs[0].scenario["params"]["town"]["block_length"] == 150.0
+    assert suite.jobs[0].scenario.params["duration"] == 9.0
+    assert suite.jobs[0].scenario.params["town"]["block_length"] == 150.0
 
 
 @pytest.mark.parametrize(
@@ -102,9 +102,9 @@ def test_a_bc_train_job_depends_on_its_demos_job(tmp_path):
         "  - {name: e, kind: evaluate, policy_from: b, episodes: 2}\n"
     )
     jobs = {j.name: j for j in load_suite(write(tmp_path, text)).jobs}
-    assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent["name"]) == (3, 5, "astar")
+    assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent.name) == (3, 5, "astar")
     assert jobs["b"].depends_on == jobs["d"].job_id and jobs["b"].demos_from == "d"
-    assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent["name"] == "bc"
+    assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent.name == "bc"
 
 
 def test_a_ppo_gnn_train_job_that_names_demos_warm_starts_from_them_and_depends_on_them(tmp_path):
@@ -143,7 +143,7 @@ def test_train_jobs_may_take_their_own_seed_and_evaluations_keep_the_suites(tmp_
 
 def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
     text = SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {learning_rate: 3e-4}}")
-    assert load_suite(write(tmp_path, text)).jobs[0].agent["params"]["learning_rate"] == 3e-4
+    assert load_suite(write(tmp_path, text)).jobs[0].agent.params["learning_rate"] == 3e-4
 
 
 def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():

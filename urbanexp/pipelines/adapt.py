@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from urbanexp.agents import load_agent
+from urbanexp.agents import AgentSpec, load_agent
 from urbanexp.agents.adaptation import (
     AdaptConfig,
     PrioritizedReplay,
@@ -165,12 +165,12 @@ def adapt_run(
     from urbanexp.platform.errors import UrbanexpError
     from urbanexp.platform.execution import available_cpus, ray_session
     from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, find_policy_run
-    from urbanexp.suites.jobs import scenario_params
+    from urbanexp.suites.jobs import job_scenario
 
     progress = progress or SilentProgress()
     require(episodes > 0 and workers > 0 and envs_per_worker > 0, "adapt", "episodes and workers must be positive")
     config = to_dict(from_dict(AdaptConfig, settings, "adapt"))
-    towns = {name: scenario_params(ScenarioSpec(name), f"adapt --scenario {name}") for name in scenarios}
+    towns = {name: job_scenario(ScenarioSpec(name), f"adapt --scenario {name}") for name in scenarios}
     tracker = Tracker(tracking_uri)
     find_policy_run(tracker.client, run_id, tracker.uri)
     results = []
@@ -183,12 +183,12 @@ def adapt_run(
             ) from None
         agent = require_fine_tunable(load_agent(checkpoint), f"run '{run_id}'")
         with ray_session(address, num_cpus=max(available_cpus(), workers)):
-            for town, params in towns.items():
+            for town, scenario in towns.items():
                 job = JobSpec(
                     name=f"adapt-{town}",
                     kind="adapt",
-                    agent={"name": agent.name, "params": to_dict(agent.config)},
-                    scenario={"name": town, "params": params},
+                    agent=AgentSpec(agent.name, to_dict(agent.config)),
+                    scenario=scenario,
                     seed=seed,
                     workers=workers,
                     envs_per_worker=envs_per_worker,

@@ -16,6 +16,7 @@ from typing import Any
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.rollout import Trajectory
 from urbanexp.pipelines.train import remote_workers
+from urbanexp.platform.config import to_dict
 from urbanexp.platform.demos import FILTERS, DemoEpisode, DemoWriter, collection_of, episode_summaries, kept_by
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.suites.jobs import JobConfig, JobSpec, NamedParams
@@ -53,7 +54,12 @@ def demo_seeds(job: JobSpec) -> list[int]:
 
 def manifest(job: JobSpec) -> dict[str, Any]:
     """What makes two collections the same one (the episode count may grow between reruns)."""
-    return {"agent": job.agent, "scenario": job.scenario, "seed": job.seed, "deterministic": job.deterministic}
+    return {
+        "agent": to_dict(job.agent),
+        "scenario": to_dict(job.scenario),
+        "seed": job.seed,
+        "deterministic": job.deterministic,
+    }
 
 
 def run_demos_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:

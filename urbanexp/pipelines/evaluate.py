@@ -41,7 +41,7 @@ def job_context(job: JobSpec, context: dict) -> dict:
         **context,
         "job": job.name,
         "job_id": job.job_id,
-        "agent": job.agent["name"],
+        "agent": job.agent.name,
         "stage": job.stage,
         "variant": job.variant,
         "policy_job": job.policy_from or "",

@@ -45,7 +45,7 @@ def run_train_job(job, tracker, run_id, progress, workdir, resume, upstream, con
     (``upstream``: the driver sends either). An online job that names demonstrations warm-starts from them first
     (``warm_starts_from_demos`` agents)."""
     demos = upstream if upstream is not None else (Path(job.demos_dir) if job.demos_dir else None)
-    if AGENTS.get(job.agent["name"]).learns_from_demos:
+    if AGENTS.get(job.agent.name).learns_from_demos:
         return train_from_demos(job, tracker, run_id, progress, workdir, demos)
     return train(job, tracker, run_id, progress, workdir, resume, demos)
 
@@ -77,7 +77,7 @@ def train(
     pool = WorkerPool(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
     restarts_before = int(tracker.last_metric(run_id, RESTARTS_METRIC))  # of a resumed run
     observation_space, action_space = pool.run("spaces", [()])[0]
-    agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
+    agent = build_agent(job.agent, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:
         agent.load_state(load_agent(resume / CHECKPOINT).state())
         progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
@@ -187,7 +187,7 @@ def train_from_demos(
 
     storage = open_demos(demos)
     seed = child_seeds(job.seed, 1, "agent")[0]
-    agent = build_agent(job.agent_spec, storage.observation_space, storage.action_space, seed=seed)
+    agent = build_agent(job.agent, storage.observation_space, storage.action_space, seed=seed)
     progress.job_started(job.name, agent.config.max_epochs, "epochs")
     started = time.perf_counter()
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import time
 from collections import OrderedDict
-from typing import Any
 
 import numpy as np
 
@@ -19,15 +18,14 @@ ENV_CACHE_SIZE = 4  # env sets a Ray worker process keeps between evaluation tas
 _ENVS: OrderedDict[str, list] = OrderedDict()
 
 
-def evaluation_envs(scenario: dict[str, Any], count: int) -> list:
+def evaluation_envs(scenario: ScenarioSpec, count: int) -> list:
     """``count`` envs of ``scenario``, reused across the tasks a worker process runs. A randomized scenario's
     envs are built afresh: its sampler's curriculum state would carry over from the worker's earlier tasks."""
-    spec = ScenarioSpec(**scenario)
-    if spec.resolve().randomize.enabled:
-        return [make_env(spec) for _ in range(count)]
+    if scenario.resolve().randomize.enabled:
+        return [make_env(scenario) for _ in range(count)]
     key = stable_id({"scenario": scenario, "count": count})
     if key not in _ENVS:
-        _ENVS[key] = [make_env(spec) for _ in range(count)]
+        _ENVS[key] = [make_env(scenario) for _ in range(count)]
         while len(_ENVS) > ENV_CACHE_SIZE:
             _ENVS.popitem(last=False)
     _ENVS.move_to_end(key)
@@ -35,8 +33,8 @@ def evaluation_envs(scenario: dict[str, Any], count: int) -> list:
 
 
 def run_chunk(
-    scenario: dict[str, Any],
-    agent: dict[str, Any],
+    scenario: ScenarioSpec,
+    agent: AgentSpec,
     weights: dict | None,
     seeds: list[int],
     deterministic: bool,
@@ -51,7 +49,7 @@ def run_chunk(
     torch.set_num_threads(1)
     envs = evaluation_envs(scenario, len(seeds))
     policy = build_agent(
-        AgentSpec(**agent), envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
+        agent, envs[0].observation_space, envs[0].action_space, seed=child_seeds(seeds[0], 1, "agent")[0]
     )
     if lean:
         policy.use_lean_acting()  # from the first decision: an episode never depends on what its process ran before
@@ -64,19 +62,19 @@ class RolloutWorker:
     """Builds ``num_envs`` envs and one agent where it runs (specs travel, objects do not)."""
 
     def __init__(
-        self, scenario: dict[str, Any], agent: dict[str, Any], num_envs: int, seed: int, env_steps_done: int = 0
+        self, scenario: ScenarioSpec, agent: AgentSpec, num_envs: int, seed: int, env_steps_done: int = 0
     ) -> None:
         """``env_steps_done``: each env's steps before an interruption, so a curriculum resumes its schedule."""
         import torch
 
         torch.set_num_threads(1)
-        self.envs = [make_env(ScenarioSpec(**scenario)) for _ in range(num_envs)]
+        self.envs = [make_env(scenario) for _ in range(num_envs)]
         for env in self.envs:
             sampler = getattr(env.unwrapped, "sampler", None)
             if sampler is not None and env_steps_done:
                 sampler.resume(env_steps_done)
         self.agent = build_agent(
-            AgentSpec(**agent),
+            agent,
             self.envs[0].observation_space,
             self.envs[0].action_space,
             seed=child_seeds(seed, 1, "agent")[0],
@@ -106,7 +104,7 @@ class RolloutWorker:
             self.agent.set_weights(weights)
         return run_episodes(RolloutLoop(self.envs, self.agent, iter(seeds)), deterministic=deterministic)
 
-    def validate(self, weights: dict, scenario: dict[str, Any], seeds: list[int]) -> list[FinishedEpisode]:
+    def validate(self, weights: dict, scenario: ScenarioSpec, seeds: list[int]) -> list[FinishedEpisode]:
         """Validation episodes of the current weights on another scenario (a held-out town), on this actor's CPU."""
         lean = getattr(self.agent.config, "lean_rollouts", False)  # training's choices rest on it: as the rollouts
         return run_chunk(scenario, self.agent_spec, weights, seeds, deterministic=True, lean=lean)

@@ -8,9 +8,7 @@ config keeps them in its loss (``demo_loss_coef``).
 
 from __future__ import annotations
 
-from typing import Any
-
-from urbanexp.agents import AGENTS
+from urbanexp.agents import AGENTS, AgentSpec
 from urbanexp.platform.config import from_dict, require
 from urbanexp.suites.jobs import JobConfig
 
@@ -40,9 +38,9 @@ def check_demo_sources(job: JobConfig, agent_class, where: str) -> None:
     )
 
 
-def check_demo_loss(job: JobConfig, agent: dict[str, Any] | None, where: str) -> None:
-    """A demonstration loss in ``agent``'s resolved config (validated plain data; None: left out) needs a source."""
-    config = from_dict(AGENTS.get(agent["name"]).config_class, agent["params"], where) if agent else None
+def check_demo_loss(job: JobConfig, agent: AgentSpec | None, where: str) -> None:
+    """A demonstration loss in ``agent``'s resolved config (validated; None: left out) needs a source."""
+    config = from_dict(AGENTS.get(agent.name).config_class, agent.params, where) if agent else None
     coef = getattr(config, "demo_loss_coef", 0)  # as resolved: a plugin's config may default it above 0
     require(
         not coef or job.demos_from or job.demos_dir,

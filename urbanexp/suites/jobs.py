@@ -65,6 +65,13 @@ class ValidationConfig:
 
 
 @dataclass(frozen=True)
+class ValidationSpec(ValidationConfig):
+    """A train job's ValidationConfig as resolved: with each validation town's scenario."""
+
+    scenarios: dict[str, ScenarioSpec] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class JobConfig:
     """One job as written in a suite file; which fields a kind takes is in kinds.JOB_KINDS."""
 
@@ -102,12 +109,12 @@ NEW_FIELD_DEFAULTS = {"policy_lag": 0}
 
 @dataclass(frozen=True)
 class JobSpec:
-    """A resolved job: plain data that pickles to Ray and hashes to the id that makes reruns skip it."""
+    """A resolved job: frozen specs that pickle to Ray and hash (``to_dict``) to the id that makes reruns skip it."""
 
     name: str
     kind: str  # a key of kinds.JOB_KINDS that resolved jobs have: train, evaluate, adapt or demos
-    agent: dict[str, Any]
-    scenario: dict[str, Any]
+    agent: AgentSpec
+    scenario: ScenarioSpec  # as resolved by job_scenario
     seed: int
     workers: int
     envs_per_worker: int
@@ -121,7 +128,7 @@ class JobSpec:
     variant: str = ""  # ablation variant
     condition: str = ""  # environment condition label; "" records each episode's weather kind
     train_seed: int = -1  # seed of the policy_from job
-    validation: dict[str, Any] | None = None  # train: a ValidationConfig with its towns' resolved scenarios
+    validation: ValidationSpec | None = None  # train: early stopping on held-out towns
     adapt: dict[str, Any] = field(default_factory=dict)  # adapt: the resolved AdaptConfig
     demos_from: str | None = None  # train from demos: the demos job (its id is ``depends_on``)
     demos_dir: str | None = None  # train from demos: or a dataset folder (absolute)
@@ -146,10 +153,6 @@ class JobSpec:
         }
 
     @property
-    def agent_spec(self) -> AgentSpec:
-        return AgentSpec(self.agent["name"], self.agent["params"])
-
-    @property
     def iterations(self) -> int:
         return math.ceil(self.total_steps / (self.rollout_steps * self.workers * self.envs_per_worker))
 
@@ -170,8 +173,8 @@ class Missing:
     reason: str
 
 
-def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
-    """The params a job carries and logs: what every one of its episodes runs with.
+def job_scenario(scenario: ScenarioSpec, where: str) -> ScenarioSpec:
+    """The scenario a job carries and logs, its params what every one of its episodes runs with.
 
     A fixed scenario is fully resolved. A randomized one keeps the suite's explicit overrides (they
     apply to every drawn town) and its resolved ``randomize`` block; what varies per episode, from the
@@ -179,8 +182,8 @@ def scenario_params(scenario: ScenarioSpec, where: str) -> dict[str, Any]:
     """
     config = scenario.resolve(where)
     if not config.randomize.enabled:
-        return to_dict(config)
-    return deep_merge(scenario.params, {"randomize": to_dict(config.randomize)})
+        return ScenarioSpec(scenario.name, to_dict(config))
+    return ScenarioSpec(scenario.name, deep_merge(scenario.params, {"randomize": to_dict(config.randomize)}))
 
 
 CURRICULUM_SHARE = 0.5  # of a training job's budget by which its curriculum reaches the last level
@@ -233,14 +236,15 @@ class Context:
             params = deep_merge(params, o)
         return ScenarioSpec(town, params)
 
-    def agent(self, named: NamedParams, job: str, stage: str, where: str) -> dict[str, Any] | None:
-        """The agent as plain data, validated; None (recorded as missing) for an optional agent not registered."""
+    def agent(self, named: NamedParams, job: str, stage: str, where: str) -> AgentSpec | None:
+        """The agent, validated; None (recorded as missing) for an optional agent not registered."""
         if named.name not in AGENTS and named.name in self.optional_agents:
             reason = f"agent '{named.name}' is not registered: its jobs are left out"
             self.missing.append(Missing(job, stage, named.name, reason))
             return None
-        validate_agent_spec(AgentSpec(named.name, named.params), f"{where}.agent")
-        return {"name": named.name, "params": dict(named.params)}
+        agent = AgentSpec(named.name, dict(named.params))
+        validate_agent_spec(agent, f"{where}.agent")
+        return agent
 
     def policy(self, name: str, job: str, stage: str, where: str, key: str = "policy_from") -> JobSpec | None:
         """The resolved job called ``name`` that produces a policy; None (recorded) when it was left out."""

@@ -80,8 +80,8 @@ class JobCost:
     cpu_seconds: float  # evaluation: CPU-seconds of episodes; training: wall seconds with its workers, fit included
 
 
-def max_episode_steps(scenario: dict) -> int:
-    config = ScenarioSpec(**scenario).resolve()
+def max_episode_steps(scenario: ScenarioSpec) -> int:
+    config = scenario.resolve()
     return int(config.duration * config.policy_frequency)
 
 
@@ -91,8 +91,8 @@ def fit_passes(job: JobSpec) -> int | None:
     agent (a plugin) has no such field."""
     if job.kind != "train" or not (job.demos_from or job.demos_dir):
         return 0
-    cls = AGENTS.get(job.agent["name"])
-    config = from_dict(cls.config_class, job.agent["params"], f"agent {job.agent['name']}")
+    cls = AGENTS.get(job.agent.name)
+    config = from_dict(cls.config_class, job.agent.params, f"agent {job.agent.name}")
     passes = getattr(config, "max_epochs" if cls.learns_from_demos else "warm_start_epochs", None)
     return None if passes is None else int(passes)
 
@@ -115,7 +115,7 @@ def demo_steps(jobs: Iterable[JobSpec]) -> dict[str, int | None]:
 
 def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
     """``fit_steps``: the steps of the demonstrations a train job fits to (``demo_steps``; None or 0: none)."""
-    per = FIT_S_PER_STEP_PASS.get(job.agent["name"], FIT_S_PER_STEP_PASS["ppo-gnn"])
+    per = FIT_S_PER_STEP_PASS.get(job.agent.name, FIT_S_PER_STEP_PASS["ppo-gnn"])
     fit_s = (fit_passes(job) or 0) * (fit_steps or 0) * per
     if job.kind == "train" and not job.total_steps:  # offline: only its fitting
         return JobCost(0, 0, fit_s)
@@ -124,12 +124,12 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
         seconds = steps * train_s_per_step(job) + ACTOR_START_S + fit_s
         v = job.validation
         if v:  # validations at most every ``every`` steps, on the training actors
-            episodes = (steps // v["every"]) * v["episodes"] * len(v["scenarios"])
-            per = max(max_episode_steps(s) for s in v["scenarios"].values()) * EPISODE_SHARE_DEFAULT
+            episodes = (steps // v.every) * v.episodes * len(v.scenarios)
+            per = max(max_episode_steps(s) for s in v.scenarios.values()) * EPISODE_SHARE_DEFAULT
             seconds += episodes * per / (EVAL_STEPS_PER_S_DEFAULT * job.workers)
             steps += int(episodes * per)
         return JobCost(steps, steps, seconds)
-    name = job.agent["name"]
+    name = job.agent.name
     # evaluate and demos: the episodes; adapt: its episodes before and after, and its new-town budget
     steps = job.episodes * max_episode_steps(job.scenario) * (2 if job.kind == "adapt" else 1)
     steps += int(job.adapt.get("budget", 0))

@@ -49,7 +49,7 @@ class JobResources:
 
 def rollout_workers(job) -> int:
     """The rollout actors ``job`` runs at once (0 for one that learns from a dataset only)."""
-    if job.kind == "train" and AGENTS.get(job.agent["name"]).learns_from_demos:
+    if job.kind == "train" and AGENTS.get(job.agent.name).learns_from_demos:
         return 0
     if job.kind == "demos":
         return min(job.workers, max(1, job.episodes))

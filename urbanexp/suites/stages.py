@@ -29,8 +29,9 @@ from urbanexp.suites.jobs import (
     JobConfig,
     JobSpec,
     ValidationConfig,
+    ValidationSpec,
     check_scenario_name,
-    scenario_params,
+    job_scenario,
     scheduled_curriculum,
     within,
 )
@@ -54,7 +55,7 @@ VARIANTS = {
 }
 
 
-Method = tuple[str, dict[str, Any], JobSpec | None]  # (label, agent, the train job whose policy it runs)
+Method = tuple[str, AgentSpec, JobSpec | None]  # (label, agent, the train job whose policy it runs)
 
 
 def methods(job: JobConfig, ctx: Context, stage: str, where: str) -> tuple[list[Method], int]:
@@ -97,7 +98,7 @@ def eval_spec(
         name=name,
         kind="evaluate",
         agent=agent,
-        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        scenario=job_scenario(scenario, f"{where}.scenario"),
         seed=ctx.seed,  # every evaluation runs the suite's episode seeds: agents face the same episodes
         workers=ctx.workers,
         envs_per_worker=ctx.envs_per_worker,
@@ -114,7 +115,7 @@ def eval_spec(
 
 
 def job_spec(
-    ctx: Context, job: JobConfig, kind: str, agent: dict[str, Any], scenario: ScenarioSpec, where: str, **fields
+    ctx: Context, job: JobConfig, kind: str, agent: AgentSpec, scenario: ScenarioSpec, where: str, **fields
 ) -> JobSpec:
     """A resolved job of the suite-file ``job`` that runs as ``kind``: its name, the suite's workers, the job's
     seed (or the suite's) and ``scenario`` resolved, and the kind's own ``fields``."""
@@ -122,7 +123,7 @@ def job_spec(
         name=job.name,
         kind=kind,
         agent=agent,
-        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        scenario=job_scenario(scenario, f"{where}.scenario"),
         seed=ctx.seed if job.seed is None else job.seed,
         workers=ctx.workers,
         envs_per_worker=ctx.envs_per_worker,
@@ -167,13 +168,8 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         v: ValidationConfig = job.validation
         for town in v.towns:
             check_scenario_name(town)
-        validation = {
-            **to_dict(v),
-            "scenarios": {
-                t: {"name": t, "params": scenario_params(ctx.town_scenario(t, v.scenario), f"{where}.validation")}
-                for t in v.towns
-            },
-        }
+        scenarios = {t: job_scenario(ctx.town_scenario(t, v.scenario), f"{where}.validation") for t in v.towns}
+        validation = ValidationSpec(**{f.name: getattr(v, f.name) for f in dataclasses.fields(v)}, scenarios=scenarios)
     require(job.policy_lag in (0, 1), where, f"policy_lag must be 0 or 1, got {job.policy_lag}")
     fields = {"total_steps": job.total_steps, "rollout_steps": job.rollout_steps if job.total_steps else 0}
     fields["policy_lag"] = job.policy_lag
@@ -264,10 +260,9 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     if base is None:
         return []
     require(base.kind == "train" and base.stage == "train", f"{where}.base", f"'{job.base}' is not a train job")
-    base_scenario = ScenarioSpec(base.scenario["name"], base.scenario["params"])
     if "no-curriculum" in variants:
         require(
-            base_scenario.resolve(where).randomize.enabled,
+            base.scenario.resolve(where).randomize.enabled,
             f"{where}.variants",
             f"no-curriculum needs a base job that trains with randomize.enabled ('{job.base}' does not): the "
             "curriculum is the randomized sampler's",
@@ -281,10 +276,9 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
             policy = base
             if not (name == "full" and seed == base.seed):
                 variant = VARIANTS[name]
-                agent = {"name": base.agent["name"], "params": deep_merge(base.agent["params"], variant.agent)}
-                validate_agent_spec(AgentSpec(**agent), f"{where}.variants.{name}.agent")
-                scenario = ScenarioSpec(base_scenario.name, deep_merge(base_scenario.params, variant.scenario))
-                scenario_data = {"name": scenario.name, "params": scenario_params(scenario, f"{where}.{name}")}
+                agent = AgentSpec(base.agent.name, deep_merge(base.agent.params, variant.agent))
+                validate_agent_spec(agent, f"{where}.variants.{name}.agent")
+                scenario = ScenarioSpec(base.scenario.name, deep_merge(base.scenario.params, variant.scenario))
                 policy = dataclasses.replace(
                     base,
                     name=f"{prefix}/train",
@@ -293,7 +287,7 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
                     variant=name,
                     seed=seed,
                     agent=agent,
-                    scenario=scenario_data,
+                    scenario=job_scenario(scenario, f"{where}.{name}"),
                     after=(),
                 )
                 specs.append(policy)
@@ -312,9 +306,9 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     if upstream is None:
         return []
     require(
-        fine_tunable(AGENTS.get(upstream.agent["name"])),
+        fine_tunable(AGENTS.get(upstream.agent.name)),
         where,
-        f"policy_from '{job.policy_from}' trains '{upstream.agent['name']}', which cannot be fine-tuned with the PPO "
+        f"policy_from '{job.policy_from}' trains '{upstream.agent.name}', which cannot be fine-tuned with the PPO "
         "loss; adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
     )
     fields = {"episodes": job.episodes, "deterministic": job.deterministic, "stage": "adapt"}

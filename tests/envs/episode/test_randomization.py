@@ -128,7 +128,7 @@ def test_a_randomized_training_job_gets_its_schedule_at_half_its_budget():
     suite = load_suite("smoke")
     train = next(j for j in suite.jobs if j.kind == "train")
     per_env = train.total_steps // (train.workers * train.envs_per_worker)
-    assert train.scenario["params"]["randomize"]["final_level_steps"] == per_env // 2
+    assert train.scenario.params["randomize"]["final_level_steps"] == per_env // 2
 
 
 def test_a_resumed_sampler_goes_on_from_its_schedule():
