@@ -5,7 +5,7 @@ job at a time and then with both at once, on one `ray start --head` cluster join
 
 Prints both wall times, their ratio (the goal: <= 0.6), whether every metric but the wall-clock speeds and
 every episode record are the same in both runs, and the plan's estimate for each (``run-suite --plan``'s
-model, pipelines/schedule_model.py) beside the measurement. ``--json`` prints one JSON object on the last line.
+model, suites/schedule_model.py) beside the measurement. ``--json`` prints one JSON object on the last line.
 
 The cluster is one machine's: it measures the scheduler's model of concurrency, not a cluster's network.
 """

@@ -1,6 +1,6 @@
 """A job that learns or collects (train, adapt, demos), run in a Ray actor of its own: the learner off the driver.
 
-The actor is created in the job's placement group (pipelines/placement.py) with its child tasks captured,
+The actor is created in the job's placement group (pipelines/scheduler.py) with its child tasks captured,
 so the rollout actors it starts land in the group's other bundles. Its kind's runner (``JobKind.runner`` in
 suites/kinds.py, a ``"module:function"`` imported here once) writes through a RelayTracker and a RelayProgress
 (pipelines/relay.py); the actor is threaded, so the driver's ``drain`` calls take the events while ``run`` is
