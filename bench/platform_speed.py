@@ -74,7 +74,7 @@ def ray_rollout(workers: int, steps: int) -> float:
     )
     try:
         actor = ray.remote(num_cpus=1)(RolloutWorker)
-        pool = [actor.remote(SCENARIO.to_dict(), {"name": "ppo-gnn", "params": {}}, 1, i) for i in range(workers)]
+        pool = [actor.remote(SCENARIO, AgentSpec("ppo-gnn"), 1, i) for i in range(workers)]
         ray.get([w.sample.remote(None, 5) for w in pool])  # warm up: envs built, first episode started
         start = time.perf_counter()
         results = ray.get([w.sample.remote(None, steps) for w in pool])

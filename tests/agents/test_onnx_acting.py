@@ -8,7 +8,7 @@ import torch
 
 from urbanexp.agents import AgentSpec, build_agent, onnx_acting
 from urbanexp.agents.base import stack_observations
-from urbanexp.envs import make_env
+from urbanexp.envs import ScenarioSpec, make_env
 from urbanexp.pipelines.rollout import RolloutLoop
 
 ACTION_TOLERANCE = 1e-5
@@ -125,8 +125,8 @@ def test_rollout_workers_act_lean_only_where_the_agent_asks():
     lean from its first decision."""
     from urbanexp.pipelines.workers import RolloutWorker
 
-    scenario = {"name": "straight-road"}
-    default = RolloutWorker(scenario, {"name": "ppo-gnn"}, 1, seed=0)
-    asked = RolloutWorker(scenario, {"name": "ppo-gnn", "params": {"lean_rollouts": True}}, 1, seed=0)
+    scenario = ScenarioSpec("straight-road")
+    default = RolloutWorker(scenario, AgentSpec("ppo-gnn"), 1, seed=0)
+    asked = RolloutWorker(scenario, AgentSpec("ppo-gnn", {"lean_rollouts": True}), 1, seed=0)
     assert default.agent._lean_after is None and default.agent._onnx is None
     assert asked.agent._lean_after == onnx_acting.DECISIONS_BEFORE_TRACE
