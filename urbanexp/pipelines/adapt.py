@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from urbanexp.agents import load_agent
+from urbanexp.agents import AgentSpec, load_agent
 from urbanexp.agents.adaptation import (
     AdaptConfig,
     PrioritizedReplay,
@@ -33,7 +33,6 @@ from urbanexp.agents.adaptation import (
     require_fine_tunable,
 )
 from urbanexp.pipelines.evaluate import episode_seeds, job_context
-from urbanexp.pipelines.jobs import JobSpec
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.records import episodes_frame
 from urbanexp.pipelines.rollout import FinishedEpisode
@@ -43,9 +42,15 @@ from urbanexp.platform.config import from_dict
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.stats import bootstrap_ci
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
 
 NEVER = -1  # the steps logged for a drop or recovery that did not happen
 FAILURES = ("collision", "off_road", "off_route")  # the env's terminations that count as failures
+
+
+def run_adapt_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The adapt kind's runner (job_actor.Runner): ``adapt`` from ``upstream``, its policy_from job's checkpoint."""
+    return adapt(job, tracker, run_id, progress, workdir, upstream, context)[1]
 
 
 def adapt(
@@ -156,16 +161,16 @@ def adapt_run(
     from urbanexp.pipelines.fingerprint import installation_fingerprint
     from urbanexp.pipelines.progress import SilentProgress
     from urbanexp.pipelines.run_suite import SPLIT
-    from urbanexp.pipelines.suite import scenario_params
     from urbanexp.platform.config import require, to_dict
     from urbanexp.platform.errors import UrbanexpError
     from urbanexp.platform.execution import available_cpus, ray_session
     from urbanexp.platform.tracking import TAG_JOB, TAG_JOB_ID, TAG_KIND, find_policy_run
+    from urbanexp.suites.jobs import job_scenario
 
     progress = progress or SilentProgress()
     require(episodes > 0 and workers > 0 and envs_per_worker > 0, "adapt", "episodes and workers must be positive")
     config = to_dict(from_dict(AdaptConfig, settings, "adapt"))
-    towns = {name: scenario_params(ScenarioSpec(name), f"adapt --scenario {name}") for name in scenarios}
+    towns = {name: job_scenario(ScenarioSpec(name), f"adapt --scenario {name}") for name in scenarios}
     tracker = Tracker(tracking_uri)
     find_policy_run(tracker.client, run_id, tracker.uri)
     results = []
@@ -178,12 +183,12 @@ def adapt_run(
             ) from None
         agent = require_fine_tunable(load_agent(checkpoint), f"run '{run_id}'")
         with ray_session(address, num_cpus=max(available_cpus(), workers)):
-            for town, params in towns.items():
+            for town, scenario in towns.items():
                 job = JobSpec(
                     name=f"adapt-{town}",
                     kind="adapt",
-                    agent={"name": agent.name, "params": to_dict(agent.config)},
-                    scenario={"name": town, "params": params},
+                    agent=AgentSpec(agent.name, to_dict(agent.config)),
+                    scenario=scenario,
                     seed=seed,
                     workers=workers,
                     envs_per_worker=envs_per_worker,

@@ -15,10 +15,12 @@ from typing import Any
 
 from urbanexp.pipelines.progress import Progress, SilentProgress
 from urbanexp.pipelines.rollout import Trajectory
-from urbanexp.pipelines.suite import JobConfig, JobSpec, NamedParams, SuiteConfig, resolve_suite
 from urbanexp.pipelines.train import remote_workers
+from urbanexp.platform.config import to_dict
 from urbanexp.platform.demos import FILTERS, DemoEpisode, DemoWriter, collection_of, episode_summaries, kept_by
 from urbanexp.platform.seeding import child_seeds
+from urbanexp.suites.jobs import JobConfig, JobSpec, NamedParams
+from urbanexp.suites.suite import SuiteConfig, resolve_suite
 
 DEMOS_ARTIFACT = "demos"  # the dataset folder among a demos job's MLflow artifacts
 
@@ -52,7 +54,25 @@ def demo_seeds(job: JobSpec) -> list[int]:
 
 def manifest(job: JobSpec) -> dict[str, Any]:
     """What makes two collections the same one (the episode count may grow between reruns)."""
-    return {"agent": job.agent, "scenario": job.scenario, "seed": job.seed, "deterministic": job.deterministic}
+    return {
+        "agent": to_dict(job.agent),
+        "scenario": to_dict(job.scenario),
+        "seed": job.seed,
+        "deterministic": job.deterministic,
+    }
+
+
+def run_demos_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The demos kind's runner (job_actor.Runner): the job's episodes collected into ``workdir``, the dataset and
+    its outcome shares logged to the run."""
+    folder = workdir / DEMOS_ARTIFACT
+    summary = collect_demos(job, folder, progress)
+    metrics = {"demos/episodes": summary["episodes"], "demos/steps": summary["steps"]}
+    metrics.update({f"demos/share_{k}": v for k, v in summary["terminations"].items()})
+    metrics.update({f"demos/kept_{k}": v for k, v in summary["kept"].items()})
+    tracker.log_metrics(run_id, metrics, step=0)
+    tracker.log_artifact(run_id, folder, DEMOS_ARTIFACT)
+    return folder
 
 
 def collect_demos(job: JobSpec, out: str | Path, progress: Progress | None = None) -> dict[str, Any]:

@@ -9,10 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from urbanexp.agents import build_agent, load_agent
+from urbanexp.agents import AGENTS, build_agent, load_agent
 from urbanexp.agents.base import index_observations
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import resources_of
 from urbanexp.pipelines.progress import Progress
 from urbanexp.pipelines.validation import EarlyStopping, validate
 from urbanexp.pipelines.worker_pool import RESTARTS_METRIC, WorkerPool
@@ -21,6 +19,8 @@ from urbanexp.platform.fingerprint import TAG_OBSERVATIONS, observation_digest
 from urbanexp.platform.records import CURRICULUM_LEVEL
 from urbanexp.platform.seeding import child_seeds
 from urbanexp.platform.tracking import Tracker
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.resources import resources_of
 
 TAG_STOPPED_EARLY = "urbanexp.stopped_early"  # on a train run that early stopping ended: the step it stopped at
 
@@ -37,6 +37,17 @@ def remote_workers(job: JobSpec, purpose: str, count: int | None = None, steps_d
     seeds = child_seeds(job.seed, count or job.workers, purpose)
     per_env = steps_done // (job.workers * job.envs_per_worker)
     return [actor.remote(job.scenario, job.agent, job.envs_per_worker, s, per_env) for s in seeds]
+
+
+def run_train_job(job, tracker, run_id, progress, workdir, resume, upstream, context) -> Path:
+    """The train kind's runner (job_actor.Runner): online on the rollout workers, or (an agent that
+    ``learns_from_demos``) on a demos dataset: the output of its ``demos_from`` job or the folder ``demos_dir``
+    (``upstream``: the driver sends either). An online job that names demonstrations warm-starts from them first
+    (``warm_starts_from_demos`` agents)."""
+    demos = upstream if upstream is not None else (Path(job.demos_dir) if job.demos_dir else None)
+    if AGENTS.get(job.agent.name).learns_from_demos:
+        return train_from_demos(job, tracker, run_id, progress, workdir, demos)
+    return train(job, tracker, run_id, progress, workdir, resume, demos)
 
 
 def train(
@@ -66,7 +77,7 @@ def train(
     pool = WorkerPool(job, "train" if start_iteration == 0 else f"train:{start_iteration}", steps_done=done)
     restarts_before = int(tracker.last_metric(run_id, RESTARTS_METRIC))  # of a resumed run
     observation_space, action_space = pool.run("spaces", [()])[0]
-    agent = build_agent(job.agent_spec, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
+    agent = build_agent(job.agent, observation_space, action_space, seed=child_seeds(job.seed, 1, "agent")[0])
     if resume is not None:
         agent.load_state(load_agent(resume / CHECKPOINT).state())
         progress.message(f"{job.name}: resuming from step {done} (iteration {start_iteration} of {job.iterations})")
@@ -176,7 +187,7 @@ def train_from_demos(
 
     storage = open_demos(demos)
     seed = child_seeds(job.seed, 1, "agent")[0]
-    agent = build_agent(job.agent_spec, storage.observation_space, storage.action_space, seed=seed)
+    agent = build_agent(job.agent, storage.observation_space, storage.action_space, seed=seed)
     progress.job_started(job.name, agent.config.max_epochs, "epochs")
     started = time.perf_counter()
 

@@ -10,7 +10,9 @@ from typing import Any
 
 import yaml
 
-from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_params are imported from here)
+from urbanexp.platform.config import from_dict, require, stable_id, to_dict
+from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.jobs import (
     MAX_ENVS_PER_WORKER,
     MAX_WORKERS,
     Context,
@@ -19,15 +21,12 @@ from urbanexp.pipelines.jobs import (  # noqa: F401  (JobSpec and scenario_param
     Missing,
     NamedParams,
     check_scenario_name,
-    scenario_params,
     within,
 )
-from urbanexp.pipelines.placement import JobResources
-from urbanexp.pipelines.stages import STAGES, check_fields
-from urbanexp.platform.config import from_dict, require, stable_id, to_dict
-from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.kinds import JOB_KINDS, check_fields
+from urbanexp.suites.resources import JobResources
 
-SUITES_PACKAGE = "urbanexp.pipelines.suites"
+SUITES_PACKAGE = "urbanexp.suites.shipped"
 
 
 @dataclass(frozen=True)
@@ -39,7 +38,7 @@ class SuiteConfig:
     envs_per_worker: int = 1  # envs per actor, and episodes per evaluation task
     scenario: NamedParams = field(default_factory=lambda: NamedParams("town-grid"))
     optional_agents: tuple[str, ...] = ()  # agents whose jobs are left out (and recorded) while not registered
-    resources: dict[str, Any] = field(default_factory=dict)  # placement.JobResources of every job that learns
+    resources: dict[str, Any] = field(default_factory=dict)  # resources.JobResources of every job that learns
     jobs: tuple[JobConfig, ...] = ()
 
 
@@ -178,7 +177,7 @@ def job_resources(suite: dict[str, Any], job: dict[str, Any], where: str) -> dic
 
 
 def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
-    """Every job of the suite file through its stage (stages.STAGES) into JobSpecs, in file order."""
+    """Every job of the suite file expanded by its kind (kinds.JOB_KINDS) into JobSpecs, in file order."""
     within(config.workers, MAX_WORKERS, "suite", "workers")
     within(config.envs_per_worker, MAX_ENVS_PER_WORKER, "suite", "envs_per_worker")
     require(config.seed >= 0, "suite", f"seed must be a non-negative integer, got {config.seed}")
@@ -204,12 +203,14 @@ def resolve_suite(config: SuiteConfig, source: str = "") -> SuiteSpec:
     ids: dict[str, str] = {}
     for i, job in enumerate(config.jobs):
         where = f"suite.jobs[{i}] ({job.name})"
-        if job.kind not in STAGES:
-            raise UnknownNameError("job kind", job.kind, STAGES, f"(in {where}.kind)")
+        if job.kind not in JOB_KINDS:
+            raise UnknownNameError("job kind", job.kind, JOB_KINDS, f"(in {where}.kind)")
         check_fields(job, where)
         after = ctx.after(job.after, f"{where}.after")
         placed = job_resources(config.resources, job.resources, f"{where}.resources")
-        specs = [replace(s, after=s.after + after, resources=placed) for s in STAGES[job.kind].expand(job, ctx, where)]
+        specs = [
+            replace(s, after=s.after + after, resources=placed) for s in JOB_KINDS[job.kind].expand(job, ctx, where)
+        ]
         for spec in specs:
             other = ids.get(spec.job_id)
             require(

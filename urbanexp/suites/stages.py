@@ -1,15 +1,15 @@
-"""The suite's stages: how each kind of job in a suite file becomes resolved jobs (``STAGES``: kind -> Stage).
+"""The suite's stages: how a job of each kind in a suite file expands into resolved jobs (``expand_<kind>``,
+named by its JobKind in suites/kinds.py).
 
-``train`` trains a policy (with optional early stopping on held-out towns); ``evaluate`` runs seeded
-episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates on held-out towns; ``ablation``
-trains variants of a train job with switches overridden and evaluates each. A new stage adds a Stage here
-(and, if it needs a new execution kind, jobs.EXECUTION_KINDS and job_actor.RUNNERS).
+``train`` trains a policy (with optional early stopping on held-out towns); ``demos`` records an expert's
+episodes; ``evaluate`` runs seeded episodes, one job per cell of an optional ``grid``; ``transfer`` evaluates
+on held-out towns; ``ablation`` trains variants of a train job with switches overridden and evaluates each;
+``adapt`` fine-tunes a trained policy in held-out towns.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,8 +18,10 @@ from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
 from urbanexp.agents.adaptation import AdaptConfig, fine_tunable
 from urbanexp.envs import ScenarioSpec
 from urbanexp.envs.config import HELD_OUT_TOWNS
-from urbanexp.pipelines.grid import grid_cells
-from urbanexp.pipelines.jobs import (
+from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
+from urbanexp.suites.demo_sources import check_demo_loss, check_demo_sources
+from urbanexp.suites.grid import grid_cells
+from urbanexp.suites.jobs import (
     MAX_EPISODES,
     MAX_ROLLOUT_STEPS,
     MAX_TOTAL_STEPS,
@@ -27,14 +29,12 @@ from urbanexp.pipelines.jobs import (
     JobConfig,
     JobSpec,
     ValidationConfig,
+    ValidationSpec,
     check_scenario_name,
-    scenario_params,
+    job_scenario,
     scheduled_curriculum,
     within,
 )
-from urbanexp.pipelines.train_demos import check_demo_loss, check_demo_sources
-from urbanexp.platform.config import deep_merge, from_dict, require, to_dict
-from urbanexp.platform.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ VARIANTS = {
 }
 
 
-Method = tuple[str, dict[str, Any], JobSpec | None]  # (label, agent, the train job whose policy it runs)
+Method = tuple[str, AgentSpec, JobSpec | None]  # (label, agent, the train job whose policy it runs)
 
 
 def methods(job: JobConfig, ctx: Context, stage: str, where: str) -> tuple[list[Method], int]:
@@ -98,7 +98,7 @@ def eval_spec(
         name=name,
         kind="evaluate",
         agent=agent,
-        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        scenario=job_scenario(scenario, f"{where}.scenario"),
         seed=ctx.seed,  # every evaluation runs the suite's episode seeds: agents face the same episodes
         workers=ctx.workers,
         envs_per_worker=ctx.envs_per_worker,
@@ -115,7 +115,7 @@ def eval_spec(
 
 
 def job_spec(
-    ctx: Context, job: JobConfig, kind: str, agent: dict[str, Any], scenario: ScenarioSpec, where: str, **fields
+    ctx: Context, job: JobConfig, kind: str, agent: AgentSpec, scenario: ScenarioSpec, where: str, **fields
 ) -> JobSpec:
     """A resolved job of the suite-file ``job`` that runs as ``kind``: its name, the suite's workers, the job's
     seed (or the suite's) and ``scenario`` resolved, and the kind's own ``fields``."""
@@ -123,7 +123,7 @@ def job_spec(
         name=job.name,
         kind=kind,
         agent=agent,
-        scenario={"name": scenario.name, "params": scenario_params(scenario, f"{where}.scenario")},
+        scenario=job_scenario(scenario, f"{where}.scenario"),
         seed=ctx.seed if job.seed is None else job.seed,
         workers=ctx.workers,
         envs_per_worker=ctx.envs_per_worker,
@@ -168,13 +168,8 @@ def expand_train(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         v: ValidationConfig = job.validation
         for town in v.towns:
             check_scenario_name(town)
-        validation = {
-            **to_dict(v),
-            "scenarios": {
-                t: {"name": t, "params": scenario_params(ctx.town_scenario(t, v.scenario), f"{where}.validation")}
-                for t in v.towns
-            },
-        }
+        scenarios = {t: job_scenario(ctx.town_scenario(t, v.scenario), f"{where}.validation") for t in v.towns}
+        validation = ValidationSpec(**{f.name: getattr(v, f.name) for f in dataclasses.fields(v)}, scenarios=scenarios)
     require(job.policy_lag in (0, 1), where, f"policy_lag must be 0 or 1, got {job.policy_lag}")
     fields = {"total_steps": job.total_steps, "rollout_steps": job.rollout_steps if job.total_steps else 0}
     fields["policy_lag"] = job.policy_lag
@@ -265,10 +260,9 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     if base is None:
         return []
     require(base.kind == "train" and base.stage == "train", f"{where}.base", f"'{job.base}' is not a train job")
-    base_scenario = ScenarioSpec(base.scenario["name"], base.scenario["params"])
     if "no-curriculum" in variants:
         require(
-            base_scenario.resolve(where).randomize.enabled,
+            base.scenario.resolve(where).randomize.enabled,
             f"{where}.variants",
             f"no-curriculum needs a base job that trains with randomize.enabled ('{job.base}' does not): the "
             "curriculum is the randomized sampler's",
@@ -282,10 +276,9 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
             policy = base
             if not (name == "full" and seed == base.seed):
                 variant = VARIANTS[name]
-                agent = {"name": base.agent["name"], "params": deep_merge(base.agent["params"], variant.agent)}
-                validate_agent_spec(AgentSpec(**agent), f"{where}.variants.{name}.agent")
-                scenario = ScenarioSpec(base_scenario.name, deep_merge(base_scenario.params, variant.scenario))
-                scenario_data = {"name": scenario.name, "params": scenario_params(scenario, f"{where}.{name}")}
+                agent = AgentSpec(base.agent.name, deep_merge(base.agent.params, variant.agent))
+                validate_agent_spec(agent, f"{where}.variants.{name}.agent")
+                scenario = ScenarioSpec(base.scenario.name, deep_merge(base.scenario.params, variant.scenario))
                 policy = dataclasses.replace(
                     base,
                     name=f"{prefix}/train",
@@ -294,7 +287,7 @@ def expand_ablation(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
                     variant=name,
                     seed=seed,
                     agent=agent,
-                    scenario=scenario_data,
+                    scenario=job_scenario(scenario, f"{where}.{name}"),
                     after=(),
                 )
                 specs.append(policy)
@@ -313,9 +306,9 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
     if upstream is None:
         return []
     require(
-        fine_tunable(AGENTS.get(upstream.agent["name"])),
+        fine_tunable(AGENTS.get(upstream.agent.name)),
         where,
-        f"policy_from '{job.policy_from}' trains '{upstream.agent['name']}', which cannot be fine-tuned with the PPO "
+        f"policy_from '{job.policy_from}' trains '{upstream.agent.name}', which cannot be fine-tuned with the PPO "
         "loss; adapt a ppo-gnn or sota-drl policy (or another agent built on ppo-gnn's learner)",
     )
     fields = {"episodes": job.episodes, "deterministic": job.deterministic, "stage": "adapt"}
@@ -339,51 +332,3 @@ def expand_adapt(job: JobConfig, ctx: Context, where: str) -> list[JobSpec]:
         )
         for town in job.towns
     ]
-
-
-@dataclass(frozen=True)
-class Stage:
-    """A kind of job in a suite file: the JobConfig fields it takes and how it expands into JobSpecs."""
-
-    fields: frozenset[str]
-    expand: Callable[[JobConfig, Context, str], list[JobSpec]]
-
-
-_EVAL_FIELDS = {"scenario", "episodes", "deterministic"}
-STAGES: dict[str, Stage] = {
-    "train": Stage(
-        frozenset(
-            {
-                "agent",
-                "scenario",
-                "total_steps",
-                "rollout_steps",
-                "seed",
-                "validation",
-                "demos_from",
-                "demos_dir",
-                "policy_lag",
-            }
-        ),
-        expand_train,
-    ),
-    "demos": Stage(frozenset({"agent", "scenario", "episodes", "deterministic", "seed"}), expand_demos),
-    "evaluate": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "grid"}), expand_evaluate),
-    "transfer": Stage(frozenset(_EVAL_FIELDS | {"agent", "agents", "policy_from", "towns"}), expand_transfer),
-    "ablation": Stage(frozenset(_EVAL_FIELDS | {"base", "variants", "seeds"}), expand_ablation),
-    "adapt": Stage(frozenset(_EVAL_FIELDS | {"policy_from", "adapt", "towns"}), expand_adapt),
-}
-COMMON_FIELDS = {"name", "kind", "after", "resources"}
-FIELD_HINTS = {"seed": " (seed is for train jobs: every evaluation runs the suite's episode seeds)"}
-
-
-def check_fields(job: JobConfig, where: str) -> None:
-    """Fields a kind does not take must be left out (a ``grid`` on a train job is a mistake, not ignored)."""
-    allowed = STAGES[job.kind].fields | COMMON_FIELDS
-    defaults = JobConfig(name="", kind="")
-    for f in dataclasses.fields(JobConfig):
-        if f.name not in allowed and getattr(job, f.name) != getattr(defaults, f.name):
-            raise ConfigError(
-                f"{where}: '{f.name}' is not a field of {job.kind} jobs{FIELD_HINTS.get(f.name, '')}; "
-                f"they take {', '.join(sorted(allowed))}"
-            )

@@ -1,7 +1,8 @@
 import pytest
 
-from urbanexp.pipelines.suite import load_suite, shipped_suites
+from urbanexp.platform.config import stable_id, to_dict
 from urbanexp.platform.errors import ConfigError, UnknownNameError
+from urbanexp.suites.suite import load_suite, shipped_suites
 
 SUITE = """
 name: tiny
@@ -36,8 +37,8 @@ def test_job_ids_are_stable_and_the_eval_job_depends_on_its_train_job(tmp_path):
 
 def test_scenario_params_are_resolved_into_the_job(tmp_path):
     suite = load_suite(write(tmp_path, SUITE.replace("{name: town-grid}", "{name: town-grid, params: {duration: 9}}")))
-    assert suite.jobs[0].scenario["params"]["duration"] == 9.0
-    assert suite.jobs[0].scenario["params"]["town"]["block_length"] == 150.0
+    assert suite.jobs[0].scenario.params["duration"] == 9.0
+    assert suite.jobs[0].scenario.params["town"]["block_length"] == 150.0
 
 
 @pytest.mark.parametrize(
@@ -101,9 +102,9 @@ def test_a_bc_train_job_depends_on_its_demos_job(tmp_path):
         "  - {name: e, kind: evaluate, policy_from: b, episodes: 2}\n"
     )
     jobs = {j.name: j for j in load_suite(write(tmp_path, text)).jobs}
-    assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent["name"]) == (3, 5, "astar")
+    assert (jobs["d"].episodes, jobs["d"].seed, jobs["d"].agent.name) == (3, 5, "astar")
     assert jobs["b"].depends_on == jobs["d"].job_id and jobs["b"].demos_from == "d"
-    assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent["name"] == "bc"
+    assert jobs["e"].depends_on == jobs["b"].job_id and jobs["e"].agent.name == "bc"
 
 
 def test_a_ppo_gnn_train_job_that_names_demos_warm_starts_from_them_and_depends_on_them(tmp_path):
@@ -142,4 +143,17 @@ def test_train_jobs_may_take_their_own_seed_and_evaluations_keep_the_suites(tmp_
 
 def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
     text = SUITE.replace("{name: ppo-gnn}", "{name: ppo-gnn, params: {learning_rate: 3e-4}}")
-    assert load_suite(write(tmp_path, text)).jobs[0].agent["params"]["learning_rate"] == 3e-4
+    assert load_suite(write(tmp_path, text)).jobs[0].agent.params["learning_rate"] == 3e-4
+
+
+def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():
+    """A rerun finds its finished jobs by these ids, and the runs hold these params: computed before JobSpec held
+    typed agent, scenario and validation specs, they stay (a change of the suite files changes them)."""
+    smoke, quick = load_suite("smoke"), load_suite("quick")
+    jobs = {j.name: j for j in smoke.jobs}
+    assert (smoke.suite_id, quick.suite_id) == ("33c39b3833f1", "b505b5042a23")  # every job's id
+    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("d15ac3714e43", "520236722f75")
+    assert jobs["ablation/no-gnn/train"].job_id == "90abb9f6b844"
+    # what a job logs (its params and config.json): the smoke train job's validation towns included
+    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "3972c394785c"
+    assert stable_id(to_dict(quick.jobs[0])) == "899517574dc1"

@@ -1,5 +1,5 @@
 """``urbanexp run-suite --plan``: what each job costs in env steps and passes over demonstrations, and when it
-runs here and on an N-CPU (and G-GPU) Ray cluster as the scheduler places it (pipelines/schedule_model.py),
+runs here and on an N-CPU (and G-GPU) Ray cluster as the scheduler places it (suites/schedule_model.py),
 from measured speeds: the wall time, the critical path and how busy the CPUs are. Nothing runs and nothing is
 written. ``waves`` is the job graph level by level (what could run together)."""
 
@@ -11,12 +11,13 @@ from dataclasses import dataclass
 
 from urbanexp.agents import AGENTS
 from urbanexp.envs import ScenarioSpec
-from urbanexp.pipelines.jobs import JobSpec
-from urbanexp.pipelines.placement import learner_threads, resources_of, total
-from urbanexp.pipelines.schedule_model import Schedule, simulate
 from urbanexp.platform.config import from_dict
 from urbanexp.platform.demos import episode_summaries
 from urbanexp.platform.errors import ConfigError
+from urbanexp.suites.jobs import JobSpec
+from urbanexp.suites.kinds import runs_alone
+from urbanexp.suites.resources import learner_threads, resources_of, total
+from urbanexp.suites.schedule_model import Schedule, simulate
 
 # Measured on the 2-core development machine (shared, load about 3) on 2026-12-15; per CPU where it says so.
 # Training: ppo-gnn, 2 workers x 2 envs, 256-step rollouts, 10 epochs of 64 (quick's train job: 61,440 steps
@@ -64,7 +65,7 @@ def waves(jobs: Iterable[JobSpec]) -> list[list[JobSpec]]:
         ready = [j for j in remaining if all(n in done for n in j.needs)]
         if not ready:  # needs name earlier jobs only (suite.resolve_suite), so this is a bug, not a user error
             raise ConfigError(f"jobs {', '.join(j.name for j in remaining)} wait on each other")
-        alone = [j for j in ready if j.runs_alone]
+        alone = [j for j in ready if runs_alone(j)]
         wave = alone[:1] or ready
         out.append(wave)
         done.update(j.name for j in wave)
@@ -79,8 +80,8 @@ class JobCost:
     cpu_seconds: float  # evaluation: CPU-seconds of episodes; training: wall seconds with its workers, fit included
 
 
-def max_episode_steps(scenario: dict) -> int:
-    config = ScenarioSpec(**scenario).resolve()
+def max_episode_steps(scenario: ScenarioSpec) -> int:
+    config = scenario.resolve()
     return int(config.duration * config.policy_frequency)
 
 
@@ -90,8 +91,8 @@ def fit_passes(job: JobSpec) -> int | None:
     agent (a plugin) has no such field."""
     if job.kind != "train" or not (job.demos_from or job.demos_dir):
         return 0
-    cls = AGENTS.get(job.agent["name"])
-    config = from_dict(cls.config_class, job.agent["params"], f"agent {job.agent['name']}")
+    cls = AGENTS.get(job.agent.name)
+    config = from_dict(cls.config_class, job.agent.params, f"agent {job.agent.name}")
     passes = getattr(config, "max_epochs" if cls.learns_from_demos else "warm_start_epochs", None)
     return None if passes is None else int(passes)
 
@@ -114,7 +115,7 @@ def demo_steps(jobs: Iterable[JobSpec]) -> dict[str, int | None]:
 
 def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
     """``fit_steps``: the steps of the demonstrations a train job fits to (``demo_steps``; None or 0: none)."""
-    per = FIT_S_PER_STEP_PASS.get(job.agent["name"], FIT_S_PER_STEP_PASS["ppo-gnn"])
+    per = FIT_S_PER_STEP_PASS.get(job.agent.name, FIT_S_PER_STEP_PASS["ppo-gnn"])
     fit_s = (fit_passes(job) or 0) * (fit_steps or 0) * per
     if job.kind == "train" and not job.total_steps:  # offline: only its fitting
         return JobCost(0, 0, fit_s)
@@ -123,12 +124,12 @@ def job_cost(job: JobSpec, cpus: int, fit_steps: int | None = 0) -> JobCost:
         seconds = steps * train_s_per_step(job) + ACTOR_START_S + fit_s
         v = job.validation
         if v:  # validations at most every ``every`` steps, on the training actors
-            episodes = (steps // v["every"]) * v["episodes"] * len(v["scenarios"])
-            per = max(max_episode_steps(s) for s in v["scenarios"].values()) * EPISODE_SHARE_DEFAULT
+            episodes = (steps // v.every) * v.episodes * len(v.scenarios)
+            per = max(max_episode_steps(s) for s in v.scenarios.values()) * EPISODE_SHARE_DEFAULT
             seconds += episodes * per / (EVAL_STEPS_PER_S_DEFAULT * job.workers)
             steps += int(episodes * per)
         return JobCost(steps, steps, seconds)
-    name = job.agent["name"]
+    name = job.agent.name
     # evaluate and demos: the episodes; adapt: its episodes before and after, and its new-town budget
     steps = job.episodes * max_episode_steps(job.scenario) * (2 if job.kind == "adapt" else 1)
     steps += int(job.adapt.get("budget", 0))
@@ -154,7 +155,7 @@ def plan_schedule(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> Schedule:
     """When each job runs on ``cpus`` CPUs and ``gpus`` GPUs. A local Ray declares at least the largest job's CPUs
     (run_suite), so there the schedule is made for those and its times stretched by the real cores' share."""
     fit_steps = demo_steps(jobs)
-    largest = max((total(j).get("CPU", 1.0) for j in jobs if j.runs_alone), default=1.0)
+    largest = max((total(j).get("CPU", 1.0) for j in jobs if runs_alone(j)), default=1.0)
     declared = max(float(cpus), largest)
     stretch = declared / cpus
 
@@ -175,14 +176,14 @@ def planned_seconds(jobs: list[JobSpec], cpus: int, gpus: int = 0) -> float:
 def run_estimate(jobs: list[JobSpec], cpus: int) -> float:
     """The estimate run-suite shows beside its progress: here, with the GPUs its jobs ask for (whether the cluster
     has them is run_suite's check, not the plan's)."""
-    gpus = max((total(j).get("GPU", 0.0) for j in jobs if j.runs_alone), default=0.0)
+    gpus = max((total(j).get("GPU", 0.0) for j in jobs if runs_alone(j)), default=0.0)
     return planned_seconds(jobs, cpus, math.ceil(gpus))
 
 
 def progress_units(jobs: list[JobSpec]) -> set[str]:
     """The names the progress hooks report a suite under: each job that runs alone by its name, the evaluations
     by their suite-file job (``group``), as run_suite reports them."""
-    return {j.name if j.runs_alone else j.group for j in jobs}
+    return {j.name if runs_alone(j) else j.group for j in jobs}
 
 
 def clock(seconds: float) -> str:
@@ -213,7 +214,7 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     jobs = list(suite.jobs)
     fit_steps = demo_steps(jobs)
     theirs = plan_schedule(jobs, cluster, gpus)
-    asking = [j.name for j in jobs if j.runs_alone and total(j).get("GPU", 0.0) > 0]
+    asking = [j.name for j in jobs if runs_alone(j) and total(j).get("GPU", 0.0) > 0]
     mine = None if asking else plan_schedule(jobs, here)  # this machine has no GPU
     when = {s.job.name: s for s in theirs.slots}
     groups: dict[str, list[JobSpec]] = {}
@@ -225,7 +226,7 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
         needs = sorted({n for j in members for n in j.needs})
         what = (
             _alone_work(members[0], sum(c.steps for c in costs), fit_steps.get(members[0].name))
-            if members[0].runs_alone
+            if runs_alone(members[0])
             else f"{sum(j.episodes for j in members):,} episodes, <= {sum(c.steps for c in costs):,} steps "
             f"(~{sum(c.expected_steps for c in costs):,})"
         )
@@ -252,6 +253,6 @@ def format_plan(suite, here: int, cluster: int, gpus: int = 0) -> str:
     lines.append(
         f"estimated wall time: {local}, "
         f"~{clock(theirs.seconds)} on a {cluster}-CPU Ray cluster{f' with {gpus} GPUs' if gpus else ''} (jobs "
-        "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/pipelines/plan.py)"
+        "placed as their resources fit, rollouts and learning in series; speeds: urbanexp/suites/plan.py)"
     )
     return "\n".join(lines)
