@@ -148,12 +148,14 @@ def test_exponent_floats_are_numbers_as_in_yaml_1_2(tmp_path):
 
 def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():
     """A rerun finds its finished jobs by these ids, and the runs hold these params: computed before JobSpec held
-    typed agent, scenario and validation specs, they stay (a change of the suite files changes them)."""
+    typed agent, scenario and validation specs, they stayed. What changes them is a change of what the jobs compute:
+    the suite files, or a scenario default (2026-12-21: the reward's ``yield_violation`` cost, which every resolved
+    scenario carries; the ids before it were 33c39b3833f1 and b505b5042a23)."""
     smoke, quick = load_suite("smoke"), load_suite("quick")
     jobs = {j.name: j for j in smoke.jobs}
-    assert (smoke.suite_id, quick.suite_id) == ("33c39b3833f1", "b505b5042a23")  # every job's id
-    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("d15ac3714e43", "520236722f75")
-    assert jobs["ablation/no-gnn/train"].job_id == "90abb9f6b844"
+    assert (smoke.suite_id, quick.suite_id) == ("4de293c52e7e", "27d7342b7cbd")  # every job's id
+    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("9f102b40c9af", "e88f033ca01c")
+    assert jobs["ablation/no-gnn/train"].job_id == "a37cfed6b8b1"
     # what a job logs (its params and config.json): the smoke train job's validation towns included
-    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "3972c394785c"
-    assert stable_id(to_dict(quick.jobs[0])) == "899517574dc1"
+    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "d7f19f5ec135"
+    assert stable_id(to_dict(quick.jobs[0])) == "cd877b8450e9"
