@@ -99,14 +99,14 @@ def arrivals(conflicts: tuple[Conflict, ...], vehicles, ego) -> list[tuple[int, 
         if v is ego or not v.lane_index:
             continue
         here = v.lane_index[:2]
-        along = float(v.lane.local_coordinates(v.position)[0])
-        if here in by_edge:
-            conflict, remaining = by_edge[here], by_edge[here].at - along
-        else:
-            following = _next_edge(v, here[1])
-            if following not in by_edge:
+        conflict = by_edge.get(here)
+        before = 0.0  # [m] of the vehicle's own lane left before the conflicting one
+        if conflict is None:
+            conflict = by_edge.get(_next_edge(v, here[1]))
+            if conflict is None:
                 continue
-            conflict, remaining = by_edge[following], v.lane.length - along + by_edge[following].at
+            before = v.lane.length
+        remaining = before - float(v.lane.local_coordinates(v.position)[0]) + conflict.at
         out.append((conflict.priority, arrival_time(remaining, float(v.speed))))
     return out
 
