@@ -163,13 +163,16 @@ class StopWhenBothTrained(SilentProgress):
         self.messages.append(text)
 
 
+# 300 steps each, interrupted once both are 30 in: with 100 the first job placed finished before the second
+# reached 30 on a loaded CI machine (its actor started a few seconds later), and the test had one job in flight.
+TWO_STEPS = 300
 TWO = f"""
 name: two-in-flight
 workers: 1
 scenario: {{name: straight-road, params: {{duration: 10.0}}}}
 jobs:
-  - {{name: short, {TRAIN}, total_steps: 100}}
-  - {{name: long, {TRAIN}, total_steps: 100, seed: 2}}
+  - {{name: short, {TRAIN}, total_steps: {TWO_STEPS}}}
+  - {{name: long, {TRAIN}, total_steps: {TWO_STEPS}, seed: 2}}
 """
 
 
@@ -186,7 +189,7 @@ def test_a_driver_stopped_with_two_jobs_in_flight_resumes_both(tmp_path, ray_up)
     assert sum("resuming run" in m for m in progress.messages) == 2
     for run in runs.values():
         steps = [s for s, _ in histories(uri, run)["losses/loss_critic"]]
-        assert steps == list(range(10, 110, 10))  # nothing logged twice
+        assert steps == list(range(10, TWO_STEPS + 10, 10))  # nothing logged twice
 
 
 LAG = f"""
