@@ -1,5 +1,6 @@
-"""The baselines benchmark: every agent on the same seeded town-grid episodes and on held-out towns (1,881 s on
-2 cores, 2026-12-15), then one table read back from MLflow.
+"""The baselines benchmark: every agent on the same seeded town-grid episodes and on held-out towns (about 1 h 45 min
+on 2 cores by the suite's plan; its one-seed version took 1,881 s on 2026-12-15), then one table read back from
+MLflow.
 
 It runs ``urbanexp run-suite baselines`` (the shipped suite: A* demonstrations; bc and resnet-sl trained on
 them; ppo-gnn, hrl and sota-drl trained online on town-grid's distribution; every agent and random on the
@@ -7,13 +8,15 @@ same 100 seeded town-grid episodes and on four held-out towns; ppo-gnn adapted t
 town) into its own store under ``--out``, with the report, and prints per agent:
 
 - success and completion time (successful episodes only) on town-grid, the training distribution, and on
-  the held-out towns pooled, each with its 95% bootstrap interval over episodes;
+  the held-out towns pooled, each with its 95% bootstrap interval over episodes, and over training seeds too
+  where an agent has several (platform/stats.py ``seed_bootstrap_ci``); each seed's success alone; the
+  town-grid success as a multiple of astar's (bc and resnet-sl clone it);
 - what training cost: env steps (online agents) or the demonstrations learned from (imitation agents), the
   epochs run, and the training job's wall time;
 - adapt's success before and after fine-tuning on the held-out town, with intervals, and the new-town steps.
 
 A rerun resumes the suite (finished jobs are skipped); ``--table-only`` prints the table of the store's last
-baselines run without running anything. ``--json`` prints one object instead of the table.
+baselines run without running anything. ``--json`` prints one JSON object on one line instead of the table.
 
 Usage: python bench/baselines.py [--out bench-out/baselines] [--suite baselines] [--table-only] [--json]
 """
@@ -31,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from urbanexp.platform.stats import bootstrap_ci
+from urbanexp.platform.stats import seed_bootstrap_ci
 from urbanexp.platform.suite_runs import client_for, resolve_suite_run
 from urbanexp.platform.tracking import TAG_JOB, TAG_KIND, child_runs
 from urbanexp.reports.derived import stage_rows
@@ -40,26 +43,40 @@ from urbanexp.reports.plotting import ordered
 from urbanexp.suites.suite import load_suite
 
 MAIN_JOB = "main"  # the suite-file job of the main comparison on the training distribution
+EXPERT = "astar"  # the planner bc and resnet-sl clone; the table gives every agent's success relative to it
 SUFFIXES = (("mean", ""), ("low", "_low"), ("high", "_high"))  # adapt's logged success and its interval
 
 
-def interval(values) -> dict[str, float]:
-    values = np.asarray(values, dtype=np.float64)
-    mean, low, high = bootstrap_ci(values)
+def interval(rows: pd.DataFrame, column: str) -> dict[str, float]:
+    """Mean of ``column`` over the rows with its 95% interval: over episodes, and over training seeds too where
+    the rows come from several (the two-stage bootstrap of platform/stats.py)."""
+    values = rows[column].to_numpy(dtype=np.float64)
+    mean, low, high = seed_bootstrap_ci(values, rows["train_seed"].to_numpy())
     return {"mean": mean, "low": low, "high": high, "n": int(np.isfinite(values).sum())}
+
+
+def per_seed(rows: pd.DataFrame) -> dict[str, float]:
+    """Success of each training seed's episodes alone (empty for an agent that does not train)."""
+    trained = rows[rows["train_seed"] >= 0]
+    return {str(seed): float(group["success"].mean()) for seed, group in trained.groupby("train_seed")}
 
 
 def outcome(rows: pd.DataFrame) -> dict[str, dict[str, float]]:
     done = rows[rows["success"] > 0]
-    return {"success": interval(rows["success"]), "completion_time_s": interval(done["completion_time"])}
+    return {
+        "success": interval(rows, "success"),
+        "completion_time_s": interval(done, "completion_time"),
+        "success_per_seed": per_seed(rows),
+    }
 
 
 def elapsed_s(run) -> float:
     return (run.info.end_time - run.info.start_time) / 1000.0
 
 
-def training_costs(client, runs) -> dict[str, dict]:
-    """Per agent trained in the suite: steps (or demos and epochs), wall seconds, from its train run."""
+def training_costs(client, runs) -> dict[str, list[dict]]:
+    """Per agent trained in the suite, one entry per train run (training seed): steps (or demos and epochs),
+    wall seconds."""
     costs = {}
     demos = {
         r.data.tags.get(TAG_JOB): r
@@ -83,7 +100,7 @@ def training_costs(client, runs) -> dict[str, dict]:
         else:
             history = client.get_metric_history(run.info.run_id, "perf/steps_per_s")
             cost["env_steps"] = max((m.step for m in history), default=0)
-        costs[params.get("agent.name", cost["job"])] = cost
+        costs.setdefault(params.get("agent.name", cost["job"]), []).append(cost)
     return costs
 
 
@@ -129,30 +146,49 @@ def cell(stat: dict) -> str:
     return f"{stat['mean']:.2f} [{stat['low']:.2f}, {stat['high']:.2f}] (n={stat['n']})"
 
 
-def training_cell(cost: dict | None) -> str:
-    if cost is None:
+def training_cell(costs: list[dict] | None) -> str:
+    """What training cost, per seed: '3 seeds: 61,440 env steps; 350, 341, 362 s' (demos and epochs for
+    imitation agents)."""
+    if not costs:
         return "none (no training)"
-    if "env_steps" in cost:
-        return f"{cost['env_steps']:,} env steps, {cost['wall_s']:.0f} s"
-    collect = f"{cost['demo_collection_s']:.0f} s" if np.isfinite(cost["demo_collection_s"]) else "-"
+    walls = ", ".join(f"{c['wall_s']:.0f}" for c in costs)
+    seeds = f"{len(costs)} seed{'s' if len(costs) > 1 else ''}: "
+    first = costs[0]
+    if "env_steps" in first:
+        return f"{seeds}{first['env_steps']:,} env steps; {walls} s"
+    collect = f"{first['demo_collection_s']:.0f} s" if np.isfinite(first["demo_collection_s"]) else "-"
+    epochs = ", ".join(str(c["epochs"]) for c in costs)
     return (
-        f"{cost['demo_episodes_kept']} of {cost['demo_episodes']} demos ({cost['demo_samples']:,} samples, "
-        f"{collect} to collect), {cost['epochs']} epochs, {cost['wall_s']:.0f} s"
+        f"{seeds}{first['demo_episodes_kept']} of {first['demo_episodes']} demos ({first['demo_samples']:,} "
+        f"samples, {collect} to collect); {epochs} epochs; {walls} s"
     )
+
+
+def seeds_cell(stat: dict[str, float]) -> str:
+    return ", ".join(f"{v:.2f}" for v in stat.values()) if len(stat) > 1 else "-"
+
+
+def expert_ratio(agents: dict, agent: str, expert: str = EXPERT) -> str:
+    """The agent's town-grid success over the expert's (the issue's goal for the imitation agents: >= 0.8)."""
+    if expert not in agents or agent == expert:
+        return "-"
+    base = agents[expert]["town_grid"]["success"]["mean"]
+    return f"{agents[agent]['town_grid']['success']['mean'] / base:.2f}" if base > 0 else "-"
 
 
 def markdown(summary: dict) -> str:
     lines = [
         f"suite run {summary['suite_run']}",
         "",
-        "| agent | success, town-grid | completion time s, town-grid | success, held-out | "
-        "completion time s, held-out | training (wall: the run's elapsed time) |",
-        "|---|---|---|---|---|---|",
+        "| agent | success, town-grid | per training seed | x astar | completion time s, town-grid | "
+        "success, held-out | completion time s, held-out | training (wall: the run's elapsed time) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for agent, row in summary["agents"].items():
         grid, held = row["town_grid"], row["held_out"]
         lines.append(
-            f"| {agent} | {cell(grid['success'])} | {cell(grid['completion_time_s'])} | {cell(held['success'])} | "
+            f"| {agent} | {cell(grid['success'])} | {seeds_cell(grid['success_per_seed'])} | "
+            f"{expert_ratio(summary['agents'], agent)} | {cell(grid['completion_time_s'])} | {cell(held['success'])} | "
             f"{cell(held['completion_time_s'])} | {training_cell(row['training'])} |"
         )
     for a in summary["adapt"]:
@@ -184,7 +220,7 @@ def main() -> int:
         if code != 0:
             return code
     summary = summarize(uri, load_suite(args.suite).name)
-    print(json.dumps(summary, indent=2) if args.json else markdown(summary))
+    print(json.dumps(summary) if args.json else markdown(summary))  # --json: one object, one line
     return 0
 
 
