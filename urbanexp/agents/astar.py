@@ -33,9 +33,8 @@ from urbanexp.agents.base import ActResult, Agent
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform import observations as schema
 from urbanexp.platform.geometry import headings
-from urbanexp.platform.right_of_way import YIELD_GAP_TIME
+from urbanexp.platform.right_of_way import JUNCTION_LANE_KINDS, YIELD_GAP_TIME
 
-JUNCTION_KINDS = ("straight", "turn_short", "turn_long")
 CURVE_KINDS = ("turn_short", "turn_long", "ring")  # slow down through these
 
 
@@ -347,7 +346,7 @@ class AStarAgent(Agent):
             edge = graph.edges[a, b]
             geometry = np.asarray(edge["geometry"])
             pieces.append(geometry if not pieces else geometry[1:])
-            if edge["kind"] in JUNCTION_KINDS:
+            if edge["kind"] in JUNCTION_LANE_KINDS:
                 # Where the approach and exit lines cross is near enough the junction centre.
                 junctions.append((offset, 0.5 * (geometry[0] + geometry[-1])))
             if edge["kind"] in CURVE_KINDS:

@@ -14,8 +14,11 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 # [s] a higher-priority vehicle this close in time to the conflict point must be let through first: A*'s
-# tuned gap (3.5 s made it time out more often) and about two of the background traffic's IDM time headways.
+# tuned gap (3.5 s made it time out more often), a little above the background traffic's IDM time headway (1.5 s).
 YIELD_GAP_TIME = 2.0
+# The town graph's edge kinds of the lanes the rule judges: junction boxes' connectors and roundabouts' entries and
+# exits (envs/towns); A* waits for gaps before them.
+JUNCTION_LANE_KINDS = ("straight", "turn_short", "turn_long")
 PASSED_MARGIN = 1.0  # [m] a vehicle this far past the conflict point has cleared it
 CREEP_SPEED = 0.5  # [m/s] below this a vehicle counts as creeping at this speed (a stopped one never arrives)
 

@@ -12,6 +12,7 @@ from urbanexp.envs.episode.right_of_way import (
     JunctionAhead,
     JunctionEntries,
     JunctionStep,
+    arrivals,
     conflict_map,
     junction_ahead,
     route_lanes,
@@ -55,12 +56,13 @@ def test_the_minor_road_gives_way_to_the_major_one_and_the_major_to_no_one():
     assert ("J00:W:in", "J00:E:out") in {c.edge for c in CONFLICTS[("J00:E:in", "J00:S:out")][1]}
 
 
-def drive(ego_lane, ego_route, other_lane, other_route, ego_start, other_start, policy):
-    """Steps a road with the ego and one traffic vehicle; ``policy(ego, other) -> acceleration``. Returns the
-    metrics' junction counts and every JunctionStep with an entry."""
+def drive(ego_lane, ego_route, other_lane, other_route, ego_start, other_start, policy, ego_lateral=0.0):
+    """Steps a road with the ego (``ego_lateral`` m left of its lane's centre) and one traffic vehicle;
+    ``policy(ego, other) -> acceleration``. Returns the metrics' junction counts and every JunctionStep with an
+    entry."""
     road = TownRoad(network=TOWN.network, np_random=np.random.default_rng(0))
     lane = TOWN.network.get_lane(ego_lane)
-    ego = EgoVehicle(road, lane.position(ego_start, 0.0), heading=lane.heading_at(ego_start), speed=8.0)
+    ego = EgoVehicle(road, lane.position(ego_start, ego_lateral), heading=lane.heading_at(ego_start), speed=8.0)
     other = traffic_classes(road)[0].make_on_lane(road, other_lane, longitudinal=other_start, speed=10.0)
     other.target_speed = 10.0
     other.plan_route_to(other_route[-1])
@@ -118,6 +120,27 @@ def test_the_priority_road_needs_not_yield():
     assert (metrics.junction_entries, metrics.yield_violations) == (1, 0)
 
 
+def test_a_crossing_off_the_centre_line_is_one_entry_whatever_lane_the_lookup_gives():
+    # Half a metre off the centre line, the closest-lane lookup gives the connectors of the other mouths near the
+    # box's exit (they all join J00:W:out), and a minor road's connector, judged as the ego's lane, would have the
+    # priority vehicle following the ego on its own lane to give way to: one crossing, no violation.
+    metrics, entered = drive(MAJOR_IN, MAJOR_ROUTE, MAJOR_IN, MAJOR_ROUTE, 106.0, 88.0, forces_its_way, 0.5)
+    assert (metrics.junction_entries, metrics.yield_violations) == (1, 0)
+    assert entered == [JunctionStep(entered=True)]
+
+
+def test_a_vehicle_is_timed_on_the_lane_it_follows_not_the_one_the_lookup_gives():
+    road = TownRoad(network=TOWN.network, np_random=np.random.default_rng(0))
+    straight = ("J00:E:in", "J00:W:out", 0)
+    lane = TOWN.network.get_lane(straight)
+    other = traffic_classes(road)[0](road, lane.position(2.0, 0.4), heading=lane.heading_at(2.0), speed=10.0)
+    other.target_lane_index = straight
+    assert other.lane_index[:2] != straight[:2]  # 2 m into the box, the lookup gives the mouth's left turn
+    crossing = {c.edge: c for c in CONFLICTS[("J00:S:in", "J00:N:out")][1]}[straight[:2]]
+    found = arrivals(CONFLICTS[("J00:S:in", "J00:N:out")][1], [other], ego=None)
+    assert found == [(3, pytest.approx((crossing.at - 2.0) / 10.0))]
+
+
 @pytest.mark.parametrize("name", ["roundabout-town", "skewed-crossing", "five-way", "mixed-town"])
 def test_every_junction_town_has_lanes_to_give_way_to(name):
     conflicts = conflict_map(build_town(ScenarioSpec(name).resolve().town))
@@ -153,16 +176,21 @@ def test_the_telemetry_says_how_far_the_junction_is_whether_to_give_way_and_when
 
 
 def test_a_town_grid_episode_observes_the_right_of_way():
+    # seed 3's route runs along the priority road (priority 3) into a junction 62 m ahead, through it, and on
     env = make_env(ScenarioSpec("town-grid"))
     obs, _ = env.reset(seed=3)
     layout = schema.telemetry_layout_for(obs["telemetry"].shape[0])
-    seen = set()
+    distances, give_way = [], set()
     for _ in range(60):
         obs, *_ = env.step(np.array([0.3, 0.0], dtype=np.float32))
         tel = obs["telemetry"]
-        assert 0.0 <= tel[layout.index("junction_distance")] <= JUNCTION_HORIZON + 5.0  # with noise off
-        assert 0.0 < tel[layout.index("conflict_time")] <= CONFLICT_TIME_CAP
-        seen.add(float(tel[layout.index("give_way")]))
+        distances.append(float(tel[layout.index("junction_distance")]))
+        assert 0.0 <= tel[layout.index("conflict_time")] <= CONFLICT_TIME_CAP
+        give_way.add(float(tel[layout.index("give_way")]))
+    reached = distances.index(0.0)  # it gets there: 0 while in the junction
+    assert 40.0 < distances[0] < 70.0 and np.all(np.diff(distances[: reached + 1]) <= 0.0)
+    assert distances[-1] > distances[reached] and max(distances) <= JUNCTION_HORIZON  # beyond it, the next one
+    assert give_way == {0.0}  # on the priority road it gives way to no one
     nodes = obs["graph"]["nodes"]
     priorities = nodes[obs["graph"]["mask"] > 0, schema.node_layout().index("priority")]
-    assert set(np.round(priorities).tolist()) <= {0.0, 1.0, 2.0, 3.0} and seen <= {0.0, 1.0}
+    assert 3.0 in priorities.tolist()  # the road nodes carry their lane's priority, unscaled

@@ -3,9 +3,15 @@
 A town's regulated lanes are its junction connectors and roundabout entries and exits (graph edges of
 REGULATED_KINDS). Two lanes conflict where their centre lines cross or join (come within CONFLICT_DISTANCE), unless
 they leave from the same node (one approach: that is car following, not the right of way). When the ego enters a
-regulated lane, its lane is the one its route takes from that node (the lane lookup cannot yet tell the connectors
-of one mouth apart), and every other vehicle on, or on the lane just before, a conflicting lane of higher priority
-arrives at the conflict point after its remaining distance at its current speed.
+regulated lane, its lane is the one its route takes from that node, and every other vehicle on, or on the lane just
+before, a conflicting lane of higher priority arrives at the conflict point after its remaining distance at its
+current speed.
+
+highway-env's closest-lane lookup cannot tell apart connectors that are centimetres apart: near a connector's start,
+those of one mouth; near its end, those of every mouth that joins the same exit. So one crossing is every step the
+ego spends on regulated lanes in a row, whatever lane the lookup gives inside it, and a lookup that flickers back
+into the junction just left is not a new entry; other vehicles are placed on the lane they follow (their target
+lane), not the one the lookup gives.
 """
 
 from __future__ import annotations
@@ -14,9 +20,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from urbanexp.platform.right_of_way import arrival_time, must_give_way
+from urbanexp.platform.right_of_way import JUNCTION_LANE_KINDS, arrival_time, must_give_way
 
-REGULATED_KINDS = ("straight", "turn_short", "turn_long")  # connectors of junction boxes, roundabout entries
+REGULATED_KINDS = JUNCTION_LANE_KINDS  # connectors of junction boxes, roundabout entries and exits
 PRIORITY_KINDS = (*REGULATED_KINDS, "ring")  # the lanes a regulated lane may have to give way to
 CONFLICT_DISTANCE = 1.0  # [m] centre lines this close cross or join
 SAMPLE_STEP = 0.5  # [m] between the centre-line points compared
@@ -90,23 +96,35 @@ def _next_edge(vehicle, node: str) -> tuple[str, str] | None:
     return None
 
 
+def followed_lane(vehicle):
+    """(lane index, lane) of the lane a vehicle follows: a background vehicle's target lane (its route sets it as it
+    passes each lane's end), else the lane the closest-lane lookup gives (None, None off the road)."""
+    target = getattr(vehicle, "target_lane_index", None)
+    if target is not None and vehicle.road is not None:
+        return target, vehicle.road.network.get_lane(target)
+    return vehicle.lane_index, vehicle.lane
+
+
 def arrivals(conflicts: tuple[Conflict, ...], vehicles, ego) -> list[tuple[int, float]]:
     """(priority, arrival time [s] at the conflict point) of each other vehicle on or just before a conflicting
     lane."""
     by_edge = {c.edge: c for c in conflicts}
     out = []
     for v in vehicles:
-        if v is ego or not v.lane_index:
+        if v is ego:
             continue
-        here = v.lane_index[:2]
+        index, lane = followed_lane(v)
+        if not index:
+            continue
+        here = index[:2]
         conflict = by_edge.get(here)
         before = 0.0  # [m] of the vehicle's own lane left before the conflicting one
         if conflict is None:
             conflict = by_edge.get(_next_edge(v, here[1]))
             if conflict is None:
                 continue
-            before = v.lane.length
-        remaining = before - float(v.lane.local_coordinates(v.position)[0]) + conflict.at
+            before = lane.length
+        remaining = before - float(lane.local_coordinates(v.position)[0]) + conflict.at
         out.append((conflict.priority, arrival_time(remaining, float(v.speed))))
     return out
 
@@ -122,23 +140,27 @@ class JunctionStep:
 
 @dataclass
 class JunctionEntries:
-    """Follows the ego from lane to lane: on each entry into a regulated lane, whether it gave way."""
+    """Follows the ego from lane to lane: on each entry into a junction (a run of steps on regulated lanes), whether
+    it gave way."""
 
     conflicts: dict = field(default_factory=dict)  # conflict_map of the town
-    _entered_from: str | None = None  # start node of the regulated lane the ego is in; None elsewhere
-    _violated: bool = False  # whether it entered that lane without giving way
+    _inside: bool = False  # the ego is on a regulated lane
+    _violated: bool = False  # whether it entered the junction it is in (or last left) without giving way
+    _exits: set = field(default_factory=set)  # end nodes of the regulated lanes of the junctions crossed
 
     def step(self, ego, vehicles, route_nodes: list[str]) -> JunctionStep:
         edge = tuple(ego.lane_index[:2]) if ego.lane_index else None
         if edge not in self.conflicts:
-            self._entered_from, self._violated = None, False
+            self._inside = False
             return JunctionStep()
-        if edge[0] == self._entered_from:
+        if self._inside or edge[1] in self._exits:  # the same crossing; or the lookup back in the junction just left
+            self._inside = True
             return JunctionStep(in_violated=self._violated)
-        self._entered_from = edge[0]
+        self._inside = True
         if edge[0] in route_nodes[:-1]:  # the connector the route takes from this mouth
             planned = (edge[0], route_nodes[route_nodes.index(edge[0]) + 1])
             edge = planned if planned in self.conflicts else edge
+        self._exits.add(edge[1])
         own_priority, conflicts = self.conflicts[edge]
         self._violated = must_give_way(own_priority, arrivals(conflicts, vehicles, ego))
         return JunctionStep(True, self._violated, self._violated)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from urbanexp.envs.config import WeatherConfig
-from urbanexp.envs.episode.right_of_way import JunctionAhead, RouteLanes, junction_ahead
+from urbanexp.envs.episode.right_of_way import JunctionAhead, RouteLanes, followed_lane, junction_ahead
 from urbanexp.envs.towns.builder import Town
 from urbanexp.envs.towns.route import Route
 
@@ -68,7 +68,8 @@ def build_scene(env) -> Scene:
     if others:
         vehicles = np.array([[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH] for v in others])
         widths = np.array([v.WIDTH for v in others])
-        priorities = np.array([float(v.lane.priority) if v.lane is not None else 0.0 for v in others])
+        lanes = [followed_lane(v)[1] for v in others]  # the lookup mistakes connectors near their ends
+        priorities = np.array([float(lane.priority) if lane is not None else 0.0 for lane in lanes])
     else:
         vehicles, widths, priorities = np.zeros((0, 7)), np.zeros(0), np.zeros(0)
     obstacles = np.array([[o.position[0], o.position[1], o.heading, o.LENGTH, o.WIDTH] for o in env.road.objects])
