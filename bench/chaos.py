@@ -86,6 +86,7 @@ def start_server(folder: Path, port: int) -> subprocess.Popen:
          "--workers", "1", "--backend-store-uri", f"sqlite:///{folder / 'server.db'}",
          "--artifacts-destination", (folder / "artifacts").as_uri(), "--serve-artifacts"],
         stdout=(folder / "server.log").open("a"), stderr=subprocess.STDOUT, start_new_session=True,
+        env={**os.environ, "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false"},  # no job runner (docs/cluster.md)
     )  # fmt: skip
     deadline = time.monotonic() + 180
     while time.monotonic() < deadline:

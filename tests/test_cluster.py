@@ -20,7 +20,14 @@ import pytest
 BIN = Path(sys.executable).parent  # the venv's `ray` and `mlflow` scripts
 # Clusters off (as Ray does on macOS): the head and the driver take 127.0.0.1 as their node address, so the test
 # cluster listens on loopback only. A real cluster leaves this out (docs/cluster.md).
-LOOPBACK_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "SDL_VIDEODRIVER": "offscreen", "MLFLOW_TRACKING_URI": ""}
+# MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false: MLflow 3's server otherwise starts a job runner with seven huey consumer
+# processes (for its GenAI scorers; urbanexp uses none), about 0.7 of a core together over their first 40 s here.
+LOOPBACK_ENV = {
+    "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
+    "SDL_VIDEODRIVER": "offscreen",
+    "MLFLOW_TRACKING_URI": "",
+    "MLFLOW_SERVER_ENABLE_JOB_EXECUTION": "false",
+}
 SUITE = """
 name: cluster
 workers: 1
