@@ -1,4 +1,4 @@
-"""The baselines benchmark: every agent on the same seeded town-grid episodes and on held-out towns (about 1 h 45 min
+"""The baselines benchmark: every agent on the same seeded town-grid episodes and on held-out towns (about 2 h
 on 2 cores by the suite's plan; its one-seed version took 1,881 s on 2026-12-15), then one table read back from
 MLflow.
 

@@ -66,7 +66,7 @@ def test_a_warm_start_and_an_offline_fit_are_costed_by_their_passes():
     assert "train-ppo-gnn-seed0 [train]: 102,400 env steps (" in format_plan(load_suite("town-ppo"), 2, 64)
     quick = load_suite("quick")
     bc = next(j for j in quick.jobs if j.name == "train-bc")
-    assert fit_passes(bc) == 20 and job_cost(bc, 2, 1000).cpu_seconds == pytest.approx(20 * 1000 * 1.6e-4)
+    assert fit_passes(bc) == 20 and job_cost(bc, 2, 1000).cpu_seconds == pytest.approx(20 * 1000 * 4.6e-4)
     assert "train-bc [train]: up to 20 passes over ~6,300 demonstration steps; after demos-astar" in format_plan(
         quick, 2, 64
     )

@@ -46,10 +46,12 @@ EPISODE_SHARE_DEFAULT = 0.7
 # Fitting to demonstrations (a warm start's passes, an offline agent's epochs): seconds per pass per step of
 # the demonstrations (all their episodes: the filters that keep fewer are in the figure). ppo-gnn: its warm
 # start, 10 passes over 120 A* episodes (29,412 steps; the actor on the 83 kept, the critic on all) in
-# 132-146 s on 2026-12-17. bc and resnet-sl: the baselines suite's fits to 100 A* episodes (about 24,500
-# steps), 20 epochs in 76 s and 4 in 66 s (docs/agents.md; resnet-sl at that suite's width 16, one block a
-# stage: its ResNet-18 default costs more). Agents not measured are taken as ppo-gnn.
-FIT_S_PER_STEP_PASS = {"ppo-gnn": 4.7e-4, "bc": 1.6e-4, "resnet-sl": 6.7e-4}
+# 132-146 s on 2026-12-17. bc and resnet-sl: the baselines suite's fits to 100 A* episodes (25,039 steps) on
+# 2026-12-21, beside one evaluation task: bc 23 epochs in 262 s, resnet-sl 5 in 163 s (at that suite's width 16,
+# one block a stage: its ResNet-18 default costs more). The 2026-12-15 figures (bc 1.6e-4, resnet-sl 6.7e-4) were
+# from before the Nature-DQN camera encoder and the larger observation; they put bc's fit at a third of what it
+# took. Agents not measured are taken as ppo-gnn.
+FIT_S_PER_STEP_PASS = {"ppo-gnn": 4.7e-4, "bc": 4.6e-4, "resnet-sl": 1.3e-3}
 # The same machine's speed drifts from day to day (load, other tenants): the quick suite took 704 s on 2026-12-15
 # and 1,580 s on 2026-12-17 (docs/learning.md), so the estimate here also gives this factor times its own.
 SLOW_DAY_FACTOR = 2.2

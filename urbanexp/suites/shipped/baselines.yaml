@@ -1,6 +1,6 @@
 # The paper's comparison: ppo-gnn and its five baselines (astar, bc, resnet-sl, hrl, sota-drl) with random as
 # the floor, all under one protocol, every learning agent over three training seeds (one seed is a draw:
-# quick's ppo-gnn has gone from 0.975 to 0.20 with nothing a user would call a change). About 1 h 46 min on
+# quick's ppo-gnn has gone from 0.975 to 0.20 with nothing a user would call a change). About 2 h on
 # 2 cores by `urbanexp run-suite baselines --plan` (the whole suite not yet measured; its one-seed version
 # took 1,881 s).
 # - Training distribution = judging distribution: town-grid with traffic (1.5 vehicles per km of lane, 60 s
@@ -11,14 +11,14 @@
 # - main: every agent and seed on the same 100 seeded town-grid episodes; the report pools an agent's seeds
 #   with an interval over seeds and episodes, and the claims table says on how many seeds a verdict holds.
 # - transfer: every agent's seed-0 policy on four held-out towns, 10 episodes each (the towns' own layouts;
-#   never trained on): one seed, to keep the suite under two hours on 2 cores; paper-lite transfers all three.
+#   never trained on): one seed, to keep the suite near two hours on 2 cores; paper-lite transfers all three.
 # - adapt-ppo-gnn: the trained ppo-gnn (seed 0) taken to the held-out roundabout town and fine-tuned there
 #   from a prioritized replay buffer (Eq. 12), success before and after on 40 seeded episodes.
 # resnet-sl is shrunk (width 16, one block per stage) so that it trains in minutes on 2 cores; its default is
 # ResNet-18's size. ppo-gnn runs without the auxiliary heads and return normalization, as in quick and
 # town-ppo (docs/learning.md). bench/baselines.py runs this suite and prints its table.
 name: baselines
-description: ppo-gnn and the five baselines (astar, bc, resnet-sl, hrl, sota-drl) plus random on the same 100 seeded town-grid episodes and four held-out towns, and ppo-gnn adapted to a held-out town every learning agent over three training seeds (about 1 h 45 min on 2 cores).
+description: ppo-gnn and the five baselines (astar, bc, resnet-sl, hrl, sota-drl) plus random on the same 100 seeded town-grid episodes and four held-out towns, and ppo-gnn adapted to a held-out town every learning agent over three training seeds (about 2 h on 2 cores).
 seed: 0
 workers: 2
 envs_per_worker: 2

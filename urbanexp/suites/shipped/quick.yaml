@@ -3,7 +3,7 @@
 # 1.5 vehicles per km of lane, 60 s episodes), so it judges what the training saw; every other stage runs at
 # small budgets so that each panel of the report has data. Beside astar and random the main comparison has
 # two baselines at small budgets: sota-drl (20,480 env steps) and bc (30 A* demonstrations); the full
-# comparison of all six agents, three seeds each, is the `baselines` suite (about 1 h 45 min).
+# comparison of all six agents, three seeds each, is the `baselines` suite (about 2 h).
 name: quick
 description: ppo-gnn trained briefly on town-grid's distribution, bc and sota-drl at small budgets, then every stage (main comparison, hazards, grids, conditions, transfer, ablation) at small budgets, under 20 minutes on 2 cores.
 seed: 0
