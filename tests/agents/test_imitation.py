@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import torch
 
 from urbanexp.agents import AgentSpec, build_agent
 from urbanexp.agents.imitation import demo_batch
@@ -55,3 +56,24 @@ def test_bc_clones_the_straight_road_expert_and_succeeds_more_than_random(envs, 
     # Random reaches the end of the short straight road now and then (1 of these 4 seeds).
     cloned_success = np.mean([e.metrics["success"] for e in cloned])
     assert cloned_success >= 0.75 and cloned_success > np.mean([e.metrics["success"] for e in baseline])
+
+
+def test_keep_last_ends_with_the_final_epochs_weights_and_best_with_the_best_epochs(envs, tmp_path, write_demos):
+    write_demos(envs, tmp_path, range(4))
+    params = {"max_epochs": 4, "patience": 4, "batch_size": 16, "use_camera": False, "learning_rate": 0.05}
+
+    def fitted(**changes):
+        agent = build_agent(AgentSpec("bc", {**params, **changes}), envs[0].observation_space, envs[0].action_space)
+        losses = []
+        summary = agent.fit(tmp_path, lambda m, epoch: losses.append(m["losses/validation_loss"]))
+        return agent, summary, losses
+
+    best, summary, losses = fitted()
+    last, _, same_losses = fitted(keep="last")
+    assert losses == same_losses and summary["train/epochs_run"] == 4  # the same training, to the end
+    assert summary["train/best_epoch"] == int(np.argmin(losses)) < 3, losses  # lr 0.05 overshoots after it
+    # the best epoch's weights are those of a run stopped after it; keep=last, those after the fourth epoch
+    stopped, _, _ = fitted(max_epochs=summary["train/best_epoch"] + 1, keep="last")
+    for name, weights in best.get_weights().items():
+        assert torch.equal(weights, stopped.get_weights()[name])
+    assert any(not torch.equal(w, last.get_weights()[k]) for k, w in best.get_weights().items())

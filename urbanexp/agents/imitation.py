@@ -9,7 +9,7 @@ while the expert's saturated actions (full braking, full lock) stay reachable.
 
 ``fit`` splits the kept episodes (whole episodes, so validation never shares an episode with training)
 into training and validation by the agent's seed, trains epoch by epoch, stops when the validation loss
-has not improved for ``patience`` epochs, and restores the best epoch's weights.
+has not improved for ``patience`` epochs, and restores the best epoch's weights (or keeps the last: ``keep``).
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from urbanexp.agents.networks import adam, load_adam_state, to_tensors, torch_de
 from urbanexp.platform.config import require
 from urbanexp.platform.demos import FILTERS, DemoEpisode, read_episodes, select_episodes
 
+KEEP_WEIGHTS = ("best", "last")  # ImitationConfig.keep
+
 
 @dataclass(frozen=True)
 class ImitationConfig:
@@ -36,6 +38,11 @@ class ImitationConfig:
     batch_size: int = 128  # samples per gradient step
     max_epochs: int = 30  # passes over the training episodes at most
     patience: int = 5  # epochs without a better validation loss before training stops
+    keep: str = "best"
+    """Which weights training ends with: ``best``, the epoch of the lowest validation loss (the default), or ``last``,
+    the final epoch's (with ``patience`` >= ``max_epochs``: a fixed number of epochs, no early stopping). The
+    validation loss need not track driving: resnet-sl's seeds 1 and 2 on baselines' demonstrations were best at
+    epoch 1 and drove worst (docs/agents.md)."""
     validation_share: float = 0.2  # of the kept episodes, held out whole for the validation loss
     demo_filter: str = "success"
     """Which demonstrations train it: ``success`` (the default) keeps episodes that reached the goal without a
@@ -48,6 +55,7 @@ class ImitationConfig:
         require(self.patience >= 1, where, f"patience must be >= 1, got {self.patience}")
         require(0 <= self.validation_share < 1, where, "validation_share must be in [0, 1)")
         require(self.demo_filter in FILTERS, where, f"demo_filter must be one of {', '.join(FILTERS)}")
+        require(self.keep in KEEP_WEIGHTS, where, f"keep must be one of {', '.join(KEEP_WEIGHTS)}, got {self.keep!r}")
         require(self.device in ("auto", "cpu", "cuda"), where, f"device must be auto, cpu or cuda, got {self.device!r}")
 
 
@@ -190,7 +198,7 @@ class ImitationAgent(Agent):
                 stale += 1
                 if stale >= cfg.patience:
                     break
-        if best_state is not None:
+        if best_state is not None and cfg.keep == "best":
             self.model.load_state_dict(best_state)
         return {
             "demos/episodes": total,
