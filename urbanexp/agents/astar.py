@@ -60,8 +60,8 @@ class AStarConfig:
     conflict_margin: tuple[float, float] = (1.5, 0.3)  # [m] longitudinal, lateral, beyond the two footprints
     gap_time: float = YIELD_GAP_TIME
     """[s] a vehicle reaching the next junction sooner than this makes us wait: the right of way's own gap
-    (platform/right_of_way.py), applied to every vehicle we see, whatever its lane's priority, since no
-    observation says it (3.5 s timed out more often in town-grid traffic: 3 of 10 episodes against 1 of 10)."""
+    (platform/right_of_way.py), applied to every vehicle we see, whatever its lane's priority (so it gives way more
+    often than the rule asks; 3.5 s timed out more often in town-grid traffic: 3 of 10 episodes against 1 of 10)."""
     adjacent_headway: float = 0.5
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""

@@ -106,7 +106,7 @@ class EpisodeMetrics:
     speeding_time: float = 0.0
     off_road_time: float = 0.0
     wrong_way_time: float = 0.0
-    junction_entries: int = 0  # regulated lanes entered (junction connectors, roundabout entries and exits)
+    junction_entries: int = 0  # junctions entered: runs of steps on regulated lanes (envs/episode/right_of_way.py)
     yield_violations: int = 0  # of them, entered without giving way (platform/right_of_way.py)
     violation_collisions: int = 0  # collisions that began in a junction the ego entered without giving way
     steps: int = 0
