@@ -1,8 +1,9 @@
-"""The stock/fast equivalence harness at full length: ≥300 policy steps on each road network.
+"""The equivalence harness at full length: ≥300 policy steps on each road network, stock against fast and
+fast against vector.
 
 Usage: python bench/sim_equivalence.py [--steps 300] [--seed 0]
-Exits non-zero if any network differs in any bit of a vehicle's position, heading or speed, in its vehicle
-count or in a yield or collision event.
+Exits non-zero if any pair of cores differs in any bit of a vehicle's position, heading or speed, in its vehicle
+count, in a yield or collision event or in a vehicle's lane or target lane (lane-change decision).
 """
 
 from __future__ import annotations
@@ -15,7 +16,13 @@ from highway_env.envs.roundabout_env import RoundaboutEnv
 
 from urbanexp.envs import ScenarioSpec
 from urbanexp.envs.episode.town_env import TownEnv
-from urbanexp.envs.sim.equivalence import FastIntersectionEnv, FastRoundaboutEnv, compare
+from urbanexp.envs.sim.equivalence import (
+    FastIntersectionEnv,
+    FastRoundaboutEnv,
+    VectorIntersectionEnv,
+    VectorRoundaboutEnv,
+    compare,
+)
 
 
 def town(core: str, density: float):
@@ -28,21 +35,26 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     cases = {
-        "town-grid (density 4/km)": (town("stock", 4.0), town("fast", 4.0)),
-        "intersection-v1": (ContinuousIntersectionEnv, FastIntersectionEnv),
-        "roundabout-v0": (RoundaboutEnv, FastRoundaboutEnv),
+        "stock/fast town-grid (4/km)": (town("stock", 4.0), town("fast", 4.0)),
+        "stock/fast intersection-v1": (ContinuousIntersectionEnv, FastIntersectionEnv),
+        "stock/fast roundabout-v0": (RoundaboutEnv, FastRoundaboutEnv),
+        "fast/vector town-grid (4/km)": (town("fast", 4.0), town("vector", 4.0)),
+        "fast/vector town-grid (8/km)": (town("fast", 8.0), town("vector", 8.0)),
+        "fast/vector intersection-v1": (FastIntersectionEnv, VectorIntersectionEnv),
+        "fast/vector roundabout-v0": (FastRoundaboutEnv, VectorRoundaboutEnv),
     }
     ok = True
     for name, (stock, fast) in cases.items():
         r = compare(stock, fast, args.seed, args.steps)
         ok &= r.identical
         print(
-            f"{name:26s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
+            f"{name:29s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
             f"max |dx| {r.max_position_error:.1e} m  |dh| {r.max_heading_error:.1e} rad  "
             f"|dv| {r.max_speed_error:.1e} m/s  "
             f"yield steps {r.yield_events}  crash steps {r.collision_events}  "
+            f"lane-change steps {r.lane_change_events}  "
             f"mismatches: count {r.count_mismatches} state {r.state_mismatches} "
-            f"yield {r.yield_mismatches} crash {r.collision_mismatches}"
+            f"yield {r.yield_mismatches} crash {r.collision_mismatches} lane {r.lane_mismatches}"
         )
     sys.exit(0 if ok else 1)
 

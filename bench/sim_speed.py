@@ -1,24 +1,27 @@
-"""Simulation core speed: highway-env's stock road layer beside urbanexp's fast one, side by side.
+"""Simulation core speed: highway-env's stock road layer, urbanexp's fast one and the vector core, side by side.
 
-Equal work on both cores: the same scenario (town-grid with every sensor on), the same background
+Equal work on every core: the same scenario (town-grid with every sensor on), the same background
 vehicle count (10, 20, 40), the same seed, the same number of steps and the same seeded actions, so
-both time the same window of the same episodes (the cores' traffic is bit-for-bit identical,
-bench/sim_equivalence.py). Prints env steps/s of each core, the ratio, and how each grows with the
-vehicle count.
+all time the same window of the same episodes (the cores' traffic is bit-for-bit identical,
+bench/sim_equivalence.py). The fast and vector cores are alternated ``--repeats`` times and the best of each
+kept (stock, 15-25x slower, runs once). Prints env steps/s of each core, the ratios, and how each grows with
+the vehicle count.
 
 The worker-shaped mode times what a training worker (and an evaluation task) does: 2 and 16 envs of
 town-grid (its own traffic, every sensor) in lockstep in one process on one thread, an untrained ppo-gnn
 acting on the whole batch through the rollout loop, through torch and through onnxruntime
-(agents/onnx_acting.py, the rollout workers' path), the two alternated ``--worker-repeats`` times and the
-best of each kept (as timeit does: the spread between repeats in one process was 10-25 %); and A* driving
-the same envs once, the speed an evaluation of ppo-gnn is held to. Env steps/s count every env's steps.
+(agents/onnx_acting.py, the rollout workers' path), on the fast core and (onnxruntime) on the vector core,
+the three alternated ``--worker-repeats`` times and the best of each kept (as timeit does: the spread between
+repeats in one process was 10-25 %); and A* driving the same envs once, the speed an evaluation of ppo-gnn is
+held to. Env steps/s count every env's steps.
 
-``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s`` and ``ratio``
-for the 20-vehicle case (the full table under ``by_vehicles``), ``worker_steps_per_s`` (2 envs, onnxruntime)
-with the worker table under ``worker``, and ``vector_steps_per_s``: null, as no vector core exists yet.
+``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s``,
+``vector_steps_per_s``, ``ratio`` (fast / stock) and ``vector_ratio`` (vector / fast) for the 20-vehicle case
+(the full table under ``by_vehicles``), ``worker_steps_per_s`` (2 envs, onnxruntime, fast core) and
+``vector_worker_steps_per_s`` (the same on the vector core), with the worker table under ``worker``.
 
-Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--worker-steps 200]
-                                 [--worker-envs 2 16] [--worker-repeats 2] [--json]
+Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--repeats 2]
+                                 [--worker-steps 200] [--worker-envs 2 16] [--worker-repeats 2] [--json]
 """
 
 from __future__ import annotations
@@ -40,6 +43,12 @@ from urbanexp.envs.towns.builder import lane_kilometres  # noqa: E402
 from urbanexp.envs.towns.layouts import build_town  # noqa: E402
 
 COUNTS = (10, 20, 40)
+CORES = ("fast", "vector")  # alternated; stock runs once
+WORKER_PATHS = {  # name: (simulation core, act through onnxruntime)
+    "torch": ("fast", False),
+    "onnx": ("fast", True),
+    "vector_onnx": ("vector", True),
+}
 
 
 def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
@@ -49,12 +58,14 @@ def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
     )
 
 
-def worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int = 0, agent_name: str = "ppo-gnn") -> float:
+def worker_steps_per_s(
+    envs: int, steps: int, lean: bool, seed: int = 0, agent_name: str = "ppo-gnn", core: str = "fast"
+) -> float:
     """Env steps/s of ``envs`` town-grid envs stepped in lockstep by the rollout loop, ``agent_name`` acting."""
     from urbanexp.pipelines.rollout import RolloutLoop
 
     torch.set_num_threads(1)
-    batch = [make_env("town-grid") for _ in range(envs)]
+    batch = [make_env(ScenarioSpec("town-grid", {"simulation_core": core})) for _ in range(envs)]
     agent = build_agent(AgentSpec(agent_name), batch[0].observation_space, batch[0].action_space, seed=seed)
     if lean:
         agent.use_lean_acting()  # from the first decision: the timed steps are the steady state
@@ -72,51 +83,58 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=200, help="env steps timed on each core (the same ones)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the episodes and of the actions")
     parser.add_argument("--vehicles", type=int, nargs="+", default=list(COUNTS), help="background vehicle counts")
+    parser.add_argument("--repeats", type=int, default=2, help="alternated runs of the fast and vector cores")
     parser.add_argument("--worker-steps", type=int, default=200, help="lockstep steps of the worker-shaped mode")
     parser.add_argument("--worker-envs", type=int, nargs="*", default=[2, 16], help="envs per worker process")
     parser.add_argument("--worker-repeats", type=int, default=2, help="alternated runs of each acting path")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     counts = sorted(args.vehicles)
-    table = {
-        n: {
-            "stock_steps_per_s": steps_per_s("stock", n, args.steps, args.seed),
-            "fast_steps_per_s": steps_per_s("fast", n, args.steps, args.seed),
-        }
-        for n in counts
-    }
+    table = {}
+    for n in counts:
+        runs = [(core, steps_per_s(core, n, args.steps, args.seed)) for _ in range(args.repeats) for core in CORES]
+        table[n] = {"stock_steps_per_s": steps_per_s("stock", n, args.steps, args.seed)}
+        table[n].update({f"{c}_steps_per_s": max(r for q, r in runs if q == c) for c in CORES})
     for row in table.values():
         row["ratio"] = row["fast_steps_per_s"] / row["stock_steps_per_s"]
+        row["vector_ratio"] = row["vector_steps_per_s"] / row["fast_steps_per_s"]
     worker = {}
     for n in args.worker_envs:
         runs = [
-            (path, worker_steps_per_s(n, args.worker_steps, lean=path == "onnx", seed=args.seed))
+            (path, worker_steps_per_s(n, args.worker_steps, lean, seed=args.seed, core=core))
             for _ in range(args.worker_repeats)
-            for path in ("torch", "onnx")
+            for path, (core, lean) in WORKER_PATHS.items()
         ]
-        worker[n] = {f"{p}_steps_per_s": max(r for q, r in runs if q == p) for p in ("torch", "onnx")}
+        worker[n] = {f"{p}_steps_per_s": max(r for q, r in runs if q == p) for p in WORKER_PATHS}
         # the reference an evaluation is held to: A* driving the same envs (it reads no network)
         worker[n]["astar_steps_per_s"] = worker_steps_per_s(n, args.worker_steps, False, args.seed, "astar")
     if args.json:
         headline = table.get(20, table[counts[len(counts) // 2]])
-        lean = worker.get(2, next(iter(worker.values()), {})).get("onnx_steps_per_s")
-        summary = {**headline, "vector_steps_per_s": None, "worker_steps_per_s": lean}
+        two = worker.get(2, next(iter(worker.values()), {}))
+        summary = {
+            **headline,
+            "worker_steps_per_s": two.get("onnx_steps_per_s"),
+            "vector_worker_steps_per_s": two.get("vector_onnx_steps_per_s"),
+        }
         print(json.dumps({**summary, "steps": args.steps, "seed": args.seed, "by_vehicles": table, "worker": worker}))
         return
-    print(f"both cores: the same {args.steps} steps of town-grid, seed {args.seed}, the same seeded actions")
-    print("vehicles  stock steps/s  fast steps/s  ratio   stock ms/step  fast ms/step")
+    print(f"every core: the same {args.steps} steps of town-grid, seed {args.seed}, the same seeded actions")
+    print(
+        "vehicles  stock steps/s  fast steps/s  vector steps/s  fast/stock  vector/fast  fast ms/step  vector ms/step"
+    )
     for n, row in table.items():
         print(
-            f"{n:8d}  {row['stock_steps_per_s']:13.1f}  {row['fast_steps_per_s']:12.1f}  {row['ratio']:5.1f}x"
-            f"  {1000 / row['stock_steps_per_s']:13.1f}  {1000 / row['fast_steps_per_s']:12.1f}"
+            f"{n:8d}  {row['stock_steps_per_s']:13.1f}  {row['fast_steps_per_s']:12.1f}"
+            f"  {row['vector_steps_per_s']:14.1f}  {row['ratio']:9.1f}x  {row['vector_ratio']:10.2f}x"
+            f"  {1000 / row['fast_steps_per_s']:12.1f}  {1000 / row['vector_steps_per_s']:14.1f}"
         )
     if worker:
         print(f"worker-shaped: town-grid, every sensor, ppo-gnn acting, {args.worker_steps} lockstep steps")
-        print("envs  ppo-gnn torch steps/s  ppo-gnn onnxruntime steps/s  astar steps/s")
+        print("envs  fast+torch steps/s  fast+onnxruntime steps/s  vector+onnxruntime steps/s  astar steps/s")
         for n, row in worker.items():
             print(
-                f"{n:4d}  {row['torch_steps_per_s']:21.1f}  {row['onnx_steps_per_s']:27.1f}"
-                f"  {row['astar_steps_per_s']:13.1f}"
+                f"{n:4d}  {row['torch_steps_per_s']:18.1f}  {row['onnx_steps_per_s']:24.1f}"
+                f"  {row['vector_onnx_steps_per_s']:26.1f}  {row['astar_steps_per_s']:13.1f}"
             )
     if len(counts) < 2:
         return
@@ -124,7 +142,8 @@ def main() -> None:
     print(
         f"cost growth {counts[0]}->{counts[-1]} vehicles: "
         f"stock x{lo['stock_steps_per_s'] / hi['stock_steps_per_s']:.1f},"
-        f" fast x{lo['fast_steps_per_s'] / hi['fast_steps_per_s']:.1f}"
+        f" fast x{lo['fast_steps_per_s'] / hi['fast_steps_per_s']:.1f},"
+        f" vector x{lo['vector_steps_per_s'] / hi['vector_steps_per_s']:.1f}"
     )
 
 

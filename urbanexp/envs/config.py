@@ -308,7 +308,9 @@ class ScenarioConfig:
     """Everything that defines an urban scenario apart from its seed."""
 
     town: TownSpec = field(default_factory=TownSpec)
-    simulation_core: Literal["fast", "stock"] = "fast"  # "stock": highway-env's own code paths, for checks
+    # "stock": highway-env's own code paths, for checks; "vector": fast with the vehicles' kinematics and lane
+    # lookups as arrays (envs/sim/vector_road.py, bit-identical to fast)
+    simulation_core: Literal["fast", "stock", "vector"] = "fast"
     traffic_density: float = 2.0  # background vehicles per km of lane
     obstacle_density: float = 0.0  # static obstacles (parked cars, road works) per km of lane
     traffic_level: int | None = None  # 0-9: sets traffic_density to TRAFFIC_PER_LEVEL × level

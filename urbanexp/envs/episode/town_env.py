@@ -34,6 +34,7 @@ from urbanexp.envs.sim.fast_road import TownRoad
 from urbanexp.envs.sim.lane_index import as_stock
 from urbanexp.envs.sim.obstacles import place_obstacles, spawn_hazard
 from urbanexp.envs.sim.traffic import TrafficManager
+from urbanexp.envs.sim.vector_road import VectorTownRoad
 from urbanexp.envs.sim.vehicles import EgoVehicle
 from urbanexp.envs.sim.weather import friction
 from urbanexp.envs.towns.builder import Town, lane_kilometres
@@ -42,6 +43,7 @@ from urbanexp.envs.towns.route import GoalDistance, Route, reroute, road_success
 from urbanexp.platform.geometry import heading, wrap_angle
 from urbanexp.platform.records import CURRICULUM_LEVEL, env_context
 
+SIMULATION_ROADS = {"fast": TownRoad, "vector": VectorTownRoad}  # simulation_core -> road class; "stock": highway-env's
 WRONG_WAY_ANGLE = 2.0 * np.pi / 3.0  # [rad] heading error to the lane that counts as wrong-way
 
 
@@ -115,8 +117,8 @@ class TownEnv(AbstractEnv):
             self.scenario_name, self.scenario = self.sampler.sample(self.np_random)
             self.town = build_town(self.scenario.town)
         sc = self.scenario
-        if sc.simulation_core == "fast":
-            self.road = TownRoad(network=self.town.network, np_random=self.np_random)
+        if sc.simulation_core in SIMULATION_ROADS:
+            self.road = SIMULATION_ROADS[sc.simulation_core](network=self.town.network, np_random=self.np_random)
         else:
             self.road = RegulatedRoad(network=as_stock(self.town.network), np_random=self.np_random)
         self.route: Route = sample_route(

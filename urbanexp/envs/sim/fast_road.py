@@ -7,9 +7,10 @@
   stepping a deepcopy of it, which copied the whole road each time. Pairs whose predicted paths
   stay farther apart than the stock threshold (boxes around each path) are skipped at once.
 - Neighbour search: while the vehicles act, every vehicle's and object's position is held in one array,
-  and ``neighbour_vehicles`` first drops, with one vectorized test per searched lane, those that are
-  farther from the lane than its stock ``on_lane`` test allows (with a margin of EPS metres for
-  rounding); the rest go through the stock loop, in the stock order, with the stock arithmetic.
+  tested once against every lane of the network (lane_index.py ``LaneTable.maybe_on``), and
+  ``neighbour_vehicles`` first drops those that are farther from its searched lanes than their stock
+  ``on_lane`` test allows (with a margin of EPS metres for rounding); the rest go through the stock loop,
+  in the stock order, with the stock arithmetic.
 - Lane lookups go through ``IndexedRoadNetwork`` (exact, see lane_index.py).
 """
 
@@ -19,12 +20,14 @@ from contextlib import contextmanager
 
 import numpy as np
 from highway_env import utils
-from highway_env.road.lane import AbstractLane, CircularLane, StraightLane
+from highway_env.road.lane import AbstractLane
 from highway_env.road.regulation import RegulatedRoad
 from highway_env.road.road import Road
 from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
+
+from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
 
 HORIZON, STEP = 3, 0.25  # [s] the stock is_conflict_possible defaults
 TIMES = np.arange(STEP, HORIZON, STEP)
@@ -56,27 +59,6 @@ def _close_to_objects(road: Road, dt: float) -> np.ndarray:
     return dist <= reach
 
 
-def _maybe_on_lane(lane: AbstractLane, positions: np.ndarray) -> np.ndarray | None:
-    """Mask of ``positions`` that may pass ``lane.on_lane(p, margin=NEIGHBOUR_MARGIN)``; None: cannot tell.
-
-    A position left out is farther from the lane than the stock test allows by more than EPS; only
-    straight and circular lanes (whose width is constant and whose ``on_lane`` is the stock one) are
-    filtered, every other kind keeps every position.
-    """
-    kind = type(lane)
-    if kind.on_lane is not AbstractLane.on_lane or kind not in (StraightLane, CircularLane):
-        return None
-    half = lane.width / 2 + NEIGHBOUR_MARGIN + EPS
-    if kind is StraightLane:
-        delta = positions - lane.start
-        s = delta[:, 0] * lane.direction[0] + delta[:, 1] * lane.direction[1]
-        lat = delta[:, 0] * lane.direction_lateral[0] + delta[:, 1] * lane.direction_lateral[1]
-        vl = lane.VEHICLE_LENGTH + EPS
-        return (np.abs(lat) <= half) & (s >= -vl) & (s < lane.length + vl)
-    r = np.hypot(positions[:, 0] - lane.center[0], positions[:, 1] - lane.center[1])
-    return np.abs(lane.radius - r) <= half  # the lateral test alone: the longitudinal one is left to stock
-
-
 class FastRoad(Road):
     """Road.step with a vectorized collision broad phase; same order of handle_collisions calls.
 
@@ -86,6 +68,7 @@ class FastRoad(Road):
 
     _entities: list | None = None  # self.vehicles + self.objects while act() runs, else None
     _positions: np.ndarray | None = None  # (N, 2) their positions
+    _near: np.ndarray | None = None  # (lanes, N) lane_index.py LaneTable.maybe_on of _positions, once while held
 
     def act(self) -> None:
         with self.positions_held():
@@ -99,7 +82,7 @@ class FastRoad(Road):
         try:
             yield
         finally:
-            self._entities = self._positions = None
+            self._entities = self._positions = self._near = None
 
     def _search_lanes(self, lane_index) -> list[tuple[AbstractLane, float]]:
         """The stock neighbour_vehicles' (lane, longitudinal offset) list: the lane, then connected ones."""
@@ -126,7 +109,8 @@ class FastRoad(Road):
 
     def neighbour_vehicles(self, vehicle, lane_index=None):  # noqa: D102
         entities = self._entities
-        if entities is None or len(entities) != len(self.vehicles) + len(self.objects):
+        indexed = isinstance(self.network, IndexedRoadNetwork)
+        if entities is None or not indexed or len(entities) != len(self.vehicles) + len(self.objects):
             return super().neighbour_vehicles(vehicle, lane_index)
         lane_index = lane_index or vehicle.lane_index
         if not lane_index:
@@ -134,13 +118,14 @@ class FastRoad(Road):
         lanes_offsets = self._search_lanes(lane_index)
         lane = lanes_offsets[0][0]
         s = lane.local_coordinates(vehicle.position)[0]
-        keep = np.zeros(len(entities), dtype=bool)
-        for search_lane, _ in lanes_offsets:
-            mask = _maybe_on_lane(search_lane, self._positions)
-            if mask is None:
-                keep[:] = True
-                break
-            keep |= mask
+        table = self.network.table
+        if self._near is None:  # every lane against every held position at once, for all searches of this act
+            self._near = table.maybe_on(self._positions, NEIGHBOUR_MARGIN, EPS)
+        rows = [table.row.get(id(search_lane)) for search_lane, _ in lanes_offsets]
+        if None in rows:  # a lane outside the network's table: no pre-filter
+            keep = np.ones(len(entities), dtype=bool)
+        else:
+            keep = self._near[rows].any(axis=0)
         s_front = s_rear = None
         v_front = v_rear = None
         for k in np.flatnonzero(keep):  # the stock loop over the rest, in the stock order
@@ -162,8 +147,7 @@ class FastRoad(Road):
         return v_front, v_rear
 
     def step(self, dt: float) -> None:
-        for vehicle in self.vehicles:
-            vehicle.step(dt)
+        self.step_vehicles(dt)
         if len(self.vehicles) > 1:
             close = _close_pairs(self, dt)
             for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (i, j) order
@@ -172,6 +156,11 @@ class FastRoad(Road):
             close = _close_to_objects(self, dt)
             for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (vehicle, object) order
                 self.vehicles[i].handle_collisions(self.objects[j], dt)
+
+    def step_vehicles(self, dt: float) -> None:
+        """Each vehicle's own step (kinematics, then its lane lookup), in the stock order."""
+        for vehicle in self.vehicles:
+            vehicle.step(dt)
 
 
 def predict_trajectory(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,133 @@
+"""The vector core against the fast one: same seeds, same actions, bit-for-bit the same traffic and decisions."""
+
+import numpy as np
+import pytest
+from highway_env.envs.roundabout_env import RoundaboutEnv
+from highway_env.road.lane import StraightLane
+
+from urbanexp.envs import ScenarioSpec
+from urbanexp.envs.config import TownSpec
+from urbanexp.envs.episode.town_env import TownEnv
+from urbanexp.envs.sim.equivalence import (
+    FastIntersectionEnv,
+    FastRoundaboutEnv,
+    VectorIntersectionEnv,
+    VectorRoundaboutEnv,
+    compare,
+    indexed,
+)
+from urbanexp.envs.sim.lane_index import LOOKUP_SLACK, IndexedRoadNetwork, as_stock
+from urbanexp.envs.sim.vector_road import VectorTownRoad
+from urbanexp.envs.towns.layouts import build_town
+
+
+def env(scenario: str, core: str, **params):
+    return lambda: TownEnv(ScenarioSpec(scenario, {"simulation_core": core, **params}).resolve())
+
+
+def test_array_and_scalar_trigonometry_give_the_same_bits():
+    """The premise of the batched bicycle update: numpy's array loops round as its scalar calls do on this build."""
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-4, 4, 20_000), rng.uniform(-60, 60, 20_000)
+    for f in (np.sin, np.cos, np.tan, np.arctan):
+        assert np.array_equal(f(x), np.array([f(v) for v in x])), f.__name__
+    for f in (np.arctan2, np.hypot):
+        assert np.array_equal(f(x, y), np.array([f(a, b) for a, b in zip(x, y, strict=True)])), f.__name__
+
+
+def test_a_town_runs_on_the_vector_core():
+    e = env("town-grid", "vector")()
+    e.reset(seed=0)
+    assert isinstance(e.unwrapped.road, VectorTownRoad)
+    e.step(e.action_space.sample())
+
+
+def test_town_grid_traffic_with_yields_and_lane_changes_is_identical_on_both_cores():
+    report = compare(
+        env("town-grid", "fast", traffic_density=8.0), env("town-grid", "vector", traffic_density=8.0), 0, 60
+    )
+    assert report.identical, report
+    assert report.yield_events > 0 and report.lane_change_events > 0  # both decisions were exercised
+
+
+@pytest.mark.parametrize("scenario", ["roundabout-town", "bridge"])
+def test_a_roundabout_and_a_lane_drop_are_identical_on_both_cores(scenario):
+    report = compare(env(scenario, "fast", traffic_density=6.0), env(scenario, "vector", traffic_density=6.0), 0, 40)
+    assert report.identical, report
+    assert report.vehicles_compared > 0
+
+
+class FullThrottle(TownEnv):
+    """Straight ahead at full throttle, whatever the action; counts the crashes inside each step (the env clears
+    the ego's flag and the traffic manager removes the vehicle it hit before the step ends)."""
+
+    crashes = 0
+
+    def step(self, action):
+        return super().step(np.array([1.0, 0.0], dtype=np.float32))
+
+    def _simulate(self, action=None) -> None:
+        super()._simulate(action)
+        self.crashes += sum(v.crashed for v in self.road.vehicles)
+
+
+def test_a_braking_hazard_and_the_crash_into_it_are_identical_on_both_cores():
+    """The lead_brake hazard (its own timers and speed clamp) stops ahead of an ego that never brakes."""
+    made = []
+
+    def make(core: str):
+        def build():
+            params = {"simulation_core": core, "hazard": "lead_brake", "hazard_time": 0.5, "obstacle_density": 1.0}
+            made.append(FullThrottle(ScenarioSpec("town-grid", {**params, "collision_ends_episode": False}).resolve()))
+            return made[-1]
+
+        return build
+
+    report = compare(make("fast"), make("vector"), seed=0, steps=20)
+    assert report.identical, report
+    assert made[0].crashes > 0 and made[0].crashes == made[1].crashes
+
+
+@pytest.mark.parametrize(
+    "fast, vector", [(FastIntersectionEnv, VectorIntersectionEnv), (FastRoundaboutEnv, VectorRoundaboutEnv)]
+)
+def test_stock_highway_env_networks_are_identical_on_both_cores(fast, vector):
+    """highway-env's own intersection and roundabout (sine lanes: looked up by the stock method only)."""
+    report = compare(fast, vector, seed=1, steps=12)
+    assert report.identical, report
+    assert report.vehicles_compared > 0
+
+
+@pytest.mark.parametrize("network", ["grid", "five-way", "bridge", "roundabout-town", "roundabout"])
+def test_many_lookups_at_once_return_the_one_by_one_answer(network):
+    if network != "roundabout":
+        net = build_town(TownSpec(layout=network.replace("-town", ""))).network
+    else:
+        net = indexed(RoundaboutEnv().road.network)  # has SineLane entries
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-120, 260, (1500, 2))
+    headings = rng.uniform(-np.pi, np.pi, 1500)
+    # and points on lane ends, where connectors meet and distances tie
+    lanes = [lane for ends in net.graph.values() for group in ends.values() for lane in group]
+    ends = np.array([lane.position(s, 0.0) for lane in lanes for s in (0.0, lane.length)])
+    ends_heading = np.array([lane.heading_at(s) for lane in lanes for s in (0.0, lane.length)])
+    points, headings = np.concatenate([points, ends]), np.concatenate([headings, ends_heading])
+    found = net.closest_lane_indices(points, headings)
+    assert found == [net.get_closest_lane_index(p, h) for p, h in zip(points, headings, strict=True)]
+
+
+def test_tied_lanes_go_back_to_the_stock_method_and_the_first_in_network_order_wins():
+    """Two lanes on one centre line tie exactly; a third just beside them ties within the slack."""
+    net = IndexedRoadNetwork()
+    net.add_lane("c", "d", StraightLane([0.0, 0.0], [50.0, 0.0]))
+    net.add_lane("a", "b", StraightLane([0.0, 0.0], [50.0, 0.0]))
+    net.add_lane("e", "f", StraightLane([0.0, LOOKUP_SLACK / 4], [50.0, LOOKUP_SLACK / 4]))
+    net.add_lane("g", "h", StraightLane([0.0, 8.0], [50.0, 8.0]))
+    stock = as_stock(net)
+    points = np.array([[10.0, 0.0], [10.0, LOOKUP_SLACK / 4], [10.0, 7.0], [60.0, 0.0]])
+    headings = np.zeros(len(points))
+    d = net.closest_lane_indices(points[:1], headings[:1]) and net._table.distances(points, headings)
+    assert (d[:2, :3].max(axis=1) - d[:2, :3].min(axis=1) <= LOOKUP_SLACK).all()  # near-ties, evaluated again
+    found = net.closest_lane_indices(points, headings)
+    assert found == [stock.get_closest_lane_index(p, h) for p, h in zip(points, headings, strict=True)]
+    assert found[0] == ("c", "d", 0) and found[2] == ("g", "h", 0)

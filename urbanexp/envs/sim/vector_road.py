@@ -1,0 +1,112 @@
+"""The vector core: the fast road layer with every vehicle's kinematic step and lane lookup done as arrays.
+
+What is batched (per simulation sub-step, all vehicles of the road at once):
+- the kinematic bicycle update of ``Vehicle.step`` (highway_env/vehicle/kinematics.py): the same operations in
+  the same order on arrays; numpy's array and scalar sin, cos, tan and arctan give the same bits on this build
+  (tests/envs/sim/test_vector_core.py checks it), so positions, headings and speeds are bit-identical to fast's;
+- the closest-lane lookup after it, for all vehicles in one array expression (lane_index.py
+  ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties).
+
+What stays per vehicle: ``clip_actions`` (it converts the action dict's values as stock does), the timers of
+IDM and hazard vehicles, and every decision (IDM, MOBIL, steering, regulation), which still runs through the
+fast layer's scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record
+history, step one by one as on the fast layer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env.vehicle.behavior import IDMVehicle
+from highway_env.vehicle.kinematics import Vehicle
+
+from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
+from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
+from urbanexp.envs.sim.vehicles import HazardVehicle
+
+
+# The step methods whose work this module does for many vehicles at once: the vehicle's own bookkeeping before
+# and after the kinematic update of Vehicle.step (HazardVehicle's super() reaches IDMVehicle.step, then
+# Vehicle.step).
+def _before_idm(v: IDMVehicle, dt: float) -> None:
+    v.timer += dt
+
+
+def _before_hazard(v: HazardVehicle, dt: float) -> None:
+    v.elapsed += dt
+    v.timer += dt
+
+
+def _after_hazard(v: HazardVehicle) -> None:
+    v.speed = max(v.speed, 0.0)
+
+
+BATCHED_STEPS = {
+    Vehicle.step: (None, None),
+    IDMVehicle.step: (_before_idm, None),
+    HazardVehicle.step: (_before_hazard, _after_hazard),
+}
+
+
+def step_kinematics(vehicles: list, dt: float) -> None:
+    """``Vehicle.step`` (clip, bicycle update, impact, lane lookup) of every vehicle, the arithmetic on arrays."""
+    for v in vehicles:
+        v.clip_actions()
+    steering = np.array([v.action["steering"] for v in vehicles], dtype=float)
+    acceleration = np.array([v.action["acceleration"] for v in vehicles], dtype=float)
+    heading = np.array([v.heading for v in vehicles], dtype=float)
+    speed = np.array([v.speed for v in vehicles], dtype=float)
+    half_length = np.array([v.LENGTH / 2 for v in vehicles], dtype=float)
+    beta = np.arctan(1 / 2 * np.tan(steering))
+    course = heading + beta
+    velocity = speed[:, None] * np.stack([np.cos(course), np.sin(course)], axis=1)
+    heading = heading + speed * np.sin(beta) / half_length * dt
+    speed = speed + acceleration * dt
+    for i, v in enumerate(vehicles):
+        v.position += velocity[i] * dt  # in place, as stock: whoever holds the array sees the move
+        if v.impact is not None:
+            v.position += v.impact
+            v.crashed = True
+            v.impact = None
+        v.heading, v.speed = heading[i], speed[i]
+    position = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
+    network = vehicles[0].road.network
+    if isinstance(network, IndexedRoadNetwork):
+        indexes = network.closest_lane_indices(position, heading)
+    else:
+        indexes = [network.get_closest_lane_index(v.position, v.heading) for v in vehicles]
+    for v, index in zip(vehicles, indexes, strict=True):
+        v.lane_index = index
+        v.lane = network.get_lane(index)
+
+
+class VectorSteps:
+    """A fast road layer's ``step_vehicles`` with the vehicles of known kinds stepped as arrays (``step_kinematics``).
+
+    Each vehicle's step reads only its own state and the network, so stepping the others first (kinds this module
+    does not know, each with its own ``step``) changes nothing for the batched ones."""
+
+    def step_vehicles(self, dt: float) -> None:
+        batched, hooks = [], []
+        for v in self.vehicles:
+            hook = BATCHED_STEPS.get(type(v).step) if not self.record_history and v.road is self else None
+            if hook is None:
+                v.step(dt)  # a kind this module does not know: its own step, as on the fast layer
+                continue
+            before, after = hook
+            if before is not None:
+                before(v, dt)
+            batched.append(v)
+            hooks.append(after)
+        if batched:
+            step_kinematics(batched, dt)
+        for v, after in zip(batched, hooks, strict=True):
+            if after is not None:
+                after(v)
+
+
+class VectorRoad(VectorSteps, FastRoad):
+    """FastRoad (no junction regulation) on the vector core."""
+
+
+class VectorTownRoad(VectorSteps, TownRoad):
+    """TownRoad (RegulatedRoad's junction priorities) on the vector core: decisions and regulation as on TownRoad."""
