@@ -19,6 +19,18 @@ def write(tmp_path, text):
     return str(path)
 
 
+def test_cores_that_compute_the_same_episodes_give_a_job_one_id(tmp_path):
+    """vector and fast (tests/envs/sim/test_vector_core.py: bit for bit) share an id; the checking core stock not."""
+    ids = {}
+    for core in ("fast", "vector", "stock"):
+        text = SUITE.replace("{name: town-grid}", f"{{name: town-grid, params: {{simulation_core: {core}}}}}")
+        ids[core] = [j.job_id for j in load_suite(write(tmp_path, text)).jobs]
+    default = [j.job_id for j in load_suite(write(tmp_path, SUITE)).jobs]
+    assert ids["fast"] == ids["vector"] == default and ids["stock"] != default
+    evaluate = load_suite(write(tmp_path, SUITE)).jobs[1]
+    assert evaluate.scenario.params["simulation_core"] == "vector"  # what the job runs on and logs
+
+
 @pytest.mark.parametrize("name", shipped_suites())
 def test_shipped_suites_load(name):
     suite = load_suite(name)
@@ -150,12 +162,13 @@ def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():
     """A rerun finds its finished jobs by these ids, and the runs hold these params: computed before JobSpec held
     typed agent, scenario and validation specs, they stayed. What changes them is a change of what the jobs compute:
     the suite files, or a scenario default (2026-12-21: the reward's ``yield_violation`` cost, which every resolved
-    scenario carries; the ids before it were 33c39b3833f1 and b505b5042a23)."""
+    scenario carries; the ids before it were 33c39b3833f1 and b505b5042a23). The vector core as the default changed
+    what the jobs log (``simulation_core: vector``), not their ids: it computes fast's episodes bit for bit."""
     smoke, quick = load_suite("smoke"), load_suite("quick")
     jobs = {j.name: j for j in smoke.jobs}
     assert (smoke.suite_id, quick.suite_id) == ("4de293c52e7e", "27d7342b7cbd")  # every job's id
     assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("9f102b40c9af", "e88f033ca01c")
     assert jobs["ablation/no-gnn/train"].job_id == "a37cfed6b8b1"
     # what a job logs (its params and config.json): the smoke train job's validation towns included
-    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "d7f19f5ec135"
-    assert stable_id(to_dict(quick.jobs[0])) == "cd877b8450e9"
+    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "7c9e713e3b3c"  # d7f19f5ec135 on the fast core
+    assert stable_id(to_dict(quick.jobs[0])) == "c26e4b93c65d"  # cd877b8450e9 on the fast core

@@ -162,6 +162,9 @@ OBSTACLES_PER_LEVEL = 0.5  # obstacles per km of lane per obstacle level
 # The most vehicles (or parked obstacles) a lane holds at a standstill: one per 6.7 m (a 4.5 m car and a 2.2 m
 # gap), the jam density [per km of lane]; any density above it describes no road.
 JAM_DENSITY = 150.0
+# simulation_core values that compute the same episodes bit for bit under one name in a job's id (suites/jobs.py),
+# so that jobs run before the vector core existed (on "fast", then the default) keep their ids
+SAME_CORE_IN_ID = {"vector": "fast"}
 MAX_DURATION = 3600.0  # [s] an episode's time limit at most (the shipped suites use 12-120 s)
 
 
@@ -308,9 +311,10 @@ class ScenarioConfig:
     """Everything that defines an urban scenario apart from its seed."""
 
     town: TownSpec = field(default_factory=TownSpec)
-    # "stock": highway-env's own code paths, for checks; "vector": fast with the vehicles' kinematics and lane
-    # lookups as arrays (envs/sim/vector_road.py, bit-identical to fast)
-    simulation_core: Literal["fast", "stock", "vector"] = "fast"
+    # "vector": the fast layer with the traffic's decisions, kinematics and lane lookups as arrays
+    # (envs/sim/vector_road.py); "fast": the same traffic one vehicle at a time; "stock": highway-env's own code
+    # paths. All three give the same episodes bit for bit (docs/simulation.md); stock and fast are for checks.
+    simulation_core: Literal["fast", "stock", "vector"] = "vector"
     traffic_density: float = 2.0  # background vehicles per km of lane
     obstacle_density: float = 0.0  # static obstacles (parked cars, road works) per km of lane
     traffic_level: int | None = None  # 0-9: sets traffic_density to TRAFFIC_PER_LEVEL × level

@@ -9,7 +9,7 @@ from typing import Any
 
 from urbanexp.agents import AGENTS, AgentSpec, validate_agent_spec
 from urbanexp.envs import SCENARIOS, ScenarioSpec
-from urbanexp.envs.config import HELD_OUT_TOWNS
+from urbanexp.envs.config import HELD_OUT_TOWNS, SAME_CORE_IN_ID
 from urbanexp.envs.episode.randomization import DRAWN_PARAMS
 from urbanexp.platform.config import deep_merge, require, stable_id, to_dict
 from urbanexp.platform.errors import UnknownNameError
@@ -145,9 +145,10 @@ class JobSpec:
         return stable_id(self.identity())
 
     def identity(self) -> dict[str, Any]:
-        """What the job computes: the fields its id digests."""
+        """What the job computes: the fields its id digests (simulation cores that compute the same episodes under
+        one name: SAME_CORE_IN_ID)."""
         return {
-            k: v
+            k: _one_core_name(v)
             for k, v in to_dict(self).items()
             if k not in NOT_IN_ID and not (k in NEW_FIELD_DEFAULTS and v == NEW_FIELD_DEFAULTS[k])
         }
@@ -161,6 +162,15 @@ class JobSpec:
         """Names of the jobs that must finish before this one."""
         upstream = tuple(n for n in (self.policy_from, self.demos_from) if n)
         return upstream + self.after
+
+
+def _one_core_name(value: Any) -> Any:
+    """``value`` with every scenario's ``simulation_core`` named as SAME_CORE_IN_ID names it."""
+    if isinstance(value, dict):
+        return {k: SAME_CORE_IN_ID.get(v, v) if k == "simulation_core" else _one_core_name(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_one_core_name(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,8 @@ from urbanexp.envs.sim.equivalence import (
     compare,
     indexed,
 )
-from urbanexp.envs.sim.lane_index import LOOKUP_SLACK, IndexedRoadNetwork, as_stock
+from urbanexp.envs.sim.lane_index import IndexedRoadNetwork, as_stock
+from urbanexp.envs.sim.lane_table import LOOKUP_SLACK
 from urbanexp.envs.sim.vector_road import VectorTownRoad
 from urbanexp.envs.towns.layouts import build_town
 
@@ -25,14 +26,61 @@ def env(scenario: str, core: str, **params):
     return lambda: TownEnv(ScenarioSpec(scenario, {"simulation_core": core, **params}).resolve())
 
 
-def test_array_and_scalar_trigonometry_give_the_same_bits():
-    """The premise of the batched bicycle update: numpy's array loops round as its scalar calls do on this build."""
+def test_array_and_scalar_arithmetic_give_the_same_bits():
+    """The premises of the vector core (lane_table.py): numpy's array loops round as its scalar calls do on this
+    build, and stacked 1x2 @ 2x1 matmuls as np.dot of two 2-vectors (where plain a0*b0 + a1*b1 does not)."""
     rng = np.random.default_rng(0)
-    x, y = rng.uniform(-4, 4, 20_000), rng.uniform(-60, 60, 20_000)
-    for f in (np.sin, np.cos, np.tan, np.arctan):
-        assert np.array_equal(f(x), np.array([f(v) for v in x])), f.__name__
-    for f in (np.arctan2, np.hypot):
+    x, y = rng.uniform(-1, 1, 20_000), rng.uniform(-60, 60, 20_000)
+    for f in (np.sin, np.cos, np.tan, np.arctan, np.arcsin, np.sqrt):
+        v = np.abs(x) if f is np.sqrt else x
+        assert np.array_equal(f(v), np.array([f(a) for a in v])), f.__name__
+    for f in (np.arctan2, np.hypot, np.remainder):
         assert np.array_equal(f(x, y), np.array([f(a, b) for a, b in zip(x, y, strict=True)])), f.__name__
+    delta = rng.uniform(3.5, 4.5, 20_000)
+    assert np.array_equal(
+        np.power(np.abs(y), delta), np.array([np.power(a, d) for a, d in zip(np.abs(y), delta, strict=True)])
+    )
+    assert np.array_equal(np.power(y, 2), np.array([np.power(a, 2) for a in y]))
+    a, b = rng.uniform(-300, 300, (20_000, 2)), rng.uniform(-1, 1, (20_000, 2))
+    dots = np.array([np.dot(p, q) for p, q in zip(a, b, strict=True)])
+    assert np.array_equal(np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0], dots)
+    assert not np.array_equal(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], dots)  # why the matmul
+    norms = np.array([np.linalg.norm(p) for p in a])
+    assert np.array_equal(np.sqrt(np.matmul(a[:, None, :], a[:, :, None])[:, 0, 0]), norms)
+
+
+@pytest.mark.parametrize("scenario", ["town-grid", "roundabout-town", "bridge"])
+def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scenario):
+    """Every vehicle and object on every lane of the town: local coordinates, headings and on_lane as one lane's own
+    methods give them, and the leader the stock neighbour search finds."""
+    from highway_env.road.road import Road
+
+    from urbanexp.envs.sim.vector_control import _leaders
+
+    e = env(scenario, "vector", traffic_density=6.0, obstacle_density=1.0)().unwrapped
+    e.reset(seed=2)
+    for _ in range(8):
+        e.step(e.action_space.sample())
+    road, table = e.road, e.road.network.table
+    entities = road.vehicles + road.objects
+    positions = np.array([v.position for v in entities])
+    rows = np.repeat(np.arange(len(table.lanes)), len(entities))
+    tiled = np.tile(positions, (len(table.lanes), 1))
+    s, r = table.local(rows, tiled)
+    expected = np.array([table.lanes[k].local_coordinates(p) for k, p in zip(rows, tiled, strict=True)])
+    assert np.array_equal(np.stack([s, r], axis=1), expected)
+    headings = [table.lanes[k].heading_at(x) for k, x in zip(rows, s, strict=True)]
+    assert np.array_equal(table.heading_at(rows, s), np.array(headings))
+    on = [table.lanes[k].on_lane(p, a, b, margin=1) for k, p, a, b in zip(rows, tiled, s, r, strict=True)]
+    assert np.array_equal(table.on_lane(rows, tiled, s, r, 1), np.array(on))
+    who = np.tile(np.arange(len(road.vehicles)), len(table.lanes))
+    lanes = np.repeat(np.arange(len(table.lanes)), len(road.vehicles))
+    _, front = _leaders(table, entities, lanes, who)
+    stock = [
+        Road.neighbour_vehicles(road, road.vehicles[i], table.indexes[k])[0] for i, k in zip(who, lanes, strict=True)
+    ]
+    assert [entities[j] if j >= 0 else None for j in front] == stock
+    assert sum(f is not None for f in stock) > len(road.vehicles)  # leaders were found, not only empty lanes
 
 
 def test_a_town_runs_on_the_vector_core():

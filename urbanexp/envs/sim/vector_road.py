@@ -1,4 +1,4 @@
-"""The vector core: the fast road layer with every vehicle's kinematic step and lane lookup done as arrays.
+"""The vector core: the fast road layer with the traffic's decisions, kinematic steps and lane lookups as arrays.
 
 What is batched (per simulation sub-step, all vehicles of the road at once):
 - the kinematic bicycle update of ``Vehicle.step`` (highway_env/vehicle/kinematics.py): the same operations in
@@ -7,10 +7,14 @@ What is batched (per simulation sub-step, all vehicles of the road at once):
 - the closest-lane lookup after it, for all vehicles in one array expression (lane_index.py
   ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties).
 
+- the decisions that read only positions, speeds and lanes: leaders, IDM and the steering controller
+  (vector_control.py).
+
 What stays per vehicle: ``clip_actions`` (it converts the action dict's values as stock does), the timers of
-IDM and hazard vehicles, and every decision (IDM, MOBIL, steering, regulation), which still runs through the
-fast layer's scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record
-history, step one by one as on the fast layer.
+IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following,
+MOBIL's lane changes, a hazard's cut-in), and the junction regulation, which still run through the fast layer's
+scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record history, step one
+by one as on the fast layer.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
+from urbanexp.envs.sim.vector_control import act_all
 from urbanexp.envs.sim.vehicles import HazardVehicle
 
 
@@ -80,10 +85,18 @@ def step_kinematics(vehicles: list, dt: float) -> None:
 
 
 class VectorSteps:
-    """A fast road layer's ``step_vehicles`` with the vehicles of known kinds stepped as arrays (``step_kinematics``).
+    """A fast road layer whose traffic decides (vector_control.py ``act_all``) and steps (``step_kinematics``) as
+    arrays.
 
     Each vehicle's step reads only its own state and the network, so stepping the others first (kinds this module
     does not know, each with its own ``step``) changes nothing for the batched ones."""
+
+    def act(self) -> None:
+        if self.neighbour_vehicles_connected_lanes or not isinstance(self.network, IndexedRoadNetwork):
+            super().act()  # searches over connected lanes stay on the fast layer's scalar path
+            return
+        with self.positions_held():  # MOBIL's searches use the fast layer's pre-filter
+            act_all(self)
 
     def step_vehicles(self, dt: float) -> None:
         batched, hooks = [], []

@@ -50,11 +50,19 @@ class HazardVehicle(TrafficVehicle):
         return self.elapsed >= self.trigger_time
 
     def act(self, action=None) -> None:
+        self.before_act()
+        super().act(action)
+        self.after_act()
+
+    def before_act(self) -> None:
+        """The cut-in: once triggered, steer for the ego's lane (before the IDM/MOBIL decisions)."""
         if self.triggered and self.hazard == "cut_in" and self.cut_into is not None:
             self.enable_lane_change = False  # MOBIL must not undo the cut-in
             self.target_lane_index = self.cut_into
             self.cut_into = None
-        super().act(action)
+
+    def after_act(self) -> None:
+        """The braking lead: once triggered, its command overrides IDM's acceleration."""
         if self.triggered and self.hazard == "lead_brake" and not self.crashed:
             if self.stopped_at is None and self.speed <= 0.0:
                 self.stopped_at = self.elapsed

@@ -1,0 +1,162 @@
+"""The vector core's decisions: lane-following steering and IDM acceleration of many traffic vehicles at once.
+
+``act_all(road)`` stands for ``Road.act``: in the stock vehicle order it runs each vehicle's decisions that read
+other vehicles' decisions or draw from the road's RNG (a hazard's cut-in, ``follow_road``'s next lane, MOBIL's lane
+change, which reads other vehicles' target lanes); then, for all of them at once, what reads only positions,
+speeds, headings and lanes: the leader and follower on the current and target lanes (``Road.neighbour_vehicles``),
+IDM's acceleration and the steering controller (vehicles.py ``ScalarControl``), with the stock arithmetic, in the
+stock order, on arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every command is bit-identical to
+the fast core's. Nothing moves while the vehicles decide, so deciding them together sees what each saw alone.
+
+Vehicles of other kinds act whole at their place in the order (their act reads no other vehicle's command).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from highway_env.vehicle.objects import Landmark
+
+from urbanexp.envs.sim.vehicles import HazardVehicle, ScalarControl
+
+BATCHED_ACTS = (ScalarControl.act, HazardVehicle.act)  # the act methods whose work act_all does
+NOT_ZERO = 1e-2  # highway-env's utils.not_zero eps
+NEIGHBOUR_MARGIN = 1  # the stock neighbour_vehicles' on_lane margin
+
+
+def _not_zero(x: np.ndarray) -> np.ndarray:
+    return np.where(np.abs(x) > NOT_ZERO, x, np.where(x >= 0, NOT_ZERO, -NOT_ZERO))
+
+
+def _clip(x: np.ndarray, low, high) -> np.ndarray:
+    """``min(max(x, low), high)`` elementwise (vehicles.py ``_clip``)."""
+    return np.minimum(np.maximum(x, low), high)
+
+
+def _wrap(x: np.ndarray) -> np.ndarray:
+    return ((x + np.pi) % (2 * np.pi)) - np.pi
+
+
+def _attr(vehicles: list, name: str) -> np.ndarray:
+    return np.array([getattr(v, name) for v in vehicles], dtype=float)
+
+
+def act_all(road) -> None:
+    """``Road.act`` of ``road`` (a vector road whose positions are held): the same commands, the batch at once."""
+    table = road.network.table
+    batch = []
+    for v in road.vehicles:
+        known = type(v).act in BATCHED_ACTS and v.road is road
+        if not known or id(v.lane) not in table.row:
+            v.act()
+            continue
+        if isinstance(v, HazardVehicle):
+            v.before_act()
+        if v.crashed:
+            continue  # a crashed vehicle keeps its command (the stock act returns at once)
+        v.follow_road()
+        if v.enable_lane_change:
+            v.change_lane_policy()
+        batch.append(v)
+    if batch:
+        commands(road, table, batch)
+    for v in batch:
+        if isinstance(v, HazardVehicle):
+            v.after_act()
+
+
+def commands(road, table, batch: list) -> None:
+    """ScalarControl.act's steering and acceleration for every vehicle of ``batch``, written to its ``action``."""
+    entities = road.vehicles + road.objects
+    index = {id(e): j for j, e in enumerate(entities)}
+    ego = np.array([index[id(v)] for v in batch])
+    current = np.array([table.row[id(v.lane)] for v in batch])
+    target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
+    changing = np.array([v.lane_index != v.target_lane_index for v in batch])
+    # leaders on the current lane of every vehicle and on the target lane of those changing lanes
+    rows = np.concatenate([current, target[changing]])
+    who = np.concatenate([ego, ego[changing]])
+    s, front = _leaders(table, entities, rows, who)
+    n = len(batch)
+    # lane_distance_to measures on the vehicle's current lane, whichever lane its leader was found on
+    acceleration = idm(batch, entities, s[:n], ego, front[:n])
+    if changing.any():
+        on_target = idm([v for v, c in zip(batch, changing, strict=True) if c], entities, s[:n][changing],
+                        ego[changing], front[n:])  # fmt: skip
+        acceleration[changing] = np.minimum(acceleration[changing], on_target)
+    acceleration = _clip(acceleration, -_attr(batch, "ACC_MAX"), _attr(batch, "ACC_MAX"))
+    max_steering = _attr(batch, "MAX_STEERING_ANGLE")
+    steering = _clip(steering_control(table, batch, target), -max_steering, max_steering)
+    for v, a, d in zip(batch, acceleration.tolist(), steering.tolist(), strict=True):
+        v.action = {"steering": d, "acceleration": a}
+
+
+def _leaders(table, entities: list, rows: np.ndarray, who: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each query (lane ``rows[q]``, the vehicle that is entity ``who[q]``): every entity's longitudinal
+    coordinate on the query's lane, and the index of the leader the stock ``neighbour_vehicles`` finds there (-1:
+    none). The stock loop over ``road.vehicles + road.objects`` keeps the last entity at the smallest s ahead (s >= the
+    vehicle's own) among those on the lane (``on_lane`` with margin 1), landmarks and the vehicle itself left out.
+    """
+    lanes, inverse = np.unique(rows, return_inverse=True)
+    positions = np.array([e.position for e in entities], dtype=float).reshape(-1, 2)
+    m = len(entities)
+    lane_rows = np.repeat(lanes, m)
+    tiled = np.tile(positions, (len(lanes), 1))
+    s_all, r_all = table.local(lane_rows, tiled)
+    on_all = table.on_lane(lane_rows, tiled, s_all, r_all, NEIGHBOUR_MARGIN).reshape(len(lanes), m)
+    s_all = s_all.reshape(len(lanes), m)
+    s, on = s_all[inverse], on_all[inverse]
+    on &= np.array([not isinstance(e, Landmark) for e in entities])
+    on[np.arange(len(who)), who] = False
+    own = s[np.arange(len(who)), who]
+    ahead = on & (own[:, None] <= s)
+    nearest = np.where(ahead, s, np.inf).min(axis=1)
+    ties = ahead & (s == nearest[:, None])
+    front = np.where(ahead.any(axis=1), m - 1 - np.argmax(ties[:, ::-1], axis=1), -1)
+    return s, front
+
+
+def idm(vehicles: list, entities: list, s: np.ndarray, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
+    """ScalarControl.acceleration(ego_vehicle=v, front_vehicle=entities[front]) of each vehicle v, bit for bit.
+
+    ``s[i]``: every entity's longitudinal coordinate on vehicle i's current lane (lane_distance_to's lane).
+    """
+    speed = _attr(vehicles, "speed")
+    comfort = _attr(vehicles, "COMFORT_ACC_MAX")
+    target = np.array([getattr(v, "target_speed", 0) for v in vehicles], dtype=float)
+    limits = [v.lane.speed_limit if v.lane else None for v in vehicles]
+    limited = np.array([limit is not None for limit in limits])
+    if limited.any():
+        limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
+        target = np.where(limited, _clip(target, 0, limit), target)
+    acceleration = comfort * (1 - np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), _attr(vehicles, "DELTA")))
+    has = front >= 0
+    if has.any():
+        i = np.flatnonzero(has)
+        ahead = [entities[j] for j in front[i]]
+        n = np.arange(len(vehicles))[i]
+        d = s[n, front[i]] - s[n, ego[i]]
+        near = [vehicles[k] for k in i]
+        direction = np.array([v.direction for v in near], dtype=float).reshape(-1, 2)
+        relative = np.array([v.velocity for v in near], dtype=float).reshape(-1, 2)
+        relative = relative - np.array([f.velocity for f in ahead], dtype=float).reshape(-1, 2)
+        dv = np.matmul(relative[:, None, :], direction[:, :, None])[:, 0, 0]  # np.dot's rounding (lane_table.py)
+        ab = -comfort[i] * _attr(near, "COMFORT_ACC_MIN")
+        gap = _attr(near, "DISTANCE_WANTED") + speed[i] * _attr(near, "TIME_WANTED") + speed[i] * dv / (2 * np.sqrt(ab))
+        acceleration[i] -= comfort[i] * np.power(gap / _not_zero(d), 2)
+    return acceleration
+
+
+def steering_control(table, vehicles: list, rows: np.ndarray) -> np.ndarray:
+    """ScalarControl.steering_control(v.target_lane_index) of each vehicle (its target lane: ``rows``), bit for bit."""
+    positions = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
+    speed, heading = _attr(vehicles, "speed"), _attr(vehicles, "heading")
+    longitudinal, lateral = table.local(rows, positions)
+    future_heading = table.heading_at(rows, longitudinal + speed * _attr(vehicles, "TAU_PURSUIT"))
+    lateral_speed_command = -_attr(vehicles, "KP_LATERAL") * lateral
+    heading_command = np.arcsin(_clip(lateral_speed_command / _not_zero(speed), -1, 1))
+    heading_ref = future_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
+    heading_rate_command = _attr(vehicles, "KP_HEADING") * _wrap(heading_ref - heading)
+    slip = np.arcsin(_clip(_attr(vehicles, "LENGTH") / 2 / _not_zero(speed) * heading_rate_command, -1, 1))
+    steering = np.arctan(2 * np.tan(slip))
+    max_steering = _attr(vehicles, "MAX_STEERING_ANGLE")
+    return _clip(steering, -max_steering, max_steering)
