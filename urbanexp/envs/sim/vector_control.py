@@ -13,6 +13,8 @@ Vehicles of other kinds act whole at their place in the order (their act reads n
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 from highway_env.vehicle.objects import Landmark
 
@@ -36,8 +38,17 @@ def _wrap(x: np.ndarray) -> np.ndarray:
     return ((x + np.pi) % (2 * np.pi)) - np.pi
 
 
-def _attr(vehicles: list, name: str) -> np.ndarray:
-    return np.array([getattr(v, name) for v in vehicles], dtype=float)
+# What the commands read of each vehicle, gathered once per act (one array, a column each)
+COLUMNS = (
+    "speed", "heading", "ACC_MAX", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN", "DELTA", "DISTANCE_WANTED", "TIME_WANTED",
+    "TAU_PURSUIT", "KP_LATERAL", "KP_HEADING", "LENGTH", "MAX_STEERING_ANGLE",
+)  # fmt: skip
+_read = attrgetter(*COLUMNS)
+
+
+def _columns(vehicles: list) -> dict[str, np.ndarray]:
+    values = np.array([_read(v) for v in vehicles], dtype=float).reshape(-1, len(COLUMNS))
+    return {name: values[:, k] for k, name in enumerate(COLUMNS)}
 
 
 def act_all(road) -> None:
@@ -77,15 +88,15 @@ def commands(road, table, batch: list) -> None:
     who = np.concatenate([ego, ego[changing]])
     s, front = _leaders(table, entities, rows, who)
     n = len(batch)
+    cols = _columns(batch)
     # lane_distance_to measures on the vehicle's current lane, whichever lane its leader was found on
-    acceleration = idm(batch, entities, s[:n], ego, front[:n])
+    acceleration = idm(batch, cols, entities, s[:n], ego, front[:n], np.arange(n))
     if changing.any():
-        on_target = idm([v for v, c in zip(batch, changing, strict=True) if c], entities, s[:n][changing],
-                        ego[changing], front[n:])  # fmt: skip
+        on_target = idm(batch, cols, entities, s[:n], ego, front[n:], np.flatnonzero(changing))
         acceleration[changing] = np.minimum(acceleration[changing], on_target)
-    acceleration = _clip(acceleration, -_attr(batch, "ACC_MAX"), _attr(batch, "ACC_MAX"))
-    max_steering = _attr(batch, "MAX_STEERING_ANGLE")
-    steering = _clip(steering_control(table, batch, target), -max_steering, max_steering)
+    acceleration = _clip(acceleration, -cols["ACC_MAX"], cols["ACC_MAX"])
+    max_steering = cols["MAX_STEERING_ANGLE"]
+    steering = _clip(steering_control(table, batch, cols, target), -max_steering, max_steering)
     for v, a, d in zip(batch, acceleration.tolist(), steering.tolist(), strict=True):
         v.action = {"steering": d, "acceleration": a}
 
@@ -115,48 +126,49 @@ def _leaders(table, entities: list, rows: np.ndarray, who: np.ndarray) -> tuple[
     return s, front
 
 
-def idm(vehicles: list, entities: list, s: np.ndarray, ego: np.ndarray, front: np.ndarray) -> np.ndarray:
-    """ScalarControl.acceleration(ego_vehicle=v, front_vehicle=entities[front]) of each vehicle v, bit for bit.
-
-    ``s[i]``: every entity's longitudinal coordinate on vehicle i's current lane (lane_distance_to's lane).
-    """
-    speed = _attr(vehicles, "speed")
-    comfort = _attr(vehicles, "COMFORT_ACC_MAX")
-    target = np.array([getattr(v, "target_speed", 0) for v in vehicles], dtype=float)
-    limits = [v.lane.speed_limit if v.lane else None for v in vehicles]
+def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
+    """ScalarControl.acceleration(ego_vehicle=v, front_vehicle=entities[front[q]]) of each vehicle v =
+    vehicles[which[q]], bit for bit. ``cols``: _columns(vehicles); ``s[i]``: every entity's longitudinal
+    coordinate on vehicle i's current lane (lane_distance_to's lane); ``ego[i]``: vehicle i's entity index."""
+    speed, comfort = cols["speed"][which], cols["COMFORT_ACC_MAX"][which]
+    chosen = [vehicles[i] for i in which]
+    target = np.array([getattr(v, "target_speed", 0) for v in chosen], dtype=float)
+    limits = [v.lane.speed_limit if v.lane else None for v in chosen]
     limited = np.array([limit is not None for limit in limits])
     if limited.any():
         limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
         target = np.where(limited, _clip(target, 0, limit), target)
-    acceleration = comfort * (1 - np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), _attr(vehicles, "DELTA")))
+    free = np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), cols["DELTA"][which])
+    acceleration = comfort * (1 - free)
     has = front >= 0
     if has.any():
-        i = np.flatnonzero(has)
-        ahead = [entities[j] for j in front[i]]
-        n = np.arange(len(vehicles))[i]
-        d = s[n, front[i]] - s[n, ego[i]]
+        q = np.flatnonzero(has)
+        i = which[q]
+        ahead = [entities[j] for j in front[q]]
         near = [vehicles[k] for k in i]
+        d = s[i, front[q]] - s[i, ego[i]]
         direction = np.array([v.direction for v in near], dtype=float).reshape(-1, 2)
         relative = np.array([v.velocity for v in near], dtype=float).reshape(-1, 2)
         relative = relative - np.array([f.velocity for f in ahead], dtype=float).reshape(-1, 2)
         dv = np.matmul(relative[:, None, :], direction[:, :, None])[:, 0, 0]  # np.dot's rounding (lane_table.py)
-        ab = -comfort[i] * _attr(near, "COMFORT_ACC_MIN")
-        gap = _attr(near, "DISTANCE_WANTED") + speed[i] * _attr(near, "TIME_WANTED") + speed[i] * dv / (2 * np.sqrt(ab))
-        acceleration[i] -= comfort[i] * np.power(gap / _not_zero(d), 2)
+        ab = -cols["COMFORT_ACC_MAX"][i] * cols["COMFORT_ACC_MIN"][i]
+        v = cols["speed"][i]
+        gap = cols["DISTANCE_WANTED"][i] + v * cols["TIME_WANTED"][i] + v * dv / (2 * np.sqrt(ab))
+        acceleration[q] -= comfort[q] * np.power(gap / _not_zero(d), 2)
     return acceleration
 
 
-def steering_control(table, vehicles: list, rows: np.ndarray) -> np.ndarray:
+def steering_control(table, vehicles: list, cols: dict, rows: np.ndarray) -> np.ndarray:
     """ScalarControl.steering_control(v.target_lane_index) of each vehicle (its target lane: ``rows``), bit for bit."""
     positions = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
-    speed, heading = _attr(vehicles, "speed"), _attr(vehicles, "heading")
+    speed, heading = cols["speed"], cols["heading"]
     longitudinal, lateral = table.local(rows, positions)
-    future_heading = table.heading_at(rows, longitudinal + speed * _attr(vehicles, "TAU_PURSUIT"))
-    lateral_speed_command = -_attr(vehicles, "KP_LATERAL") * lateral
+    future_heading = table.heading_at(rows, longitudinal + speed * cols["TAU_PURSUIT"])
+    lateral_speed_command = -cols["KP_LATERAL"] * lateral
     heading_command = np.arcsin(_clip(lateral_speed_command / _not_zero(speed), -1, 1))
     heading_ref = future_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
-    heading_rate_command = _attr(vehicles, "KP_HEADING") * _wrap(heading_ref - heading)
-    slip = np.arcsin(_clip(_attr(vehicles, "LENGTH") / 2 / _not_zero(speed) * heading_rate_command, -1, 1))
+    heading_rate_command = cols["KP_HEADING"] * _wrap(heading_ref - heading)
+    slip = np.arcsin(_clip(cols["LENGTH"] / 2 / _not_zero(speed) * heading_rate_command, -1, 1))
     steering = np.arctan(2 * np.tan(slip))
-    max_steering = _attr(vehicles, "MAX_STEERING_ANGLE")
+    max_steering = cols["MAX_STEERING_ANGLE"]
     return _clip(steering, -max_steering, max_steering)
