@@ -48,7 +48,7 @@ def test_a_plan_costs_jobs_from_their_budgets(tmp_path):
     train = next(j for j in suite.jobs if j.name == "train-ppo-gnn")
     assert job_cost(train, 2).steps >= train.total_steps
     main = next(j for j in suite.jobs if j.name == "main/astar")
-    assert job_cost(main, 2).steps == main.episodes * 20 * 5  # episodes x 20 s x 5 Hz at most
+    assert job_cost(main, 2).steps == main.episodes * 10 * 5  # episodes x 10 s x 5 Hz at most
     assert clock(3725) == "1:02:05"
 
 

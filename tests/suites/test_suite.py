@@ -163,12 +163,13 @@ def test_the_shipped_suites_keep_the_job_ids_their_stores_hold():
     typed agent, scenario and validation specs, they stayed. What changes them is a change of what the jobs compute:
     the suite files, or a scenario default (2026-12-21: the reward's ``yield_violation`` cost, which every resolved
     scenario carries; the ids before it were 33c39b3833f1 and b505b5042a23). The vector core as the default changed
-    what the jobs log (``simulation_core: vector``), not their ids: it computes fast's episodes bit for bit."""
+    what the jobs log (``simulation_core: vector``), not their ids: it computes fast's episodes bit for bit. smoke's
+    episodes were cut from 20 s to 10 s the same day (its ids before: 4de293c52e7e, 9f102b40c9af, a37cfed6b8b1)."""
     smoke, quick = load_suite("smoke"), load_suite("quick")
     jobs = {j.name: j for j in smoke.jobs}
-    assert (smoke.suite_id, quick.suite_id) == ("4de293c52e7e", "27d7342b7cbd")  # every job's id
-    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("9f102b40c9af", "e88f033ca01c")
-    assert jobs["ablation/no-gnn/train"].job_id == "a37cfed6b8b1"
+    assert (smoke.suite_id, quick.suite_id) == ("28b1d5d2eddc", "27d7342b7cbd")  # every job's id
+    assert (jobs["train-ppo-gnn"].job_id, quick.jobs[0].job_id) == ("486541c87a71", "e88f033ca01c")
+    assert jobs["ablation/no-gnn/train"].job_id == "5a19c0a6744a"
     # what a job logs (its params and config.json): the smoke train job's validation towns included
-    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "7c9e713e3b3c"  # d7f19f5ec135 on the fast core
+    assert stable_id(to_dict(jobs["train-ppo-gnn"])) == "bf2925ab36f1"
     assert stable_id(to_dict(quick.jobs[0])) == "c26e4b93c65d"  # cd877b8450e9 on the fast core

@@ -10,7 +10,7 @@ envs_per_worker: 2
 scenario:
   name: town-grid
   params:
-    duration: 20.0
+    duration: 10.0
 optional_agents: [hrl, sota-drl, bc, resnet-sl]
 jobs:
   - name: train-ppo-gnn
