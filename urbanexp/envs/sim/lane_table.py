@@ -21,8 +21,8 @@ LOOKUP_SLACK = 1e-6  # [m] lanes this close to the nearest (by array arithmetic)
 TWO_PI = 2 * np.pi
 
 
-def _wrap(x: np.ndarray) -> np.ndarray:
-    """highway-env's ``wrap_to_pi``, on arrays."""
+def wrap_to_pi(x: np.ndarray) -> np.ndarray:
+    """highway-env's ``utils.wrap_to_pi``, on arrays, bit for bit."""
     return ((x + np.pi) % TWO_PI) - np.pi
 
 
@@ -33,7 +33,7 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _l1_with_heading(s, r, length, lane_heading, heading) -> np.ndarray:
     """AbstractLane.distance_with_heading from local coordinates, on arrays."""
-    return np.abs(r) + np.maximum(s - length, 0) + np.maximum(-s, 0) + np.abs(_wrap(heading - lane_heading))
+    return np.abs(r) + np.maximum(s - length, 0) + np.maximum(-s, 0) + np.abs(wrap_to_pi(heading - lane_heading))
 
 
 class LaneTable:
@@ -80,7 +80,7 @@ class LaneTable:
             k = rows[circular]
             delta = positions[circular] - self.origin[k]
             start, sign = self.start_phase[k], self.sign[k]
-            phi = start + _wrap(np.arctan2(delta[:, 1], delta[:, 0]) - start)
+            phi = start + wrap_to_pi(np.arctan2(delta[:, 1], delta[:, 0]) - start)
             s[circular] = sign * (phi - start) * self.radius[k]
             r[circular] = sign * (self.radius[k] - np.sqrt(_dot(delta, delta)))
         for i in np.flatnonzero(~(straight | circular)):
@@ -126,7 +126,7 @@ class LaneTable:
             dx = positions[:, None, 0] - self.origin[k, 0]
             dy = positions[:, None, 1] - self.origin[k, 1]
             start, sign, radius = self.start_phase[k], self.sign[k], self.radius[k]
-            phi = start + _wrap(np.arctan2(dy, dx) - start)
+            phi = start + wrap_to_pi(np.arctan2(dy, dx) - start)
             s = sign * (phi - start) * radius
             r = sign * (radius - np.hypot(dx, dy))
             d[:, k] = _l1_with_heading(s, r, self.length[k], sign * s / radius + start + np.pi / 2 * sign, h)

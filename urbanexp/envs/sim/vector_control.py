@@ -18,6 +18,7 @@ from operator import attrgetter
 import numpy as np
 from highway_env.vehicle.objects import Landmark
 
+from urbanexp.envs.sim.lane_table import wrap_to_pi
 from urbanexp.envs.sim.vehicles import HazardVehicle, ScalarControl
 
 BATCHED_ACTS = (ScalarControl.act, HazardVehicle.act)  # the act methods whose work act_all does
@@ -32,10 +33,6 @@ def _not_zero(x: np.ndarray) -> np.ndarray:
 def _clip(x: np.ndarray, low, high) -> np.ndarray:
     """``min(max(x, low), high)`` elementwise (vehicles.py ``_clip``)."""
     return np.minimum(np.maximum(x, low), high)
-
-
-def _wrap(x: np.ndarray) -> np.ndarray:
-    return ((x + np.pi) % (2 * np.pi)) - np.pi
 
 
 # What the commands read of each vehicle, gathered once per act (one array, a column each)
@@ -167,7 +164,7 @@ def steering_control(table, vehicles: list, cols: dict, rows: np.ndarray) -> np.
     lateral_speed_command = -cols["KP_LATERAL"] * lateral
     heading_command = np.arcsin(_clip(lateral_speed_command / _not_zero(speed), -1, 1))
     heading_ref = future_heading + _clip(heading_command, -np.pi / 4, np.pi / 4)
-    heading_rate_command = cols["KP_HEADING"] * _wrap(heading_ref - heading)
+    heading_rate_command = cols["KP_HEADING"] * wrap_to_pi(heading_ref - heading)
     slip = np.arcsin(_clip(cols["LENGTH"] / 2 / _not_zero(speed) * heading_rate_command, -1, 1))
     steering = np.arctan(2 * np.tan(slip))
     max_steering = cols["MAX_STEERING_ANGLE"]
