@@ -3,10 +3,11 @@
 ``act_all(road)`` stands for ``Road.act``: in the stock vehicle order it runs each vehicle's decisions that read
 other vehicles' decisions or draw from the road's RNG (a hazard's cut-in, ``follow_road``'s next lane, MOBIL's lane
 change, which reads other vehicles' target lanes); then, for all of them at once, what reads only positions,
-speeds, headings and lanes: the leader and follower on the current and target lanes (``Road.neighbour_vehicles``),
-IDM's acceleration and the steering controller (vehicles.py ``ScalarControl``), with the stock arithmetic, in the
-stock order, on arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every command is bit-identical to
-the fast core's. Nothing moves while the vehicles decide, so deciding them together sees what each saw alone.
+speeds, headings and lanes: the leader on the current and target lanes (``Road.neighbour_vehicles``; IDM reads
+no follower), IDM's acceleration and the steering controller (vehicles.py ``ScalarControl``), with the stock
+arithmetic, in the stock order, on arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every
+command is bit-identical to the fast core's. Nothing moves while the vehicles decide, so deciding them together
+sees what each saw alone.
 
 Vehicles of other kinds act whole at their place in the order (their act reads no other vehicle's command).
 """
