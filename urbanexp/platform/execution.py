@@ -25,31 +25,70 @@ class Terminated(KeyboardInterrupt):
 
 
 class SigtermWatch:
-    """Whether SIGTERM arrived inside ``sigterm_as_interrupt`` (Ray may turn the stop into its own exception)."""
+    """Whether SIGTERM arrived inside ``sigterm_as_interrupt`` (Ray may turn the stop into its own exception), and
+    a stop that waits for the end of a store write (``stops_held``)."""
 
     received = False
     active: SigtermWatch | None = None  # the watch of the current ``sigterm_as_interrupt``, if any
+    held = 0  # depth of ``stops_held`` in the main thread
+    pending: type[BaseException] | None = None  # the stop that arrived while held
 
     def _raise(self, signum, frame) -> None:
         self.received = True
         signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one stop: a repeated SIGTERM must not cut the cleanup short
+        if SigtermWatch.held:
+            self.pending = Terminated
+            return
         raise Terminated
+
+    def _interrupt(self, signum, frame) -> None:
+        if SigtermWatch.held and self.pending is None:  # a second Ctrl-C does not wait
+            self.pending = KeyboardInterrupt
+            return
+        raise KeyboardInterrupt
 
 
 @contextmanager
 def sigterm_as_interrupt() -> Iterator[SigtermWatch]:
-    """While inside, SIGTERM raises ``Terminated`` in the main thread; the previous handler comes back after."""
+    """While inside, SIGTERM raises ``Terminated`` in the main thread (Ctrl-C its KeyboardInterrupt), except inside
+    ``stops_held``, whose end they wait for; the previous handlers come back after."""
     watch = SigtermWatch()
     if threading.current_thread() is not threading.main_thread():  # only the main thread may set handlers
         yield watch
         return
     previous = signal.signal(signal.SIGTERM, watch._raise)
+    previous_int = signal.getsignal(signal.SIGINT)
+    if previous_int is signal.default_int_handler:  # a handler someone else set stays theirs
+        signal.signal(signal.SIGINT, watch._interrupt)
     SigtermWatch.active = watch
     try:
         yield watch
     finally:
         SigtermWatch.active = None
         signal.signal(signal.SIGTERM, previous)
+        if previous_int is signal.default_int_handler:
+            signal.signal(signal.SIGINT, previous_int)
+
+
+@contextmanager
+def stops_held() -> Iterator[None]:
+    """While inside, a SIGTERM or Ctrl-C that ``sigterm_as_interrupt`` watches waits, and is raised at the end.
+
+    For writes to an sqlite store: a stop raised in the middle of a commit left the database locked, so the
+    cleanup that marks the runs KILLED failed with "database is locked" and the suite run stayed RUNNING.
+    """
+    watch = SigtermWatch.active
+    if watch is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    SigtermWatch.held += 1
+    try:
+        yield
+    finally:
+        SigtermWatch.held -= 1
+        if not SigtermWatch.held and watch.pending is not None:
+            stop, watch.pending = watch.pending, None
+            raise stop
 
 
 def stopped_on_purpose(exc: BaseException) -> bool:

@@ -19,6 +19,7 @@ from typing import Any
 
 from urbanexp.platform.config import flatten
 from urbanexp.platform.errors import StoreError, UrbanexpError
+from urbanexp.platform.execution import stops_held
 from urbanexp.platform.integrity import check_download, digest_tags
 from urbanexp.platform.locks import SQLITE_PREFIX, sqlite_path, store_lock
 from urbanexp.platform.remote_store import GuardedClient, bound_http_requests, is_remote
@@ -53,11 +54,30 @@ def filter_literal(value: str, what: str = "value") -> str:
     )
 
 
+class HeldStopsClient:
+    """An MlflowClient of a local (sqlite) store whose every call finishes before a SIGTERM or Ctrl-C stops the
+    driver (platform/execution.py ``stops_held``): a commit cut in the middle left the database locked."""
+
+    def __init__(self, client) -> None:
+        self._client = client
+
+    def __getattr__(self, name: str) -> Any:
+        attribute = getattr(self._client, name)
+        if not callable(attribute):
+            return attribute
+
+        def held(*args, **kwargs):
+            with stops_held():
+                return attribute(*args, **kwargs)
+
+        return held
+
+
 def guarded_client(client, uri: str):
-    """``client`` as it is for a local store; for a tracking server, a GuardedClient with bounded requests and a
+    """For a local store, a HeldStopsClient; for a tracking server, a GuardedClient with bounded requests and a
     bounded wait when it stops answering (platform/remote_store.py)."""
     if not is_remote(uri):
-        return client
+        return HeldStopsClient(client)
     bound_http_requests()
     return GuardedClient(client, uri)
 
