@@ -5,8 +5,7 @@ What is batched (per simulation sub-step, all vehicles of the road at once):
   the same order on arrays; numpy's array and scalar sin, cos, tan and arctan give the same bits on this build
   (tests/envs/sim/test_vector_core.py checks it), so positions, headings and speeds are bit-identical to fast's;
 - the closest-lane lookup after it, for all vehicles in one array expression (lane_index.py
-  ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties).
-
+  ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties);
 - the decisions that read only positions, speeds and lanes: leaders, IDM and the steering controller
   (vector_control.py).
 
