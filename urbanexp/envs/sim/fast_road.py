@@ -7,7 +7,7 @@
   stepping a deepcopy of it, which copied the whole road each time. Pairs whose predicted paths
   stay farther apart than the stock threshold (boxes around each path) are skipped at once.
 - Neighbour search: while the vehicles act, every vehicle's and object's position is held in one array,
-  tested once against every lane of the network (lane_index.py ``LaneTable.maybe_on``), and
+  tested once against every lane of the network (lane_table.py ``LaneTable.maybe_on``), and
   ``neighbour_vehicles`` first drops those that are farther from its searched lanes than their stock
   ``on_lane`` test allows (with a margin of EPS metres for rounding); the rest go through the stock loop,
   in the stock order, with the stock arithmetic.
@@ -68,7 +68,7 @@ class FastRoad(Road):
 
     _entities: list | None = None  # self.vehicles + self.objects while act() runs, else None
     _positions: np.ndarray | None = None  # (N, 2) their positions
-    _near: np.ndarray | None = None  # (lanes, N) lane_index.py LaneTable.maybe_on of _positions, once while held
+    _near: np.ndarray | None = None  # (lanes, N) lane_table.py LaneTable.maybe_on of _positions, once while held
 
     def act(self) -> None:
         with self.positions_held():
