@@ -19,7 +19,15 @@ def test_a_sigterm_marks_any_error_after_it_as_a_stop_on_purpose():
     assert not stopped_on_purpose(RuntimeError("a worker died"))
 
 
-def test_a_stop_during_a_store_write_waits_for_the_write_then_stops():
+@pytest.fixture
+def default_ctrl_c():
+    """Python's own SIGINT handler, as a command run from a shell has it (pytest-xdist's workers ignore SIGINT)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_a_stop_during_a_store_write_waits_for_the_write_then_stops(default_ctrl_c):
     """A SIGTERM or Ctrl-C inside ``stops_held`` (every call of a local store's client) is raised when the write is
     done, not in the middle of its commit; outside, it stops at once; a second Ctrl-C does not wait."""
     done = []
