@@ -174,7 +174,7 @@ def test_tied_lanes_go_back_to_the_stock_method_and_the_first_in_network_order_w
     stock = as_stock(net)
     points = np.array([[10.0, 0.0], [10.0, LOOKUP_SLACK / 4], [10.0, 7.0], [60.0, 0.0]])
     headings = np.zeros(len(points))
-    d = net.closest_lane_indices(points[:1], headings[:1]) and net._table.distances(points, headings)
+    d = net.table.distances(points, headings)
     assert (d[:2, :3].max(axis=1) - d[:2, :3].min(axis=1) <= LOOKUP_SLACK).all()  # near-ties, evaluated again
     found = net.closest_lane_indices(points, headings)
     assert found == [stock.get_closest_lane_index(p, h) for p, h in zip(points, headings, strict=True)]
