@@ -75,7 +75,7 @@ def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scen
     assert np.array_equal(table.on_lane(rows, tiled, s, r, 1), np.array(on))
     who = np.tile(np.arange(len(road.vehicles)), len(table.lanes))
     lanes = np.repeat(np.arange(len(table.lanes)), len(road.vehicles))
-    _, front = _leaders(table, entities, lanes, who)
+    _, front = _leaders(table, entities, positions, lanes, who)
     stock = [
         Road.neighbour_vehicles(road, road.vehicles[i], table.indexes[k])[0] for i, k in zip(who, lanes, strict=True)
     ]

@@ -95,8 +95,10 @@ class EquivalenceReport:
     @property
     def identical(self) -> bool:
         """True when both runs were bit-for-bit equal: same counts, events and float state at every step."""
-        mismatches = (self.count_mismatches, self.state_mismatches, self.yield_mismatches, self.collision_mismatches)
-        return sum(mismatches) + self.lane_mismatches == 0
+        return not any(
+            (self.count_mismatches, self.state_mismatches, self.yield_mismatches, self.lane_mismatches,
+             self.collision_mismatches)
+        )  # fmt: skip
 
 
 def _state(road) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:

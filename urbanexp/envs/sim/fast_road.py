@@ -76,11 +76,12 @@ class FastRoad(Road):
 
     @contextmanager
     def positions_held(self):
-        """Hold every vehicle's and object's position for the neighbour pre-filter; nothing may move meanwhile."""
+        """Hold every vehicle's and object's position for the neighbour pre-filter; nothing may move meanwhile.
+        Yields (entities, positions): the vehicles then the objects, and their (N, 2) positions."""
         self._entities = self.vehicles + self.objects
         self._positions = np.array([v.position for v in self._entities], dtype=float).reshape(-1, 2)
         try:
-            yield
+            yield self._entities, self._positions
         finally:
             self._entities = self._positions = self._near = None
 

@@ -49,11 +49,12 @@ def _columns(vehicles: list) -> dict[str, np.ndarray]:
     return {name: values[:, k] for k, name in enumerate(COLUMNS)}
 
 
-def act_all(road) -> None:
-    """``Road.act`` of ``road`` (a vector road whose positions are held): the same commands, the batch at once."""
+def act_all(road, entities: list, positions: np.ndarray) -> None:
+    """``Road.act`` of ``road`` while its positions are held (FastRoad.positions_held: ``entities``, the vehicles
+    then the objects, and their ``positions``): the same commands, the batch at once."""
     table = road.network.table
-    batch = []
-    for v in road.vehicles:
+    batch, ego = [], []
+    for j, v in enumerate(road.vehicles):  # a vehicle's index in road.vehicles is its index among the entities
         known = type(v).act in BATCHED_ACTS and v.road is road
         if not known or id(v.lane) not in table.row:
             v.act()
@@ -66,25 +67,24 @@ def act_all(road) -> None:
         if v.enable_lane_change:
             v.change_lane_policy()
         batch.append(v)
+        ego.append(j)
     if batch:
-        commands(road, table, batch)
+        commands(road, table, batch, np.array(ego), entities, positions)
     for v in batch:
         if isinstance(v, HazardVehicle):
             v.after_act()
 
 
-def commands(road, table, batch: list) -> None:
-    """ScalarControl.act's steering and acceleration for every vehicle of ``batch``, written to its ``action``."""
-    entities = road.vehicles + road.objects
-    index = {id(e): j for j, e in enumerate(entities)}
-    ego = np.array([index[id(v)] for v in batch])
+def commands(road, table, batch: list, ego: np.ndarray, entities: list, positions: np.ndarray) -> None:
+    """ScalarControl.act's steering and acceleration for every vehicle of ``batch`` (entities ``ego``), written to
+    its ``action``."""
     current = np.array([table.row[id(v.lane)] for v in batch])
     target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
     changing = np.array([v.lane_index != v.target_lane_index for v in batch])
     # leaders on the current lane of every vehicle and on the target lane of those changing lanes
     rows = np.concatenate([current, target[changing]])
     who = np.concatenate([ego, ego[changing]])
-    s, front = _leaders(table, entities, rows, who)
+    s, front = _leaders(table, entities, positions, rows, who)
     n = len(batch)
     cols = _columns(batch)
     # lane_distance_to measures on the vehicle's current lane, whichever lane its leader was found on
@@ -94,19 +94,18 @@ def commands(road, table, batch: list) -> None:
         acceleration[changing] = np.minimum(acceleration[changing], on_target)
     acceleration = _clip(acceleration, -cols["ACC_MAX"], cols["ACC_MAX"])
     max_steering = cols["MAX_STEERING_ANGLE"]
-    steering = _clip(steering_control(table, batch, cols, target), -max_steering, max_steering)
+    steering = _clip(steering_control(table, positions[ego], cols, target), -max_steering, max_steering)
     for v, a, d in zip(batch, acceleration.tolist(), steering.tolist(), strict=True):
         v.action = {"steering": d, "acceleration": a}
 
 
-def _leaders(table, entities: list, rows: np.ndarray, who: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, np.ndarray]:
     """For each query (lane ``rows[q]``, the vehicle that is entity ``who[q]``): every entity's longitudinal
     coordinate on the query's lane, and the index of the leader the stock ``neighbour_vehicles`` finds there (-1:
     none). The stock loop over ``road.vehicles + road.objects`` keeps the last entity at the smallest s ahead (s >= the
     vehicle's own) among those on the lane (``on_lane`` with margin 1), landmarks and the vehicle itself left out.
     """
     lanes, inverse = np.unique(rows, return_inverse=True)
-    positions = np.array([e.position for e in entities], dtype=float).reshape(-1, 2)
     m = len(entities)
     lane_rows = np.repeat(lanes, m)
     tiled = np.tile(positions, (len(lanes), 1))
@@ -156,9 +155,9 @@ def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
     return acceleration
 
 
-def steering_control(table, vehicles: list, cols: dict, rows: np.ndarray) -> np.ndarray:
-    """ScalarControl.steering_control(v.target_lane_index) of each vehicle (its target lane: ``rows``), bit for bit."""
-    positions = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
+def steering_control(table, positions: np.ndarray, cols: dict, rows: np.ndarray) -> np.ndarray:
+    """ScalarControl.steering_control(v.target_lane_index) of each vehicle at ``positions`` (its target lane:
+    ``rows``), bit for bit."""
     speed, heading = cols["speed"], cols["heading"]
     longitudinal, lateral = table.local(rows, positions)
     future_heading = table.heading_at(rows, longitudinal + speed * cols["TAU_PURSUIT"])

@@ -94,8 +94,8 @@ class VectorSteps:
         if self.neighbour_vehicles_connected_lanes or not isinstance(self.network, IndexedRoadNetwork):
             super().act()  # searches over connected lanes stay on the fast layer's scalar path
             return
-        with self.positions_held():  # MOBIL's searches use the fast layer's pre-filter
-            act_all(self)
+        with self.positions_held() as (entities, positions):  # MOBIL's searches use the fast layer's pre-filter
+            act_all(self, entities, positions)
 
     def step_vehicles(self, dt: float) -> None:
         batched, hooks = [], []
