@@ -64,6 +64,7 @@ class OnnxActorCritic:
         self._graph = onnx.load_from_string(_GRAPHS[key])
         self._example = example
         self.session = None
+        self._tensors: list[torch.Tensor] = []  # the module's parameters and buffers, as the session last read them
         self._versions: list[int] = []
         self.load_weights()
 
@@ -91,7 +92,8 @@ class OnnxActorCritic:
         from onnx import ModelProto, numpy_helper
 
         tensors = {**dict(self._module.named_parameters()), **dict(self._module.named_buffers())}
-        self._versions = [t._version for t in tensors.values()]  # torch counts in-place changes
+        self._tensors = list(tensors.values())
+        self._versions = [t._version for t in self._tensors]  # torch counts in-place changes
         graph = ModelProto()
         graph.CopyFrom(self._graph)
         for init in graph.graph.initializer:
@@ -107,9 +109,12 @@ class OnnxActorCritic:
 
     @property
     def stale(self) -> bool:
-        """Whether any weight changed in place since the session was built (an optimizer step, a load)."""
-        tensors = [*self._module.parameters(), *self._module.buffers()]
-        return [t._version for t in tensors] != self._versions
+        """Whether any weight changed in place since the session was built (an optimizer step, a load).
+
+        It reads the tensors the session was built from, not the module's tree again (walking it cost more than
+        onnxruntime's decision): every weight change in urbanexp is in place (optimizer steps, ``load_state_dict``).
+        """
+        return [t._version for t in self._tensors] != self._versions
 
     def check(self, observations: dict) -> float:
         """The largest difference from torch on ``observations`` over the outputs' size (at least 1); raises
