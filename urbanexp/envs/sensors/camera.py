@@ -28,6 +28,9 @@ PALETTE = np.array([[34, 60, 34], [90, 90, 90], [235, 235, 235]], dtype=np.uint8
 ROUTE_COLOUR = np.array([70, 110, 220], dtype=np.uint8)
 VEHICLE_COLOUR = np.array([220, 50, 50], dtype=np.uint8)
 EGO_COLOUR = np.array([50, 220, 50], dtype=np.uint8)
+ROUTE_LAYER = 3  # a road cell on the route, after OFF_ROAD, ROAD, MARKING
+LAYER_COLOURS = np.vstack([PALETTE, ROUTE_COLOUR])  # each layer's colour, indexed by layer
+CULL_SLACK = 1e-6  # [m] beyond a box's reach, so that rounding never leaves out a pixel inside it
 
 
 class WorldRaster:
@@ -117,9 +120,8 @@ def camera_frame(
     world = scene.ego_position + grid @ scene.rotation  # ego → world
     ix, iy, inside = raster.cells(world)
     labels = np.where(inside, raster.labels[ix, iy], OFF_ROAD)
-    image = PALETTE[labels]
     on_route = inside & route[ix, iy] & (labels == ROAD)
-    image[on_route] = ROUTE_COLOUR
+    image = LAYER_COLOURS[np.where(on_route, ROUTE_LAYER, labels)]
     for boxes, colour in (
         (_boxes_ego(scene), VEHICLE_COLOUR),
         (np.array([[0.0, 0.0, 0.0, scene.ego_length, scene.ego_width]]), EGO_COLOUR),
@@ -140,12 +142,26 @@ def _boxes_ego(scene: Scene) -> np.ndarray:
 
 
 def _inside_any(grid: np.ndarray, boxes: np.ndarray) -> np.ndarray:
-    d = grid[None, ...] - boxes[:, None, None, :2]  # (B, H, W, 2)
-    c, s = np.cos(boxes[:, 2])[:, None, None], np.sin(boxes[:, 2])[:, None, None]
-    along = d[..., 0] * c + d[..., 1] * s
-    across = -d[..., 0] * s + d[..., 1] * c
-    inside = (np.abs(along) <= boxes[:, 3, None, None] / 2) & (np.abs(across) <= boxes[:, 4, None, None] / 2)
-    return inside.any(axis=0)
+    """Which pixels of ``grid`` (H, W, 2) lie in any of ``boxes`` (x, y, heading, length, width).
+
+    Each box is tested on the rows and columns within half its length plus half its width of its centre, a
+    bound no pixel inside it exceeds (the grid is regular: rows vary ahead, columns lateral); the pixels tested
+    get the same arithmetic as a test of the whole grid would give them."""
+    mask = np.zeros(grid.shape[:2], dtype=bool)
+    ahead, lateral = grid[:, 0, 0], grid[0, :, 1]
+    cos, sin = np.cos(boxes[:, 2]), np.sin(boxes[:, 2])
+    for box, c, s in zip(boxes, cos, sin, strict=True):
+        reach = (box[3] + box[4]) / 2 + CULL_SLACK
+        rows = np.flatnonzero(np.abs(ahead - box[0]) <= reach)
+        cols = np.flatnonzero(np.abs(lateral - box[1]) <= reach)
+        if len(rows) == 0 or len(cols) == 0:
+            continue
+        block = (slice(rows[0], rows[-1] + 1), slice(cols[0], cols[-1] + 1))
+        d = grid[block] - box[:2]
+        along = d[..., 0] * c + d[..., 1] * s
+        across = -d[..., 0] * s + d[..., 1] * c
+        mask[block] |= (np.abs(along) <= box[3] / 2) & (np.abs(across) <= box[4] / 2)
+    return mask
 
 
 def pixel_grid(config: CameraConfig) -> np.ndarray:
