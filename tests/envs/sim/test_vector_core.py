@@ -47,6 +47,8 @@ def test_array_and_scalar_arithmetic_give_the_same_bits():
     assert not np.array_equal(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], dots)  # why the matmul
     norms = np.array([np.linalg.norm(p) for p in a])
     assert np.array_equal(np.sqrt(np.matmul(a[:, None, :], a[:, :, None])[:, 0, 0]), norms)
+    squares = np.array([p @ p for p in a])  # the regulation's box test writes gap @ gap
+    assert np.array_equal(np.matmul(a[:, None, :], a[:, :, None])[:, 0, 0], squares)
 
 
 @pytest.mark.parametrize("scenario", ["town-grid", "roundabout-town", "bridge"])
@@ -71,6 +73,8 @@ def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scen
     assert np.array_equal(np.stack([s, r], axis=1), expected)
     headings = [table.lanes[k].heading_at(x) for k, x in zip(rows, s, strict=True)]
     assert np.array_equal(table.heading_at(rows, s), np.array(headings))
+    centres = [table.lanes[k].position(x, 0) for k, x in zip(rows, s, strict=True)]
+    assert np.array_equal(table.centre_at(rows, s), np.array(centres))
     on = [table.lanes[k].on_lane(p, a, b, margin=1) for k, p, a, b in zip(rows, tiled, s, r, strict=True)]
     assert np.array_equal(table.on_lane(rows, tiled, s, r, 1), np.array(on))
     who = np.tile(np.arange(len(road.vehicles)), len(table.lanes))
@@ -81,6 +85,36 @@ def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scen
     ]
     assert [entities[j] if j >= 0 else None for j in front] == stock
     assert sum(f is not None for f in stock) > len(road.vehicles)  # leaders were found, not only empty lanes
+
+
+@pytest.mark.parametrize("scenario", ["town-grid", "roundabout-town", "bridge"])
+def test_predicted_paths_and_the_pair_test_as_arrays_are_the_fast_ones(scenario):
+    """The regulation's inputs (vector_regulation.py) against fast_road.py's, for every vehicle and pair, each
+    policy step of a seeded drive: paths that cross into the next route lane, circular lanes, the ego's own."""
+    from urbanexp.envs.sim.fast_road import TownRoad, predict_trajectory
+    from urbanexp.envs.sim.vector_regulation import pairs_apart, predicted_paths
+
+    e = env(scenario, "vector", traffic_density=8.0)().unwrapped
+    e.reset(seed=1)
+    crossings = apart = 0
+    for _ in range(40):
+        e.step(np.array([0.2, 0.0]))
+        road = e.road
+        paths = predicted_paths(road.vehicles, road.network)
+        for v in road.vehicles:
+            positions, headings = predict_trajectory(v)
+            assert np.array_equal(paths[id(v)][0], positions) and np.array_equal(paths[id(v)][1], headings)
+            lane_of = [
+                road.network.get_closest_lane_index(p, h)[:2]
+                for p, h in ((positions[0], headings[0]), (positions[-1], headings[-1]))
+            ]
+            crossings += lane_of[0] != lane_of[1]
+        road._boxes = {k: (p.min(axis=0), p.max(axis=0)) for k, (p, _) in paths.items()}
+        matrix = pairs_apart(road.vehicles, road._boxes)
+        expected = [[TownRoad.paths_apart(road, a, b) for b in road.vehicles] for a in road.vehicles]
+        assert matrix.tolist() == expected
+        apart += int(matrix.sum())
+    assert crossings > 0 and 0 < apart < 40 * len(road.vehicles) ** 2  # paths did leave their road; pairs did meet
 
 
 def test_a_town_runs_on_the_vector_core():

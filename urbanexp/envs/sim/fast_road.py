@@ -207,14 +207,23 @@ class TownRoad(RegulatedRoad, FastRoad):
     def enforce_road_rules(self) -> None:
         # Predictions depend on position, speed, steering and route, which regulation never changes:
         # compute each once, with the box around each predicted path for the pairwise pre-filter.
-        self._predictions = {id(v): predict_trajectory(v) for v in self.vehicles}
+        self._predictions = self.predicted_paths()
         self._boxes = {key: (p.min(axis=0), p.max(axis=0)) for key, (p, _) in self._predictions.items()}
         super().enforce_road_rules()
 
-    def is_conflict_possible(self, v1, v2, horizon: int = HORIZON, step: float = STEP) -> bool:  # noqa: D102
+    def predicted_paths(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Each vehicle's ``predict_trajectory``, by ``id``."""
+        return {id(v): predict_trajectory(v) for v in self.vehicles}
+
+    def paths_apart(self, v1, v2) -> bool:
+        """Whether the boxes around the two predicted paths are farther apart than the stock v1.LENGTH (then no two
+        predicted positions come within it)."""
         (lo1, hi1), (lo2, hi2) = self._boxes[id(v1)], self._boxes[id(v2)]
         gap = np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0)
-        if gap @ gap > v1.LENGTH * v1.LENGTH:  # no two predicted positions come within the stock v1.LENGTH
+        return gap @ gap > v1.LENGTH * v1.LENGTH
+
+    def is_conflict_possible(self, v1, v2, horizon: int = HORIZON, step: float = STEP) -> bool:  # noqa: D102
+        if self.paths_apart(v1, v2):
             return False
         p1, h1 = self._predictions[id(v1)]
         p2, h2 = self._predictions[id(v2)]

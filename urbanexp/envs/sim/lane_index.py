@@ -87,22 +87,22 @@ class IndexedRoadNetwork(RoadNetwork):
         return self._indexes[best_k]
 
     def position_heading_along_route(self, route, longitudinal: float, lateral: float, current_lane_index: LaneIndex):
-        """Stock behaviour, except past a lane drop: for route steps without a lane id, stock keeps the
-        current lane id after checking it against the *current* road's lane count, so a vehicle in a
-        dropped lane raises IndexError on the narrower road ahead. Here the id is capped by that road's."""
-
-        def head(step):
-            if step[2] is not None:
-                return step
-            return (step[0], step[1], min(current_lane_index[2], len(self.graph[step[0]][step[1]]) - 1))
-
-        lane_index = head(route[0])
+        """Stock behaviour, except past a lane drop (``route_lane_index``)."""
+        lane_index = self.route_lane_index(route[0], current_lane_index)
         while len(route) > 1 and longitudinal > self.get_lane(lane_index).length:
             longitudinal -= self.get_lane(lane_index).length
             route = route[1:]
-            lane_index = head(route[0])
+            lane_index = self.route_lane_index(route[0], current_lane_index)
         lane = self.get_lane(lane_index)
         return lane.position(longitudinal, lateral), lane.heading_at(longitudinal)
+
+    def route_lane_index(self, step: LaneIndex, current_lane_index: LaneIndex) -> LaneIndex:
+        """The lane of a route step. For steps without a lane id, stock keeps the current lane id after checking
+        it against the *current* road's lane count, so a vehicle in a dropped lane raises IndexError on the
+        narrower road ahead; here the id is capped by that road's."""
+        if step[2] is not None:
+            return step
+        return (step[0], step[1], min(current_lane_index[2], len(self.graph[step[0]][step[1]]) - 1))
 
 
 def as_stock(network: RoadNetwork) -> RoadNetwork:

@@ -26,7 +26,7 @@ def wrap_to_pi(x: np.ndarray) -> np.ndarray:
     return ((x + np.pi) % TWO_PI) - np.pi
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise ``np.dot`` of two (N, 2) arrays with np.dot's rounding (one fused multiply-add per row)."""
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
@@ -74,15 +74,15 @@ class LaneTable:
         if straight.any():
             k = rows[straight]
             delta = positions[straight] - self.origin[k]
-            s[straight] = _dot(delta, self.direction[k])
-            r[straight] = _dot(delta, self.lateral[k])
+            s[straight] = dot_rows(delta, self.direction[k])
+            r[straight] = dot_rows(delta, self.lateral[k])
         if circular.any():
             k = rows[circular]
             delta = positions[circular] - self.origin[k]
             start, sign = self.start_phase[k], self.sign[k]
             phi = start + wrap_to_pi(np.arctan2(delta[:, 1], delta[:, 0]) - start)
             s[circular] = sign * (phi - start) * self.radius[k]
-            r[circular] = sign * (self.radius[k] - np.sqrt(_dot(delta, delta)))
+            r[circular] = sign * (self.radius[k] - np.sqrt(dot_rows(delta, delta)))
         for i in np.flatnonzero(~(straight | circular)):
             s[i], r[i] = self.lanes[rows[i]].local_coordinates(positions[i])
         return s, r
@@ -99,6 +99,23 @@ class LaneTable:
         for i in np.flatnonzero(self.other[rows]):
             heading[i] = self.lanes[rows[i]].heading_at(longitudinal[i])
         return heading
+
+    def centre_at(self, rows: np.ndarray, longitudinal: np.ndarray) -> np.ndarray:
+        """``lanes[rows[i]].position(longitudinal[i], 0)`` for every i, bit for bit: (N, 2) points on the centre
+        lines."""
+        points = np.empty((len(rows), 2))
+        straight, circular = self.straight[rows], self.circular[rows]
+        if straight.any():
+            k, s = rows[straight], longitudinal[straight, None]
+            points[straight] = self.origin[k] + s * self.direction[k] + 0 * self.lateral[k]
+        if circular.any():
+            k = rows[circular]
+            phi = self.sign[k] * longitudinal[circular] / self.radius[k] + self.start_phase[k]
+            radius = (self.radius[k] - 0 * self.sign[k])[:, None]
+            points[circular] = self.origin[k] + radius * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        for i in np.flatnonzero(self.other[rows]):
+            points[i] = self.lanes[rows[i]].position(longitudinal[i], 0)
+        return points
 
     def on_lane(self, rows, positions, longitudinal, lateral, margin: float) -> np.ndarray:
         """``lanes[rows[i]].on_lane(positions[i], longitudinal[i], lateral[i], margin)`` for every i (lanes whose

@@ -11,8 +11,9 @@ What is batched (per simulation sub-step, all vehicles of the road at once):
 
 What stays per vehicle: ``clip_actions`` (it converts the action dict's values as stock does), the timers of
 IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following,
-MOBIL's lane changes, a hazard's cut-in), and the junction regulation, which still run through the fast layer's
-scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record history, step one
+MOBIL's lane changes, a hazard's cut-in), and the junction regulation's conflict tests and priorities (its
+predicted paths and pair pre-filter are arrays: vector_regulation.py), which run through the fast layer's scalar
+code. Vehicles of kinds whose ``step`` this module does not know, and roads that record history, step one
 by one as on the fast layer.
 """
 
@@ -25,6 +26,7 @@ from highway_env.vehicle.kinematics import Vehicle
 from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
 from urbanexp.envs.sim.vector_control import act_all
+from urbanexp.envs.sim.vector_regulation import Paths, pairs_apart, predicted_paths
 from urbanexp.envs.sim.vehicles import HazardVehicle
 
 
@@ -121,4 +123,20 @@ class VectorRoad(VectorSteps, FastRoad):
 
 
 class VectorTownRoad(VectorSteps, TownRoad):
-    """TownRoad (RegulatedRoad's junction priorities) on the vector core: decisions and regulation as on TownRoad."""
+    """TownRoad (RegulatedRoad's junction priorities) on the vector core: the predicted paths and the pairs' box
+    pre-filter as arrays (vector_regulation.py); the conflicts and who yields as on TownRoad."""
+
+    def enforce_road_rules(self) -> None:
+        self._apart = None  # the pairs' box test, on the first pair this regulation step tests
+        super().enforce_road_rules()
+
+    def predicted_paths(self) -> Paths:
+        if not isinstance(self.network, IndexedRoadNetwork):
+            return super().predicted_paths()
+        return predicted_paths(self.vehicles, self.network)
+
+    def paths_apart(self, v1, v2) -> bool:
+        if self._apart is None:
+            self._apart = pairs_apart(self.vehicles, self._boxes)
+            self._place = {id(v): i for i, v in enumerate(self.vehicles)}
+        return bool(self._apart[self._place[id(v1)], self._place[id(v2)]])
