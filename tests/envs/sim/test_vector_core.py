@@ -28,7 +28,9 @@ def env(scenario: str, core: str, **params):
 
 def test_array_and_scalar_arithmetic_give_the_same_bits():
     """The premises of the vector core (lane_table.py): numpy's array loops round as its scalar calls do on this
-    build, and stacked 1x2 @ 2x1 matmuls as np.dot of two 2-vectors (where plain a0*b0 + a1*b1 does not)."""
+    build, and stacked 1x2 @ 2x1 matmuls as np.dot of two 2-vectors (which plain a0*b0 + a1*b1 matches on some CPUs
+    only: np.dot fuses a multiply-add where its kernels do, as on the machine this was first written on, and not on
+    the AMD EPYC one of the same day)."""
     rng = np.random.default_rng(0)
     x, y = rng.uniform(-1, 1, 20_000), rng.uniform(-60, 60, 20_000)
     for f in (np.sin, np.cos, np.tan, np.arctan, np.arcsin, np.sqrt):
@@ -44,7 +46,6 @@ def test_array_and_scalar_arithmetic_give_the_same_bits():
     a, b = rng.uniform(-300, 300, (20_000, 2)), rng.uniform(-1, 1, (20_000, 2))
     dots = np.array([np.dot(p, q) for p, q in zip(a, b, strict=True)])
     assert np.array_equal(np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0], dots)
-    assert not np.array_equal(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1], dots)  # why the matmul
     norms = np.array([np.linalg.norm(p) for p in a])
     assert np.array_equal(np.sqrt(np.matmul(a[:, None, :], a[:, :, None])[:, 0, 0]), norms)
     squares = np.array([p @ p for p in a])  # the regulation's box test writes gap @ gap

@@ -27,7 +27,8 @@ def wrap_to_pi(x: np.ndarray) -> np.ndarray:
 
 
 def dot_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``np.dot`` of two (N, 2) arrays with np.dot's rounding (one fused multiply-add per row)."""
+    """Row-wise ``np.dot`` of two (N, 2) arrays with np.dot's rounding (a fused multiply-add per row on CPUs where
+    np.dot fuses one, which a0*b0 + a1*b1 does not)."""
     return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
 
 
