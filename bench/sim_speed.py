@@ -12,8 +12,8 @@ town-grid (its own traffic, every sensor) in lockstep in one process on one thre
 acting on the whole batch through the rollout loop, through torch and through onnxruntime
 (agents/onnx_acting.py, the rollout workers' path), on the fast core and (onnxruntime) on the vector core,
 the three alternated ``--worker-repeats`` times and the best of each kept (as timeit does: the spread between
-repeats in one process was 10-25 %); and A* driving the same envs once, the speed an evaluation of ppo-gnn is
-held to. Env steps/s count every env's steps.
+repeats in one process was 10-25 %); and A* driving the same envs once on the vector core (the default, which
+evaluations run on), the speed an evaluation of ppo-gnn is held to. Env steps/s count every env's steps.
 
 ``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s``,
 ``vector_steps_per_s``, ``ratio`` (fast / stock) and ``vector_ratio`` (vector / fast) for the 20-vehicle case
@@ -106,8 +106,8 @@ def main() -> None:
             for path, (core, lean) in WORKER_PATHS.items()
         ]
         worker[n] = {f"{p}_steps_per_s": max(r for q, r in runs if q == p) for p in WORKER_PATHS}
-        # the reference an evaluation is held to: A* driving the same envs (it reads no network)
-        worker[n]["astar_steps_per_s"] = worker_steps_per_s(n, args.worker_steps, False, args.seed, "astar")
+        # the reference an evaluation is held to: A* driving the same envs (it reads no network) on the default core
+        worker[n]["astar_steps_per_s"] = worker_steps_per_s(n, args.worker_steps, False, args.seed, "astar", "vector")
     if args.json:
         headline = table.get(20, table[counts[len(counts) // 2]])
         two = worker.get(2, next(iter(worker.values()), {}))

@@ -1,7 +1,8 @@
 """A bird's-eye RGB camera: an ego-centred, heading-aligned raster of the road ahead, rasterized in numpy.
 
 Static layers (road surface, lane markings) are rasterized once per town into a world grid; each
-step samples that grid under the camera's pixels and paints the route and vehicles on top.
+step samples that grid under the camera's pixels, shows the route's cells (a mask per route) as one more layer, and
+paints the vehicles on top.
 """
 
 from __future__ import annotations
