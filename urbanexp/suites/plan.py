@@ -34,11 +34,11 @@ ROLLOUT_S_PER_STEP = (1 - LEARNER_SHARE) / TRAIN_STEPS_PER_S * TRAIN_REFERENCE_W
 ONE_THREAD_LEARNER_SLOWDOWN = 6.25 / 3.68
 GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU learner is planned at the CPU figure
 # Evaluation: env steps per second per CPU (two envs in lockstep, one agent), town-grid with 1.5 vehicles/km.
-# ppo-gnn acts through onnxruntime in evaluation tasks: 1.16x its torch path in the same run (bench/sim_speed.py
-# worker table, 2 envs, 2026-12-21: 75.7 against 65.5 env steps/s), applied to its torch figure of 96. (That run
-# had astar at 78.6, so ppo-gnn at 0.96x astar; the 220 here is an older measurement the same run does not
-# reproduce, so the two are not combined.)
-EVAL_STEPS_PER_S = {"ppo-gnn": 96.0 * 75.7 / 65.5, "astar": 220.0, "random": 170.0}
+# Anchored at ppo-gnn's torch figure of 96 and scaled by one run's ratios (bench/sim_speed.py worker table,
+# 2 envs, 300 steps x 2, 2026-12-22 04:06 on a quiet AMD EPYC): ppo-gnn acts through onnxruntime on the
+# vector core in evaluation tasks, 159.8 against torch on the fast core's 126.7 env steps/s (1.26x); astar
+# on the vector core 185.4 (1.46x). random's 170 is an older measurement that run does not repeat.
+EVAL_STEPS_PER_S = {"ppo-gnn": 96.0 * 159.8 / 126.7, "astar": 96.0 * 185.4 / 126.7, "random": 170.0}
 EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn acting through torch was
 # The mean episode length as a share of the time limit (episodes end early at the goal or a failure).
 EPISODE_SHARE = {"random": 0.15}
