@@ -118,6 +118,30 @@ def test_predicted_paths_and_the_pair_test_as_arrays_are_the_fast_ones(scenario)
     assert crossings > 0 and 0 < apart < 40 * len(road.vehicles) ** 2  # paths did leave their road; pairs did meet
 
 
+def test_predicted_paths_along_sine_lanes_are_the_fast_ones():
+    """Routes over lanes that are neither straight nor circular (highway-env's roundabout enters and leaves by
+    sine lanes): the array walk moves on to the next route lane at the same distance as the stock walk."""
+    from highway_env.road.lane import SineLane
+
+    from urbanexp.envs.sim.fast_road import predict_trajectory
+    from urbanexp.envs.sim.vector_regulation import predicted_paths
+
+    e = VectorRoundaboutEnv()
+    e.reset(seed=1)
+    over_sine = 0
+    for _ in range(30):
+        e.step(1)  # the stock env's discrete action: idle
+        road = e.unwrapped.road
+        paths = predicted_paths(road.vehicles, road.network)
+        for v in road.vehicles:
+            positions, headings = predict_trajectory(v)
+            assert np.array_equal(paths[id(v)][0], positions) and np.array_equal(paths[id(v)][1], headings)
+            route = v.route or [v.lane_index]
+            lanes = [road.network.get_lane((*index[:2], index[2] or 0)) for index in route[:2]]
+            over_sine += any(isinstance(lane, SineLane) for lane in lanes)
+    assert over_sine > 0  # paths did run along sine lanes
+
+
 def test_a_town_runs_on_the_vector_core():
     e = env("town-grid", "vector")()
     e.reset(seed=0)

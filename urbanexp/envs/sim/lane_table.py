@@ -4,7 +4,8 @@ positions at once.
 Exact where the stock result is a number that later arithmetic uses (``local``, ``heading_at``): the same operations
 in the same order on arrays. numpy's array loops round sin, cos, tan, arctan, arctan2, arcsin, power, remainder and
 sqrt as its scalar calls do on this build, and a stack of 1x2 by 2x1 matmuls rounds as ``np.dot`` of two 2-vectors
-(the fused multiply-add of OpenBLAS's ddot): tests/envs/sim/test_vector_core.py checks each premise. Lanes of kinds
+(whether or not the BLAS's ddot fuses the multiply-add: it does on one machine this ran on, not on another; see
+``dot_rows``): tests/envs/sim/test_vector_core.py checks each premise. Lanes of kinds
 other than straight and circular are evaluated one by one by their own methods.
 
 Approximate (within rounding, about 1e-13 m at town scale) where the result only selects (``distances``,
@@ -50,7 +51,7 @@ class LaneTable:
         self.origin = np.zeros((n, 2))  # straight: start; circular: centre
         self.direction = np.zeros((n, 2))
         self.lateral = np.zeros((n, 2))
-        self.length = np.zeros(n)
+        self.length = np.array([lane.length for lane in lanes], dtype=float)  # every kind: routes walk them all
         self.heading = np.zeros(n)
         self.radius = np.ones(n)
         self.start_phase = np.zeros(n)
@@ -63,9 +64,9 @@ class LaneTable:
         for k, lane in enumerate(lanes):
             if self.straight[k]:
                 self.origin[k], self.direction[k], self.lateral[k] = lane.start, lane.direction, lane.direction_lateral
-                self.length[k], self.heading[k] = lane.length, lane.heading
+                self.heading[k] = lane.heading
             elif self.circular[k]:
-                self.origin[k], self.length[k], self.radius[k] = lane.center, lane.length, lane.radius
+                self.origin[k], self.radius[k] = lane.center, lane.radius
                 self.start_phase[k], self.sign[k] = lane.start_phase, lane.direction
 
     def local(self, rows: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
