@@ -102,6 +102,25 @@ def test_an_update_in_place_reaches_the_lean_path(env):
     assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE
 
 
+def test_an_update_and_replaced_weights_reach_the_lean_path(env):
+    """The agent's own PPO update (torch's fused Adam, which does not count its in-place changes) and
+    ``load_state_dict(assign=True)`` (new tensors) are both seen at the next decision."""
+    from urbanexp.pipelines.rollout import collect
+
+    on_torch, lean = twin(env, "ppo-gnn")
+    loop = RolloutLoop([make_env("town-grid") for _ in range(2)], lean, iter(range(100)))
+    rollout, _ = collect(loop, 16)
+    assert lean._onnx is not None and not lean._onnx.stale
+    lean.learn(rollout)
+    assert lean._onnx.stale
+    batch = observations(env, 2)
+    on_torch.set_weights(lean.get_weights())
+    a, b = on_torch.act(batch, deterministic=True), lean.act(batch, deterministic=True)
+    assert np.abs(a.actions - b.actions).max() <= ACTION_TOLERANCE  # the rebuilt session acts on the new weights
+    lean.model.load_state_dict({k: v.clone() for k, v in lean.model.state_dict().items()}, assign=True)
+    assert lean._onnx.stale
+
+
 def test_a_session_that_stops_matching_torch_falls_back_to_it(env, monkeypatch):
     on_torch, lean = twin(env, "ppo-gnn")
     batch = observations(env, 2)

@@ -176,6 +176,7 @@ def fine_tune(
         for k, v in terms.items():
             stats.setdefault(k, []).append(float(v.detach()))
         stats.setdefault("importance_weight", []).append(float(weights.mean()))
+    agent.weights_stepped()
     return {f"adapt/{k}": float(np.mean(v)) for k, v in stats.items()}
 
 

@@ -64,7 +64,7 @@ class OnnxActorCritic:
         self._graph = onnx.load_from_string(_GRAPHS[key])
         self._example = example
         self.session = None
-        self._tensors: list[torch.Tensor] = []  # the module's parameters and buffers, as the session last read them
+        self._slots: list[tuple[dict, str, torch.Tensor]] = []  # (owner's dict, name, tensor) the session last read
         self._versions: list[int] = []
         self.load_weights()
 
@@ -92,8 +92,14 @@ class OnnxActorCritic:
         from onnx import ModelProto, numpy_helper
 
         tensors = {**dict(self._module.named_parameters()), **dict(self._module.named_buffers())}
-        self._tensors = list(tensors.values())
-        self._versions = [t._version for t in self._tensors]  # torch counts in-place changes
+        self._slots = [
+            (owner, name, tensor)
+            for m in self._module.modules()
+            for owner in (m._parameters, m._buffers)
+            for name, tensor in owner.items()
+            if tensor is not None
+        ]
+        self._versions = [t._version for _, _, t in self._slots]  # torch counts in-place changes
         graph = ModelProto()
         graph.CopyFrom(self._graph)
         for init in graph.graph.initializer:
@@ -109,12 +115,21 @@ class OnnxActorCritic:
 
     @property
     def stale(self) -> bool:
-        """Whether any weight changed in place since the session was built (an optimizer step, a load).
+        """Whether any weight changed since the session was built: in place (``load_state_dict``, a non-fused
+        optimizer step), replaced (``load_state_dict(assign=True)``, a new parameter or buffer assigned) or
+        reported by ``mark_stale`` (torch's fused Adam changes weights without counting it in ``_version``).
 
-        It reads the tensors the session was built from, not the module's tree again (walking it cost more than
-        onnxruntime's decision): every weight change in urbanexp is in place (optimizer steps, ``load_state_dict``).
+        It reads the slots the session was built from, not the module's tree again (walking it cost more than
+        onnxruntime's decision).
         """
-        return [t._version for t in self._tensors] != self._versions
+        slots = self._slots
+        return any(owner.get(name) is not t for owner, name, t in slots) or [
+            t._version for _, _, t in slots
+        ] != self._versions
+
+    def mark_stale(self) -> None:
+        """The weights changed in a way torch does not count (a fused optimizer step): rebuild before acting."""
+        self._versions = []  # no list of the slots' versions equals it: stale until load_weights
 
     def check(self, observations: dict) -> float:
         """The largest difference from torch on ``observations`` over the outputs' size (at least 1); raises

@@ -131,9 +131,16 @@ class ActorCriticState:
             self.optimizer.step()
             for k, v in terms.items():
                 stats.setdefault(k, []).append(v.detach())
+        self.weights_stepped()
         out = {f"losses/{k}": float(torch.stack(v).float().mean()) for k, v in stats.items()}
         steps_per_epoch = -(-total // cfg.minibatch_size)
         return {**out, "losses/epochs_run": len(stats.get("loss", ())) / steps_per_epoch}
+
+    def weights_stepped(self) -> None:
+        """Optimizer steps changed the weights: the lean path rebuilds before its next decision (torch's fused
+        Adam does not count its in-place changes, so ``OnnxActorCritic.stale`` alone would not see them)."""
+        if self._onnx is not None:
+            self._onnx.mark_stale()
 
     def use_lean_acting(self, after: int = 0) -> bool:
         """Act through onnxruntime (agents/onnx_acting.py) once this agent has made ``after`` decisions (rows)
