@@ -123,9 +123,10 @@ class OnnxActorCritic:
         onnxruntime's decision).
         """
         slots = self._slots
-        return any(owner.get(name) is not t for owner, name, t in slots) or [
-            t._version for _, _, t in slots
-        ] != self._versions
+        return (
+            any(owner.get(name) is not t for owner, name, t in slots)
+            or [t._version for _, _, t in slots] != self._versions
+        )
 
     def mark_stale(self) -> None:
         """The weights changed in a way torch does not count (a fused optimizer step): rebuild before acting."""
