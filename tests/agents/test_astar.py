@@ -37,3 +37,26 @@ def test_astar_dead_reckons_through_telemetry_dropout():
     agent = build_agent(AgentSpec("astar"), envs[0].observation_space, envs[0].action_space)
     episodes = run_episodes(RolloutLoop(envs, agent, iter(range(4))))
     assert [e.termination for e in episodes] == ["success"] * 4
+
+
+def test_execution_noise_drives_noisily_and_records_the_clean_action_as_the_label():
+    """DART: the executed action is astar's plus noise drawn per episode; a demonstration records the clean one,
+    and the same seeds give the same noise whatever ran before in the process."""
+    from urbanexp.agents.base import LABEL_ACTION
+    from urbanexp.pipelines.rollout import record_episodes
+
+    def recorded(noise: float, seeds: list[int]):
+        env = make_env(ScenarioSpec("town-grid", {"duration": 4.0}))
+        agent = build_agent(AgentSpec("astar", {"execution_noise": noise}), env.observation_space, env.action_space)
+        return record_episodes(RolloutLoop([env], agent, iter(seeds)))
+
+    env = make_env(ScenarioSpec("town-grid", {"duration": 4.0}))
+    agent = build_agent(AgentSpec("astar", {"execution_noise": 0.3}), env.observation_space, env.action_space)
+    step = RolloutLoop([env], agent, iter([5])).step()
+    clean = step.extras[LABEL_ACTION]
+    assert np.abs(step.actions - clean).max() > 0 and np.abs(step.actions).max() <= 1.0
+    noisy, again, later = recorded(0.3, [5])[0], recorded(0.3, [5])[0], recorded(0.3, [4, 5])[1]
+    assert np.array_equal(noisy.actions, again.actions) and np.array_equal(noisy.actions, later.actions)
+    assert np.array_equal(noisy.actions[0], clean[0])  # the first label is the clean action of the first step
+    plain = recorded(0.0, [5])[0]
+    assert not np.array_equal(plain.observations["telemetry"], noisy.observations["telemetry"])  # it drove otherwise

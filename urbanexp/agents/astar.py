@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 
-from urbanexp.agents.base import ActResult, Agent
+from urbanexp.agents.base import LABEL_ACTION, ActResult, Agent
 from urbanexp.agents.registry import register_agent
 from urbanexp.platform import observations as schema
 from urbanexp.platform.geometry import headings
@@ -66,6 +66,10 @@ class AStarConfig:
     """[s] IDM time headway kept to a vehicle just ahead in a neighbouring lane, heading our way: it may cut in,
     and once it does braking is too late (a cut-in 1 m ahead at 3 m/s closing speed leaves 0.3 s)."""
     adjacent_band: float = 3.5  # [m] beyond the lane corridor within which a vehicle is in a neighbouring lane
+    execution_noise: float = 0.0
+    """Standard deviation of Gaussian noise added to both components of each executed action (then clipped to
+    [-1, 1]), drawn per episode from (agent seed, episode seed); the clean action is returned as the label that
+    demonstrations record (DART, Laskey et al. 2017: the clone sees the states it drifts into, labelled)."""
 
 
 @dataclass
@@ -110,9 +114,11 @@ class AStarAgent(Agent):
         self._info: dict[int, dict] = {}
         self._plans: dict[int, _Plan] = {}
         self._last: dict[int, _Pose] = {}
+        self._noise: dict[int, np.random.Generator] = {}  # slot -> this episode's execution noise
 
     def on_episode_start(self, slot: int, info: dict) -> None:
         self._info[slot] = info
+        self._noise[slot] = np.random.default_rng((self.seed, info.get("episode_seed", 0)))
         self._plans.pop(slot, None)
         self._last.pop(slot, None)
 
@@ -127,7 +133,14 @@ class AStarAgent(Agent):
                 actions[slot] = (-1.0, 0.0)
                 continue
             actions[slot] = self._control(slot, pose, nodes[slot][mask[slot] > 0])
-        return ActResult(actions)
+        noise = self.config.execution_noise
+        if noise <= 0:
+            return ActResult(actions)
+        executed = actions.copy()
+        for slot, rng in self._noise.items():
+            if slot < len(executed):
+                executed[slot] = np.clip(actions[slot] + rng.normal(0.0, noise, actions.shape[1]), -1.0, 1.0)
+        return ActResult(executed, {LABEL_ACTION: actions})
 
     def current_pose(self, slot: int, telemetry: np.ndarray, telemetry_valid: bool) -> _Pose | None:
         """The ego's pose from ``telemetry`` (dead-reckoned from the last one while it is blanked), remembered

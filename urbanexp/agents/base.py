@@ -38,6 +38,11 @@ class ActResult:
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # per-row values a learner needs later
 
 
+# extras key: the action a demonstration records where it differs from the one executed (an expert acting with
+# noise, DART: the noisy action drives, the clean one is the label)
+LABEL_ACTION = "label_action"
+
+
 @dataclass
 class Rollout:
     """Time-major transitions from N env slots over T steps; observations are dicts of (T, N, ...) arrays."""

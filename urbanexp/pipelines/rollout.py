@@ -9,7 +9,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from urbanexp.agents.base import Agent, Rollout, index_observations, stack_observations
+from urbanexp.agents.base import LABEL_ACTION, Agent, Rollout, index_observations, stack_observations
 from urbanexp.platform.fingerprint import observation_digest
 
 
@@ -64,6 +64,7 @@ class RolloutLoop:
             self.obs[slot] = None
             return
         self.obs[slot], info = self.envs[slot].reset(seed=int(seed))
+        info = {**info, "episode_seed": int(seed)}  # what an agent's per-episode randomness is drawn from
         self.episode_seed[slot] = int(seed)
         self.first_digest[slot] = observation_digest(self.obs[slot])
         self.returns[slot] = 0.0
@@ -149,11 +150,10 @@ def record_episodes(loop: RolloutLoop, deterministic: bool = True) -> list[Traje
     out: list[Trajectory] = []
     while loop.active.any():
         step = loop.step(deterministic=deterministic)
+        labels = step.extras.get(LABEL_ACTION, step.actions)  # the expert's clean action where it acts with noise
         for slot in np.flatnonzero(step.active):
             obs = index_observations(step.observations, slot)
-            steps[slot].append(
-                (obs, step.actions[slot], step.rewards[slot], step.terminated[slot], step.truncated[slot])
-            )
+            steps[slot].append((obs, labels[slot], step.rewards[slot], step.terminated[slot], step.truncated[slot]))
         for episode in step.finished:
             record, steps[episode.slot] = steps[episode.slot], []
             observations, actions, rewards, terminated, truncated = zip(*record, strict=True)
