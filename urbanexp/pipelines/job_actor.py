@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import os
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -35,6 +36,28 @@ def runner(kind: str) -> Runner:
     return getattr(importlib.import_module(module), name)
 
 
+WORKDIR_PREFIX = "urbanexp-job-"  # a job actor's scratch folder in the node's temp dir: PREFIX + "<pid>-" + random
+
+
+def remove_orphaned_workdirs(root: Path) -> list[Path]:
+    """Remove the scratch folders under ``root`` of job actors whose process is gone (killed, so their ``finally``
+    never ran: a driver stopped hard, a chaos test, a lost learner); returns them. A folder whose process still
+    runs, or that is not ours to check, is kept."""
+    removed = []
+    for folder in root.glob(f"{WORKDIR_PREFIX}*-*"):
+        pid = folder.name[len(WORKDIR_PREFIX) :].split("-", 1)[0]
+        if not pid.isdigit():
+            continue  # a folder of the layout before the pid was in the name, or not ours
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+        except PermissionError:
+            pass  # alive, another user's
+    return removed
+
+
 TAG_LEARNER_GPUS = "urbanexp.learner.gpu_ids"  # the GPUs Ray gave the job's learner ("" for none): torch's "auto"
 # device takes the first (Ray sets CUDA_VISIBLE_DEVICES to them)
 
@@ -45,7 +68,8 @@ class JobActor:
     def __init__(self, threads: int) -> None:
         self.threads = threads
         self.log = EventLog()
-        self.workdir = Path(tempfile.mkdtemp(prefix="urbanexp-job-"))
+        remove_orphaned_workdirs(Path(tempfile.gettempdir()))  # what killed actors on this node left behind
+        self.workdir = Path(tempfile.mkdtemp(prefix=f"{WORKDIR_PREFIX}{os.getpid()}-"))
 
     def run(
         self,
