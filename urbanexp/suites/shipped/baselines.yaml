@@ -6,8 +6,10 @@
 # - Training distribution = judging distribution: town-grid with traffic (1.5 vehicles per km of lane, 60 s
 #   episodes). The online agents (ppo-gnn, hrl, sota-drl) train 61,440 env steps each, seeds 0, 1 and 2; bc
 #   and resnet-sl learn from one set of 100 A* demonstrations (their own seeds, never the evaluation's),
-#   keeping the successful, collision-free ones; their seeds draw the initial weights, the minibatches and
-#   the training/validation split of those demonstrations.
+#   driven with execution noise 0.3 and labelled with A*'s clean action (DART), keeping the successful,
+#   collision-free ones; their seeds draw the initial weights, the minibatches and the training/validation
+#   split of those demonstrations. bc trains 30 epochs and keeps the last weights: the best setting of the
+#   sweep in docs/agents.md (0.65 [0.56, 0.72] over three seeds against astar's 0.71 on 2026-12-22).
 # - main: every agent and seed on the same 100 seeded town-grid episodes; the report pools an agent's seeds
 #   with an interval over seeds and episodes, and the claims table says on how many seeds a verdict holds.
 # - transfer: every agent's seed-0 policy on four held-out towns, 10 episodes each (the towns' own layouts;
@@ -28,8 +30,8 @@ scenario:
     duration: 60.0
     traffic_density: 1.5
 jobs:
-  - {name: demos-astar, kind: demos, agent: {name: astar}, episodes: 100}
-  - &bc {name: train-bc-seed0, kind: train, agent: {name: bc, params: {max_epochs: 30, patience: 5}}, demos_from: demos-astar, seed: 0}
+  - {name: demos-astar, kind: demos, agent: {name: astar, params: {execution_noise: 0.3}}, episodes: 100}
+  - &bc {name: train-bc-seed0, kind: train, agent: {name: bc, params: {max_epochs: 30, patience: 30, keep: last}}, demos_from: demos-astar, seed: 0}
   - {<<: *bc, name: train-bc-seed1, seed: 1}
   - {<<: *bc, name: train-bc-seed2, seed: 2}
   - &resnet
