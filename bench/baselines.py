@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import signal
 import subprocess
 import sys
 import time
@@ -202,6 +203,19 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def run_to_the_end(command: list[str]) -> int:
+    """``command``'s exit code. A SIGTERM or Ctrl-C of this process stops the suite first (SIGTERM to it: its own
+    graceful stop, resumable), so no suite goes on running after the bench that started it."""
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    child = subprocess.Popen(command)
+    try:
+        return child.wait()
+    except BaseException:
+        child.terminate()
+        child.wait()
+        raise
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="bench-out/baselines", help="store, report and logs go here")
@@ -215,7 +229,7 @@ def main() -> int:
     if not args.table_only:
         command = [str(Path(sys.executable).with_name("urbanexp")), "run-suite", args.suite, "--tracking-uri", uri]
         started = time.perf_counter()
-        code = subprocess.call([*command, "--report-dir", str(out / "report")])
+        code = run_to_the_end([*command, "--report-dir", str(out / "report")])
         print(f"run-suite {args.suite}: exit {code} after {time.perf_counter() - started:.0f} s", file=sys.stderr)
         if code != 0:
             return code
