@@ -10,7 +10,7 @@
 #   collision-free ones; their seeds draw the initial weights, the minibatches and the training/validation
 #   split of those demonstrations. bc trains 30 epochs and keeps the last weights: the best setting of the
 #   sweep in docs/agents.md (0.65 [0.56, 0.72] over three seeds against astar's 0.71 on 2026-12-22);
-#   resnet-sl on these demonstrations is not yet measured (0.22 on clean ones).
+#   resnet-sl trains 12 epochs and keeps the last weights (0.55 [0.39, 0.73] on them; 0.22 on clean ones).
 # - main: every agent and seed on the same 100 seeded town-grid episodes; the report pools an agent's seeds
 #   with an interval over seeds and episodes, and the claims table says on how many seeds a verdict holds.
 # - transfer: every agent's seed-0 policy on four held-out towns, 10 episodes each (the towns' own layouts;
@@ -38,7 +38,7 @@ jobs:
   - &resnet
     name: train-resnet-sl-seed0
     kind: train
-    agent: {name: resnet-sl, params: {width: 16, blocks: [1, 1, 1, 1], max_epochs: 12, patience: 3}}
+    agent: {name: resnet-sl, params: {width: 16, blocks: [1, 1, 1, 1], max_epochs: 12, patience: 12, keep: last}}
     demos_from: demos-astar
     seed: 0
   - {<<: *resnet, name: train-resnet-sl-seed1, seed: 1}
