@@ -64,8 +64,10 @@ class OnnxActorCritic:
         self._graph = onnx.load_from_string(_GRAPHS[key])
         self._example = example
         self.session = None
-        self._slots: list[tuple[dict, str, torch.Tensor]] = []  # (owner's dict, name, tensor) the session last read
-        self._versions: list[int] = []
+        # (owner's dict, name, tensor, its _version) of every weight as the session last read it; torch counts
+        # in-place changes in _version
+        self._slots: list[tuple[dict, str, torch.Tensor, int]] = []
+        self._marked = False  # mark_stale was called since the session was built
         self.load_weights()
 
     def _trace(self, example: dict) -> bytes:
@@ -93,13 +95,13 @@ class OnnxActorCritic:
 
         tensors = {**dict(self._module.named_parameters()), **dict(self._module.named_buffers())}
         self._slots = [
-            (owner, name, tensor)
+            (owner, name, tensor, tensor._version)
             for m in self._module.modules()
             for owner in (m._parameters, m._buffers)
             for name, tensor in owner.items()
             if tensor is not None
         ]
-        self._versions = [t._version for _, _, t in self._slots]  # torch counts in-place changes
+        self._marked = False
         graph = ModelProto()
         graph.CopyFrom(self._graph)
         for init in graph.graph.initializer:
@@ -122,15 +124,11 @@ class OnnxActorCritic:
         It reads the slots the session was built from, not the module's tree again (walking it cost more than
         onnxruntime's decision).
         """
-        slots = self._slots
-        return (
-            any(owner.get(name) is not t for owner, name, t in slots)
-            or [t._version for _, _, t in slots] != self._versions
-        )
+        return self._marked or any(owner.get(name) is not t or t._version != v for owner, name, t, v in self._slots)
 
     def mark_stale(self) -> None:
         """The weights changed in a way torch does not count (a fused optimizer step): rebuild before acting."""
-        self._versions = []  # no list of the slots' versions equals it: stale until load_weights
+        self._marked = True  # until load_weights
 
     def check(self, observations: dict) -> float:
         """The largest difference from torch on ``observations`` over the outputs' size (at least 1); raises
