@@ -127,3 +127,22 @@ def test_ui_without_a_store_or_on_a_server_says_so_in_one_line(tmp_path, monkeyp
         invoke(["ui", "--tracking-uri", "http://127.0.0.1:5000"], tmp_path), "is a tracking server: open it"
     )
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_resume_hint_names_the_options_that_locate_the_run():
+    import shlex
+
+    from urbanexp.cli import _resume_command
+
+    hint = _resume_command(
+        "my suite.yaml",
+        {"--tracking-uri": "sqlite:////tmp/a b/mlflow.db", "--address": None, "--no-report": True, "--fresh": False},
+    )
+    assert hint == "urbanexp run-suite 'my suite.yaml' --tracking-uri 'sqlite:////tmp/a b/mlflow.db' --no-report"
+    assert shlex.split(hint)[2:] == ["my suite.yaml", "--tracking-uri", "sqlite:////tmp/a b/mlflow.db", "--no-report"]
+    assert _resume_command("quick", {"--tracking-uri": None, "--max-concurrent": None}) == "urbanexp run-suite quick"
+
+
+def test_adapt_offers_to_join_a_cluster():
+    result = CliRunner().invoke(app, ["adapt", "--help"])
+    assert result.exit_code == 0 and "--address" in result.output

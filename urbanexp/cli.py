@@ -6,6 +6,7 @@ down or damaged (StoreError) one line and exit code 1.
 
 from __future__ import annotations
 
+import shlex
 from typing import Annotated
 
 import typer
@@ -31,14 +32,27 @@ app = typer.Typer(
 )
 
 
-def _stopped(suite: str, terminated: bool) -> typer.Exit:
-    """The one-line resume hint; exit 143 after SIGTERM, 130 after Ctrl-C (128 + the signal's number)."""
+def _stopped(resume: str, terminated: bool) -> typer.Exit:
+    """The one-line resume hint (``resume``: the command that resumes); exit 143 after SIGTERM, 130 after Ctrl-C
+    (128 + the signal's number)."""
     typer.echo(
-        f"{'terminated' if terminated else 'interrupted'}: run `urbanexp run-suite {suite}` again to resume "
+        f"{'terminated' if terminated else 'interrupted'}: run `{resume}` again to resume "
         "(finished jobs are skipped, training goes on from its last checkpoint)",
         err=True,
     )
     return typer.Exit(143 if terminated else 130)
+
+
+def _resume_command(suite: str, options: dict[str, object]) -> str:
+    """``urbanexp run-suite`` with the suite and the options given that locate and shape the same run (the store,
+    the cluster, the report), so that the hint resumes what was stopped; defaults are left out."""
+    parts = ["urbanexp", "run-suite", suite]
+    for flag, value in options.items():
+        if value is True:
+            parts.append(flag)
+        elif value not in (None, False):
+            parts += [flag, str(value)]
+    return shlex.join(parts)
 
 
 @app.command("run-suite")
@@ -96,6 +110,18 @@ def run_suite_command(
     """Train and evaluate the agents of a suite on Ray workers, log everything to MLflow, then build the report."""
     from urbanexp.suites.suite import load_suite
 
+    resume = _resume_command(
+        suite,
+        {
+            "--tracking-uri": tracking_uri,
+            "--address": address,
+            "--report-dir": report_dir if report and report_dir != "report" else None,
+            "--no-report": not report,
+            "--no-replays": report and not replays,
+            "--max-concurrent": max_concurrent or None,
+        },
+    )
+
     if plan:
         from urbanexp.platform.execution import available_cpus
         from urbanexp.suites.plan import format_plan
@@ -151,10 +177,10 @@ def run_suite_command(
         if isinstance(cause, UrbanexpError):
             raise fail(cause) from None
         if sigterm.received:  # SIGTERM sent to the whole process group: Ray's workers died first
-            raise _stopped(suite, terminated=True) from None
+            raise _stopped(resume, terminated=True) from None
         raise
     except KeyboardInterrupt:
-        raise _stopped(suite, terminated=sigterm.received) from None
+        raise _stopped(resume, terminated=sigterm.received) from None
     console.print(f"suite run {result.run_id} in {result.tracking_uri}")
     later = (
         f"not built (--no-report); build it with `urbanexp report {result.run_id} --tracking-uri {result.tracking_uri}`"
@@ -245,16 +271,22 @@ def export_policy_command(
 def adapt_command(
     run_id: Annotated[str, typer.Argument(help="The MLflow run id of a finished ppo-gnn or sota-drl training job.")],
     scenario: Annotated[
-        list[str], typer.Option("--scenario", help="A held-out town to adapt to (repeat for several).")
+        list[str], typer.Option("--scenario", help="A scenario to adapt to, e.g. a held-out town (repeat for several).")
     ],
     episodes: Annotated[int, typer.Option(help="Seeded episodes per town before and after fine-tuning.")] = 20,
-    budget: Annotated[int, typer.Option(help="New-town env steps at most, per town.")] = 20_000,
+    budget: Annotated[
+        int, typer.Option(help="New-town env steps per town, in whole rounds (the last may overshoot by one).")
+    ] = 20_000,
     threshold: Annotated[float, typer.Option(help="Window success share below which fine-tuning runs.")] = 0.7,
     window: Annotated[int, typer.Option(help="Episodes of the sliding success window.")] = 10,
     workers: Annotated[int, typer.Option(help="Ray rollout actors.")] = 2,
     envs_per_worker: Annotated[int, typer.Option(help="Envs per rollout actor.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of the episodes and the replay draws.")] = 0,
     tracking_uri: TrackingUri = None,
+    address: Annotated[
+        str | None,
+        typer.Option(help="Join this Ray cluster (e.g. auto, or host:port) instead of starting a local Ray."),
+    ] = None,
 ) -> None:
     """Take a trained policy to held-out towns: monitor its success, fine-tune from a prioritized replay
     buffer when it drops (Eq. 12), and log success before and after with 95% intervals."""
@@ -272,6 +304,7 @@ def adapt_command(
                 envs_per_worker,
                 seed,
                 _existing_store(tracking_uri),
+                address,
                 progress=RichProgress(bars),
             )
     except UrbanexpError as error:

@@ -1,6 +1,7 @@
 """An interrupted training job resumes from its last checkpoint when the suite is run again."""
 
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -92,16 +93,25 @@ def test_sigterm_stops_a_suite_like_ctrl_c_and_a_rerun_resumes_it(tmp_path):
     output = (tmp_path / "out.txt").read_text()
     assert suite.returncode == 143, output
     hints = [line for line in output.splitlines() if "again to resume" in line]
+    # the hint names the store it was given (and --no-report), so that running it resumes this run
     assert hints == [
-        f"terminated: run `urbanexp run-suite {path}` again to resume "
+        f"terminated: run `urbanexp run-suite {path} --tracking-uri {uri} --no-report` again to resume "
         "(finished jobs are skipped, training goes on from its last checkpoint)"
     ]
+    hinted = shlex.split(hints[0].split("`")[1])
     mlflow.set_tracking_uri(uri)
     runs = mlflow.search_runs(experiment_names=["urbanexp"])
     assert sorted(runs["tags.mlflow.runName"]) == ["suite:resume", "train"]  # stopped before the evaluation
     assert set(runs["status"]) == {"KILLED"}
 
-    again = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    again = subprocess.run(  # the hinted command, as a user would paste it
+        [sys.executable, "-m", "urbanexp.cli", *hinted[1:]],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert again.returncode == 0, again.stdout + again.stderr
     assert "resuming from step" in again.stderr
     runs = mlflow.search_runs(experiment_names=["urbanexp"])

@@ -38,7 +38,7 @@ class AdaptConfig:
 
     window: int = 10  # episodes of the sliding window over which success is monitored
     threshold: float = 0.7  # window success share below which fine-tuning runs
-    budget: int = 20_000  # new-town env steps at most (monitoring and collection together)
+    budget: int = 20_000  # new-town env steps (monitoring and collection), in whole rounds: the last may overshoot
     rollout_steps: int = 128  # steps per env slot per round of collection
     updates: int = 32  # minibatch updates from the buffer per round, once triggered
     minibatch_size: int = 64
