@@ -9,6 +9,9 @@ ppo-gnn's (the same hidden sizes, ReLU, initial log-std, shared encoder).
 
 from __future__ import annotations
 
+import os
+import tempfile
+
 import gymnasium as gym
 import torch
 from stable_baselines3.common.preprocessing import is_image_space, is_image_space_channels_first
@@ -18,6 +21,9 @@ from torch import nn
 from urbanexp.agents.networks import MultimodalEncoder
 from urbanexp.agents.ppo_gnn import PPOConfig
 from urbanexp.platform.observations import nest_leaves
+
+# SB3 makes a new empty tempdir/SB3-<date and time> folder for every learn() without a log folder: one shared one.
+os.environ.setdefault("SB3_LOGDIR", os.path.join(tempfile.gettempdir(), "urbanexp-sb3-logs"))
 
 
 def _transposed_images(space: gym.spaces.Dict) -> set[str]:

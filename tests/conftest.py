@@ -1,8 +1,12 @@
 import os
+import tempfile
 
 import pytest
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
+# Stable-Baselines3 makes a new empty tempdir/SB3-<date and time> folder for every learn() without a log folder of
+# its own (thirty-odd per test run): one shared folder instead.
+os.environ.setdefault("SB3_LOGDIR", os.path.join(tempfile.gettempdir(), "urbanexp-sb3-logs"))
 
 
 # The longest file (about 4 minutes, the smoke suite end to end) goes first of all, so no worker ends alone on it.
