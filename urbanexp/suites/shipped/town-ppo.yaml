@@ -4,7 +4,9 @@
 # with the learning rate annealed linearly to zero, and is evaluated on the same 100 seeded episodes as
 # astar and random; seed 0 and astar also on 50 episodes of the held-out 4x4 grid (a larger town training
 # never saw). A benchmark, not a test. With a constant learning rate the three seeds reached 0.26, 0.27 and
-# 0.89 (two failing by leaving the route); annealed, 0.86, 0.57 and 0.81 (docs/learning.md).
+# 0.89 (two failing by leaving the route); annealed, 0.86, 0.57 and 0.81; with the right of way observed and
+# judged (2026-12-22, 4,472 s on a shared AMD EPYC), 0.73, 0.00 and 0.77, seed 1 stuck where the policy
+# leaves the route (docs/learning.md).
 # ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md).
 # town-ppo-warm runs the same seeds warm-started from A* demonstrations (0.83, 0.85, 0.80).
 name: town-ppo
