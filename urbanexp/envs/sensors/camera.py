@@ -14,6 +14,7 @@ import numpy as np
 from gymnasium import spaces
 from matplotlib.path import Path as MplPath
 
+from urbanexp.envs import kernels
 from urbanexp.envs.config import CameraConfig, TownSpec
 from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
@@ -118,6 +119,9 @@ def camera_frame(
     scene: Scene, config: CameraConfig, raster: WorldRaster, route: np.ndarray, grid: np.ndarray
 ) -> np.ndarray:
     """(size, size, 3) uint8 image; row 0 is farthest ahead, columns grow along the ego's lateral axis."""
+    rounding = kernels.matmul_rounding(grid.shape)
+    if rounding is not None:  # the same arithmetic in one compiled loop
+        return _camera_frame_compiled(scene, raster, route, grid, rounding)
     world = scene.ego_position + grid @ scene.rotation  # ego → world
     ix, iy, inside = raster.cells(world)
     labels = np.where(inside, raster.labels[ix, iy], OFF_ROAD)
@@ -130,6 +134,19 @@ def camera_frame(
         if len(boxes):
             image[_inside_any(grid, boxes)] = colour
     return image
+
+
+def _camera_frame_compiled(
+    scene: Scene, raster: WorldRaster, route: np.ndarray, grid: np.ndarray, rounding: int
+) -> np.ndarray:
+    vehicles = _boxes_ego(scene)
+    boxes = np.vstack([vehicles, [[0.0, 0.0, 0.0, scene.ego_length, scene.ego_width]]])
+    colours = np.vstack([np.tile(VEHICLE_COLOUR, (len(vehicles), 1)), EGO_COLOUR[None]])
+    return kernels.camera_image(
+        grid, np.asarray(scene.ego_position, dtype=float), scene.rotation, raster.origin.astype(float),
+        WORLD_RESOLUTION, raster.labels, route, LAYER_COLOURS, ROUTE_LAYER, ROAD, OFF_ROAD, boxes,
+        np.cos(boxes[:, 2]), np.sin(boxes[:, 2]), colours, rounding,
+    )  # fmt: skip
 
 
 def _boxes_ego(scene: Scene) -> np.ndarray:

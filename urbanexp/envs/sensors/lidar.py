@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from urbanexp.envs import kernels
 from urbanexp.envs.config import LidarConfig
 from urbanexp.envs.episode.scene import Scene, box_corners
 from urbanexp.envs.sensors import weather as weather_effects
@@ -28,7 +29,11 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
     d = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (R, 2)
     t = np.full(config.rays, config.range)
     kind = np.zeros(config.rays)
-    if len(segments):
+    if kernels.ENABLED:  # the same arithmetic in one compiled loop
+        starts = segments[:, :2] - scene.ego_position
+        edges = segments[:, 2:] - segments[:, :2]
+        t, kind = kernels.ray_cast(d, starts, edges, kinds.astype(float), float(config.range), float(NOTHING))
+    elif len(segments):
         a = segments[:, :2] - scene.ego_position  # (M, 2)
         e = segments[:, 2:] - segments[:, :2]
         denom = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]  # cross(d, e): (R, M)

@@ -27,6 +27,7 @@ from highway_env.vehicle.controller import ControlledVehicle
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark
 
+from urbanexp.envs import kernels
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
 
 HORIZON, STEP = 3, 0.25  # [s] the stock is_conflict_possible defaults
@@ -149,6 +150,9 @@ class FastRoad(Road):
 
     def step(self, dt: float) -> None:
         self.step_vehicles(dt)
+        if kernels.ENABLED:
+            self._handle_collisions_compiled(dt)
+            return
         if len(self.vehicles) > 1:
             close = _close_pairs(self, dt)
             for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (i, j) order
@@ -157,6 +161,24 @@ class FastRoad(Road):
             close = _close_to_objects(self, dt)
             for i, j in zip(*np.nonzero(close), strict=False):  # row-major: the stock (vehicle, object) order
                 self.vehicles[i].handle_collisions(self.objects[j], dt)
+
+    def _handle_collisions_compiled(self, dt: float) -> None:
+        """The collision step of ``step`` with the pre-check in one compiled loop (kernels.py ``close_pairs``, a
+        superset of the pairs that pass the stock pre-check, which handle_collisions makes again)."""
+        vs, objs = self.vehicles, self.objects
+        if not vs:
+            return
+        pos = np.array([v.position for v in vs], dtype=float).reshape(-1, 2)
+        diag = np.array([v.diagonal for v in vs], dtype=float)
+        speed = np.array([v.speed for v in vs], dtype=float)
+        if len(vs) > 1:
+            for i, j in zip(*kernels.close_pairs(pos, diag, speed, pos, diag, dt, EPS, True), strict=True):
+                vs[i].handle_collisions(vs[j], dt)
+        if objs:
+            po = np.array([o.position for o in objs], dtype=float).reshape(-1, 2)
+            do = np.array([o.diagonal for o in objs], dtype=float)
+            for i, j in zip(*kernels.close_pairs(pos, diag, speed, po, do, dt, EPS, False), strict=True):
+                vs[i].handle_collisions(objs[j], dt)
 
     def step_vehicles(self, dt: float) -> None:
         """Each vehicle's own step (kinematics, then its lane lookup), in the stock order."""

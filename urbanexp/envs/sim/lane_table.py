@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from highway_env.road.lane import AbstractLane, CircularLane, StraightLane
 
+from urbanexp.envs import kernels
+
 LOOKUP_SLACK = 1e-6  # [m] lanes this close to the nearest (by array arithmetic) are evaluated again by stock code
 TWO_PI = 2 * np.pi
 
@@ -47,6 +49,7 @@ class LaneTable:
         self.straight = np.array([type(lane) is StraightLane for lane in lanes], dtype=bool)
         self.circular = np.array([type(lane) is CircularLane for lane in lanes], dtype=bool)
         self.other = ~(self.straight | self.circular)  # always evaluated by the stock method
+        self.kind = np.where(self.straight, kernels.STRAIGHT, np.where(self.circular, kernels.CIRCULAR, kernels.OTHER))
         self.straight_rows, self.circular_rows = np.flatnonzero(self.straight), np.flatnonzero(self.circular)
         self.origin = np.zeros((n, 2))  # straight: start; circular: centre
         self.direction = np.zeros((n, 2))
@@ -69,8 +72,18 @@ class LaneTable:
                 self.origin[k], self.radius[k] = lane.center, lane.radius
                 self.start_phase[k], self.sign[k] = lane.start_phase, lane.direction
 
+    @property
+    def geometry(self) -> tuple:
+        """The arrays the kernels' lane coordinates read (kernels.py ``_local``), in their order."""
+        return self.kind, self.origin, self.direction, self.lateral, self.start_phase, self.sign, self.radius
+
     def local(self, rows: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``lanes[rows[i]].local_coordinates(positions[i])`` for every i, bit for bit: (longitudinal, lateral)."""
+        if kernels.ENABLED:
+            s, r = kernels.local(*self.geometry, rows, positions, kernels.DOT_ROUNDING)
+            for i in np.flatnonzero(self.other[rows]):
+                s[i], r[i] = self.lanes[rows[i]].local_coordinates(positions[i])
+            return s, r
         s, r = np.empty(len(rows)), np.empty(len(rows))
         straight, circular = self.straight[rows], self.circular[rows]
         if straight.any():
@@ -91,13 +104,18 @@ class LaneTable:
 
     def heading_at(self, rows: np.ndarray, longitudinal: np.ndarray) -> np.ndarray:
         """``lanes[rows[i]].heading_at(longitudinal[i])`` for every i, bit for bit."""
-        heading = self.heading[rows].copy()
-        circular = self.circular[rows]
-        if circular.any():
-            k = rows[circular]
-            sign = self.sign[k]
-            phi = sign * longitudinal[circular] / self.radius[k] + self.start_phase[k]
-            heading[circular] = phi + np.pi / 2 * sign
+        if kernels.ENABLED:
+            heading = kernels.heading_at(
+                self.kind, self.heading, self.start_phase, self.sign, self.radius, rows, longitudinal
+            )
+        else:
+            heading = self.heading[rows].copy()
+            circular = self.circular[rows]
+            if circular.any():
+                k = rows[circular]
+                sign = self.sign[k]
+                phi = sign * longitudinal[circular] / self.radius[k] + self.start_phase[k]
+                heading[circular] = phi + np.pi / 2 * sign
         for i in np.flatnonzero(self.other[rows]):
             heading[i] = self.lanes[rows[i]].heading_at(longitudinal[i])
         return heading
@@ -123,8 +141,11 @@ class LaneTable:
         """``lanes[rows[i]].on_lane(positions[i], longitudinal[i], lateral[i], margin)`` for every i (lanes whose
         on_lane is not the stock one by their own method)."""
         k = rows
-        on = (np.abs(lateral) <= self.width[k] / 2 + margin) & (-self.vehicle_length[k] <= longitudinal)
-        on &= longitudinal < self.length[k] + self.vehicle_length[k]
+        if kernels.ENABLED:
+            on = kernels.on_lane(self.width, self.vehicle_length, self.length, k, longitudinal, lateral, margin)
+        else:
+            on = (np.abs(lateral) <= self.width[k] / 2 + margin) & (-self.vehicle_length[k] <= longitudinal)
+            on &= longitudinal < self.length[k] + self.vehicle_length[k]
         for i in np.flatnonzero(~self.stock_on_lane[k]):
             on[i] = self.lanes[k[i]].on_lane(positions[i], longitudinal[i], lateral[i], margin)
         return on
@@ -172,9 +193,15 @@ class LaneTable:
 
     def closest(self, positions: np.ndarray, headings: np.ndarray) -> list:
         """The stock ``get_closest_lane_index`` of each (position, heading)."""
-        d = self.distances(positions, headings)
-        nearest = np.nanmin(d, axis=1) if (~self.other).any() else np.full(len(d), np.inf)
-        candidates = (d <= nearest[:, None] + LOOKUP_SLACK) | self.other
+        if kernels.ENABLED:
+            candidates = kernels.lane_candidates(
+                self.kind, self.origin, self.direction, self.lateral, self.heading, self.start_phase, self.sign,
+                self.radius, self.length, positions, headings, LOOKUP_SLACK,
+            )  # fmt: skip
+        else:
+            d = self.distances(positions, headings)
+            nearest = np.nanmin(d, axis=1) if (~self.other).any() else np.full(len(d), np.inf)
+            candidates = (d <= nearest[:, None] + LOOKUP_SLACK) | self.other
         single = candidates.sum(axis=1) == 1  # the stock lane is among the candidates: a single one is it
         first = candidates.argmax(axis=1)
         found = []

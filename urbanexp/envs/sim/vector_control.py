@@ -19,6 +19,7 @@ from operator import attrgetter
 import numpy as np
 from highway_env.vehicle.objects import Landmark
 
+from urbanexp.envs import kernels
 from urbanexp.envs.sim.lane_table import wrap_to_pi
 from urbanexp.envs.sim.vehicles import HazardVehicle, ScalarControl
 
@@ -106,6 +107,12 @@ def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, n
     vehicle's own) among those on the lane (``on_lane`` with margin 1), landmarks and the vehicle itself left out.
     """
     lanes, inverse = np.unique(rows, return_inverse=True)
+    landmark = np.array([isinstance(e, Landmark) for e in entities])
+    if kernels.ENABLED and table.stock_on_lane[lanes].all():
+        return kernels.leaders(
+            *table.geometry, table.width, table.vehicle_length, table.length, lanes, positions, landmark, inverse,
+            who, NEIGHBOUR_MARGIN, kernels.DOT_ROUNDING,
+        )  # fmt: skip
     m = len(entities)
     lane_rows = np.repeat(lanes, m)
     tiled = np.tile(positions, (len(lanes), 1))
@@ -113,7 +120,7 @@ def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, n
     on_all = table.on_lane(lane_rows, tiled, s_all, r_all, NEIGHBOUR_MARGIN).reshape(len(lanes), m)
     s_all = s_all.reshape(len(lanes), m)
     s, on = s_all[inverse], on_all[inverse]
-    on &= np.array([not isinstance(e, Landmark) for e in entities])
+    on &= ~landmark
     on[np.arange(len(who)), who] = False
     own = s[np.arange(len(who)), who]
     ahead = on & (own[:, None] <= s)
@@ -135,6 +142,8 @@ def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
     if limited.any():
         limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
         target = np.where(limited, _clip(target, 0, limit), target)
+    if kernels.ENABLED:
+        return _idm_compiled(vehicles, cols, entities, s, ego, front, which, target)
     free = np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), cols["DELTA"][which])
     acceleration = comfort * (1 - free)
     has = front >= 0
@@ -155,10 +164,37 @@ def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
     return acceleration
 
 
+def _idm_compiled(vehicles, cols, entities, s, ego, front, which, target) -> np.ndarray:
+    """``idm`` with its arithmetic in one compiled loop (kernels.py): the gap and closing speed to each leader
+    gathered here as idm does."""
+    n = len(which)
+    has = front >= 0
+    d, dv = np.zeros(n), np.zeros(n)
+    if has.any():
+        q = np.flatnonzero(has)
+        i = which[q]
+        d[q] = s[i, front[q]] - s[i, ego[i]]
+        near = [vehicles[k] for k in i]
+        direction = np.array([v.direction for v in near], dtype=float).reshape(-1, 2)
+        relative = np.array([v.velocity for v in near], dtype=float).reshape(-1, 2)
+        relative = relative - np.array([entities[j].velocity for j in front[q]], dtype=float).reshape(-1, 2)
+        dv[q] = kernels.dots(relative, direction, kernels.DOT_ROUNDING)
+    return kernels.idm(
+        cols["speed"][which], cols["COMFORT_ACC_MAX"][which], cols["COMFORT_ACC_MIN"][which], cols["DELTA"][which],
+        cols["DISTANCE_WANTED"][which], cols["TIME_WANTED"][which], target, d, dv, has,
+    )  # fmt: skip
+
+
 def steering_control(table, positions: np.ndarray, cols: dict, rows: np.ndarray) -> np.ndarray:
     """ScalarControl.steering_control(v.target_lane_index) of each vehicle at ``positions`` (its target lane:
     ``rows``), bit for bit."""
     speed, heading = cols["speed"], cols["heading"]
+    if kernels.ENABLED and not table.other[rows].any():
+        return kernels.steering(
+            *table.geometry[:4], table.heading, *table.geometry[4:], rows, positions, speed, heading,
+            cols["TAU_PURSUIT"], cols["KP_LATERAL"], cols["KP_HEADING"], cols["LENGTH"] / 2,
+            cols["MAX_STEERING_ANGLE"], kernels.DOT_ROUNDING,
+        )  # fmt: skip
     longitudinal, lateral = table.local(rows, positions)
     future_heading = table.heading_at(rows, longitudinal + speed * cols["TAU_PURSUIT"])
     lateral_speed_command = -cols["KP_LATERAL"] * lateral

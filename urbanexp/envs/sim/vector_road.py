@@ -23,6 +23,7 @@ import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
 
+from urbanexp.envs import kernels
 from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
 from urbanexp.envs.sim.vector_control import act_all
@@ -62,11 +63,14 @@ def step_kinematics(vehicles: list, dt: float) -> None:
     heading = np.array([v.heading for v in vehicles], dtype=float)
     speed = np.array([v.speed for v in vehicles], dtype=float)
     half_length = np.array([v.LENGTH / 2 for v in vehicles], dtype=float)
-    beta = np.arctan(1 / 2 * np.tan(steering))
-    course = heading + beta
-    velocity = speed[:, None] * np.stack([np.cos(course), np.sin(course)], axis=1)
-    heading = heading + speed * np.sin(beta) / half_length * dt
-    speed = speed + acceleration * dt
+    if kernels.ENABLED:
+        velocity, heading, speed = kernels.bicycle(steering, acceleration, heading, speed, half_length, dt)
+    else:
+        beta = np.arctan(1 / 2 * np.tan(steering))
+        course = heading + beta
+        velocity = speed[:, None] * np.stack([np.cos(course), np.sin(course)], axis=1)
+        heading = heading + speed * np.sin(beta) / half_length * dt
+        speed = speed + acceleration * dt
     for i, v in enumerate(vehicles):
         v.position += velocity[i] * dt  # in place, as stock: whoever holds the array sees the move
         if v.impact is not None:

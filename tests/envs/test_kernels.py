@@ -1,0 +1,103 @@
+"""The compiled loops (envs/kernels.py) against the numpy versions they replace: the same bits, step after step."""
+
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+from urbanexp.envs import ScenarioSpec, kernels, make_env
+from urbanexp.envs.sensors.lidar import VEHICLE
+from urbanexp.envs.sim.equivalence import _state
+
+pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="the compiled loops are off on this machine")
+
+
+@contextmanager
+def numpy_versions():
+    """Every caller on its numpy version while inside."""
+    kernels.ENABLED = False
+    kernels.matmul_rounding.cache_clear()
+    try:
+        yield
+    finally:
+        kernels.ENABLED = True
+        kernels.matmul_rounding.cache_clear()
+
+
+def leaves(observation, prefix=""):
+    if isinstance(observation, dict):
+        for key, value in observation.items():
+            yield from leaves(value, f"{prefix}{key}/")
+    else:
+        yield prefix, np.asarray(observation)
+
+
+def assert_same(a, b, where: str) -> None:
+    for (key, x), (other, y) in zip(leaves(a), leaves(b), strict=True):
+        assert key == other and x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), f"{where}: {key}"
+
+
+@pytest.mark.parametrize(
+    "scenario, params",
+    [
+        ("town-grid", {"traffic_density": 8.0, "obstacle_density": 1.0}),
+        ("roundabout-town", {"traffic_density": 6.0}),
+        ("bridge", {"traffic_density": 6.0, "weather": {"kind": "rain", "severity": 5}}),
+    ],
+)
+def test_the_compiled_loops_give_the_numpy_versions_observations_and_traffic(scenario, params):
+    spec = ScenarioSpec(scenario, {"simulation_core": "vector", "collision_ends_episode": False, **params})
+    compiled, plain = make_env(spec), make_env(spec)
+    rng = np.random.default_rng(0)
+    first, _ = compiled.reset(seed=3)
+    with numpy_versions():
+        again, _ = plain.reset(seed=3)
+    assert_same(first, again, "reset")
+    vehicles_seen = vehicle_pixels = 0
+    for step in range(60):
+        action = rng.uniform(-1, 1, 2).astype(np.float32)
+        one = compiled.step(action)
+        with numpy_versions():
+            other = plain.step(action)
+        assert_same(one[0], other[0], f"step {step}")
+        assert one[1] == other[1] and one[2:4] == other[2:4], f"step {step}"
+        for x, y in zip(_state(compiled.unwrapped.road), _state(plain.unwrapped.road), strict=True):
+            assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y, f"step {step}"
+        vehicles_seen += int((one[0]["lidar"][:, 2] == VEHICLE).sum())
+        vehicle_pixels += int((one[0]["camera"] == (220, 50, 50)).all(axis=-1).sum())
+        if one[2] or one[3]:
+            compiled.reset(seed=step)
+            with numpy_versions():
+                plain.reset(seed=step)
+    assert vehicles_seen > 0 and vehicle_pixels > 0  # the rays and the raster did meet traffic
+
+
+def test_the_probed_dot_product_rounds_as_np_dot():
+    rng = np.random.default_rng(5)
+    a, b = rng.uniform(-300, 300, (4000, 2)), rng.uniform(-1, 1, (4000, 2))
+    expected = np.array([np.dot(p, q) for p, q in zip(a, b, strict=True)])
+    assert np.array_equal(kernels.dots(a, b, kernels.DOT_ROUNDING), expected)
+    grid = rng.uniform(-60, 60, (64, 64, 2))
+    rotation = np.array([[0.6, 0.8], [-0.8, 0.6]])
+    rounding = kernels.matmul_rounding(grid.shape)
+    if rounding is not None:
+        assert np.array_equal(
+            kernels.matmul_rows2(grid.reshape(-1, 2), rotation, rounding), (grid @ rotation).reshape(-1, 2)
+        )
+
+
+def test_the_collision_pre_check_keeps_every_pair_the_stock_check_keeps():
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(0, 30, (40, 2))
+    diag = rng.uniform(2, 6, 40)
+    speed = rng.uniform(0, 15, 40)
+    ii, jj = kernels.close_pairs(pos, diag, speed, pos, diag, 1 / 15, 1e-6, True)
+    kept = set(zip(ii, jj, strict=True))
+    stock = {
+        (i, j)
+        for i in range(40)
+        for j in range(i + 1, 40)
+        if not np.linalg.norm(pos[j] - pos[i]) > (diag[i] + diag[j]) / 2 + speed[i] / 15
+    }
+    assert stock <= kept and len(kept - stock) <= 2 and len(stock) > 20
+    assert [p for p in zip(ii, jj, strict=True)] == sorted(kept)  # row-major, the stock order
