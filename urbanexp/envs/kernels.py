@@ -290,17 +290,44 @@ if numba is not None:
         return image
 
     @jit
-    def ray_cast(directions, starts, edges, kinds, reach, nothing):
-        """sensors/lidar.py ``lidar_scan``'s intersections: for each ray (unit ``directions``, from the ego),
-        the nearest segment hit (start relative to the ego, ``edges`` its vector) before ``reach``: (distance,
-        kind), (reach, ``nothing``) where none is."""
+    def _append(out, kinds, count, x0, y0, x1, y1, kind, ego):
+        out[count, 0], out[count, 1], out[count, 2], out[count, 3] = x0 - ego[0], y0 - ego[1], x1 - x0, y1 - y0
+        kinds[count] = kind
+        return count + 1
+
+    @jit
+    def lidar_cast(directions, ego, curbs, vehicle_corners, obstacle_corners, reach, codes, nothing):
+        """sensors/lidar.py ``lidar_scan``'s nearest hits: for each ray (unit ``directions``, from ``ego``), the
+        nearest of the segments ``_segments_near`` keeps (its tests, its order: the curbs, then the vehicles' and
+        the obstacles' box edges; ``codes``: their hit kinds) hit before ``reach``: (distance, kind), or (reach,
+        ``nothing``)."""
+        total = curbs.shape[0] + 4 * (vehicle_corners.shape[0] + obstacle_corners.shape[0])
+        segments, kinds = np.empty((total, 4)), np.empty(total)
+        m = 0
+        for j in range(curbs.shape[0]):
+            x0, y0, x1, y1 = curbs[j, 0], curbs[j, 1], curbs[j, 2], curbs[j, 3]
+            mx, my = 0.5 * (x0 + x1) - ego[0], 0.5 * (y0 + y1) - ego[1]
+            half = 0.5 * np.sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0))
+            if np.sqrt(mx * mx + my * my) - half < reach:
+                m = _append(segments, kinds, m, x0, y0, x1, y1, codes[0], ego)
+        for corners, code in ((vehicle_corners, codes[1]), (obstacle_corners, codes[2])):
+            for b in range(corners.shape[0]):
+                cx = (((corners[b, 0, 0] + corners[b, 1, 0]) + corners[b, 2, 0]) + corners[b, 3, 0]) / 4
+                cy = (((corners[b, 0, 1] + corners[b, 1, 1]) + corners[b, 2, 1]) + corners[b, 3, 1]) / 4
+                cx, cy = cx - ego[0], cy - ego[1]
+                if not np.sqrt(cx * cx + cy * cy) < reach + 5.0:
+                    continue
+                for c in range(4):
+                    d = (c + 1) % 4
+                    m = _append(segments, kinds, m, corners[b, c, 0], corners[b, c, 1], corners[b, d, 0],
+                                corners[b, d, 1], code, ego)  # fmt: skip
         rays = directions.shape[0]
         t, kind = np.full(rays, reach), np.full(rays, nothing)
         for i in range(rays):
             d0, d1 = directions[i, 0], directions[i, 1]
             best, which = np.inf, -1
-            for j in range(starts.shape[0]):
-                a0, a1, e0, e1 = starts[j, 0], starts[j, 1], edges[j, 0], edges[j, 1]
+            for j in range(m):
+                a0, a1, e0, e1 = segments[j, 0], segments[j, 1], segments[j, 2], segments[j, 3]
                 denom = d0 * e1 - d1 * e0
                 if not abs(denom) > 1e-9:
                     continue
@@ -311,6 +338,26 @@ if numba is not None:
             if which >= 0:
                 t[i], kind[i] = best, kinds[which]
         return t, kind
+
+    @jit
+    def maybe_on(kind, origin, direction, lateral, radius, width, vehicle_length, length, stock_on_lane, positions,
+                 margin, slack):  # fmt: skip
+        """LaneTable.maybe_on: (L, N) mask of the positions that may pass each lane's on_lane (a pre-filter)."""
+        lanes, n = kind.shape[0], positions.shape[0]
+        out = np.ones((lanes, n), dtype=np.bool_)
+        for k in range(lanes):
+            if not stock_on_lane[k]:
+                continue
+            half, reach = width[k] / 2 + margin + slack, vehicle_length[k] + slack
+            for i in range(n):
+                dx, dy = positions[i, 0] - origin[k, 0], positions[i, 1] - origin[k, 1]
+                if kind[k] == STRAIGHT:
+                    s = dx * direction[k, 0] + dy * direction[k, 1]
+                    r = dx * lateral[k, 0] + dy * lateral[k, 1]
+                    out[k, i] = abs(r) <= half and s >= -reach and s < length[k] + reach
+                else:
+                    out[k, i] = abs(radius[k] - np.hypot(dx, dy)) <= half
+        return out
 
     @jit
     def _math_probe(x, y, speed):

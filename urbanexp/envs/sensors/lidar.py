@@ -24,16 +24,18 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
 
     Ray i points at angle 2πi/rays from the ego heading; a ray that hits nothing reports its end point.
     """
-    segments, kinds = _segments_near(scene, config.range)
     angles = scene.ego_heading + 2.0 * np.pi * np.arange(config.rays) / config.rays
     d = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (R, 2)
     t = np.full(config.rays, config.range)
     kind = np.zeros(config.rays)
-    if kernels.ENABLED:  # the same arithmetic in one compiled loop
-        starts = segments[:, :2] - scene.ego_position
-        edges = segments[:, 2:] - segments[:, :2]
-        t, kind = kernels.ray_cast(d, starts, edges, kinds.astype(float), float(config.range), float(NOTHING))
-    elif len(segments):
+    if kernels.ENABLED:  # the same segments and hits in one compiled loop
+        ego = np.asarray(scene.ego_position, dtype=float)
+        codes = np.array([ROAD_EDGE, VEHICLE, OBSTACLE], dtype=float)
+        vehicles, obstacles = _vehicle_boxes(scene).reshape(-1, 4, 2), _obstacle_boxes(scene).reshape(-1, 4, 2)
+        t, kind = kernels.lidar_cast(d, ego, scene.town.curbs, vehicles, obstacles, float(config.range), codes, 0.0)
+        return _pack(t, kind, config)
+    segments, kinds = _segments_near(scene, config.range)
+    if len(segments):
         a = segments[:, :2] - scene.ego_position  # (M, 2)
         e = segments[:, 2:] - segments[:, :2]
         denom = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]  # cross(d, e): (R, M)
@@ -47,6 +49,10 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
         hit = np.isfinite(best)
         t = np.where(hit, best, config.range)
         kind = np.where(hit, kinds[nearest], NOTHING)
+    return _pack(t, kind, config)
+
+
+def _pack(t: np.ndarray, kind: np.ndarray, config: LidarConfig) -> np.ndarray:
     rel = 2.0 * np.pi * np.arange(config.rays) / config.rays
     return schema.lidar_layout().pack({"x": t * np.cos(rel), "y": t * np.sin(rel), "kind": kind})
 

@@ -179,6 +179,11 @@ class LaneTable:
         (array and stock arithmetic differ by rounding only); lanes whose ``on_lane`` is not the stock straight or
         circular one keep every position. Circular lanes are tested across only (the along test is left to stock).
         """
+        if kernels.ENABLED:
+            return kernels.maybe_on(
+                self.kind, self.origin, self.direction, self.lateral, self.radius, self.width, self.vehicle_length,
+                self.length, self.stock_on_lane, positions, margin, slack,
+            )  # fmt: skip
         dx = positions[None, :, 0] - self.origin[:, None, 0]
         dy = positions[None, :, 1] - self.origin[:, None, 1]
         half = (self.width / 2 + margin + slack)[:, None]
