@@ -4,21 +4,25 @@ Equal work on every core: the same scenario (town-grid with every sensor on), th
 vehicle count (10, 20, 40), the same seed, the same number of steps and the same seeded actions, so
 all time the same window of the same episodes (the cores' traffic is bit-for-bit identical,
 bench/sim_equivalence.py). The fast and vector cores are alternated ``--repeats`` times and the best of each
-kept (stock, 15-25x slower, runs once). Prints env steps/s of each core, the ratios, and how each grows with
-the vehicle count.
+kept (stock, 15-25x slower, runs once), and so is "vector-numpy", the vector core with its compiled loops off
+(envs/kernels.py: the same episodes, the speed before them; the fast core's collision pre-check is compiled too).
+Prints env steps/s of each core, the ratios, and how each grows with the vehicle count.
 
 The worker-shaped mode times what a training worker (and an evaluation task) does: 2 and 16 envs of
 town-grid (its own traffic, every sensor) in lockstep in one process on one thread, an untrained ppo-gnn
 acting on the whole batch through the rollout loop, through torch and through onnxruntime
-(agents/onnx_acting.py, the rollout workers' path), on the fast core and (onnxruntime) on the vector core,
-the three alternated ``--worker-repeats`` times and the best of each kept (as timeit does: the spread between
-repeats in one process was 10-25 %); and A* driving the same envs once on the vector core (the default, which
-evaluations run on), the speed an evaluation of ppo-gnn is held to. Env steps/s count every env's steps.
+(agents/onnx_acting.py, the rollout workers' path), on the fast core and (onnxruntime) on the vector core with
+and without its compiled loops, the four alternated ``--worker-repeats`` times and the best of each kept (as
+timeit does: the spread between repeats in one process was 10-25 %); and A* driving the same envs once on the
+vector core (the default, which evaluations run on), the speed an evaluation of ppo-gnn is held to.
+Env steps/s count every env's steps.
 
 ``--json`` prints one object on its last line with ``stock_steps_per_s``, ``fast_steps_per_s``,
-``vector_steps_per_s``, ``ratio`` (fast / stock) and ``vector_ratio`` (vector / fast) for the 20-vehicle case
-(the full table under ``by_vehicles``), ``worker_steps_per_s`` (2 envs, onnxruntime, fast core) and
-``vector_worker_steps_per_s`` (the same on the vector core), with the worker table under ``worker``.
+``vector_steps_per_s``, ``vector-numpy_steps_per_s``, ``ratio`` (fast / stock), ``vector_ratio`` (vector / fast)
+and ``kernel_ratio`` (vector / vector-numpy) for the 20-vehicle case (the full table under ``by_vehicles``),
+``worker_steps_per_s`` (2 envs, onnxruntime, fast core), ``vector_worker_steps_per_s`` (the same on the vector
+core) and ``vector_numpy_worker_steps_per_s`` (on the vector core, loops off), with the worker table under
+``worker``.
 
 Usage: python bench/sim_speed.py [--steps 200] [--seed 0] [--vehicles 10 20 40] [--repeats 2]
                                  [--worker-steps 200] [--worker-envs 2 16] [--worker-repeats 2] [--json]
@@ -30,6 +34,7 @@ import argparse
 import json
 import os
 import time
+from contextlib import contextmanager
 
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 
@@ -37,31 +42,54 @@ import torch  # noqa: E402
 from timing import env_steps_per_s  # noqa: E402  (bench/timing.py, beside this script)
 
 from urbanexp.agents import AgentSpec, build_agent  # noqa: E402
-from urbanexp.envs import ScenarioSpec, make_env  # noqa: E402
+from urbanexp.envs import ScenarioSpec, kernels, make_env  # noqa: E402
 from urbanexp.envs.config import TownSpec  # noqa: E402
 from urbanexp.envs.towns.builder import lane_kilometres  # noqa: E402
 from urbanexp.envs.towns.layouts import build_town  # noqa: E402
 
 COUNTS = (10, 20, 40)
-CORES = ("fast", "vector")  # alternated; stock runs once
+CORES = ("fast", "vector", "vector-numpy")  # alternated; stock runs once
 WORKER_PATHS = {  # name: (simulation core, act through onnxruntime)
     "torch": ("fast", False),
     "onnx": ("fast", True),
     "vector_onnx": ("vector", True),
+    "vector_onnx_numpy": ("vector-numpy", True),
 }
+
+
+@contextmanager
+def core_named(core: str):
+    """The simulation core of ``core``; "vector-numpy" is the vector core with its compiled loops off (every caller
+    of envs/kernels.py on its numpy version: the same results, the speed before the loops)."""
+    if core != "vector-numpy":
+        yield core
+        return
+    saved, kernels.ENABLED = kernels.ENABLED, False
+    kernels.matmul_rounding.cache_clear()
+    try:
+        yield "vector"
+    finally:
+        kernels.ENABLED = saved
+        kernels.matmul_rounding.cache_clear()
 
 
 def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:
     density = vehicles / lane_kilometres(build_town(TownSpec()))
-    return env_steps_per_s(
-        make_env(ScenarioSpec("town-grid", {"simulation_core": core, "traffic_density": density})), steps, seed
-    )
+    with core_named(core) as name:
+        return env_steps_per_s(
+            make_env(ScenarioSpec("town-grid", {"simulation_core": name, "traffic_density": density})), steps, seed
+        )
 
 
 def worker_steps_per_s(
     envs: int, steps: int, lean: bool, seed: int = 0, agent_name: str = "ppo-gnn", core: str = "fast"
 ) -> float:
     """Env steps/s of ``envs`` town-grid envs stepped in lockstep by the rollout loop, ``agent_name`` acting."""
+    with core_named(core) as name:
+        return _worker_steps_per_s(envs, steps, lean, seed, agent_name, name)
+
+
+def _worker_steps_per_s(envs: int, steps: int, lean: bool, seed: int, agent_name: str, core: str) -> float:
     from urbanexp.pipelines.rollout import RolloutLoop
 
     torch.set_num_threads(1)
@@ -98,6 +126,7 @@ def main() -> None:
     for row in table.values():
         row["ratio"] = row["fast_steps_per_s"] / row["stock_steps_per_s"]
         row["vector_ratio"] = row["vector_steps_per_s"] / row["fast_steps_per_s"]
+        row["kernel_ratio"] = row["vector_steps_per_s"] / row["vector-numpy_steps_per_s"]
     worker = {}
     for n in args.worker_envs:
         runs = [
@@ -115,26 +144,32 @@ def main() -> None:
             **headline,
             "worker_steps_per_s": two.get("onnx_steps_per_s"),
             "vector_worker_steps_per_s": two.get("vector_onnx_steps_per_s"),
+            "vector_numpy_worker_steps_per_s": two.get("vector_onnx_numpy_steps_per_s"),
         }
         print(json.dumps({**summary, "steps": args.steps, "seed": args.seed, "by_vehicles": table, "worker": worker}))
         return
     print(f"every core: the same {args.steps} steps of town-grid, seed {args.seed}, the same seeded actions")
     print(
-        "vehicles  stock steps/s  fast steps/s  vector steps/s  fast/stock  vector/fast  fast ms/step  vector ms/step"
+        "vehicles  stock steps/s  fast steps/s  vector steps/s  vector, loops off  fast/stock  vector/fast"
+        "  vector/loops off  vector ms/step"
     )
     for n, row in table.items():
         print(
             f"{n:8d}  {row['stock_steps_per_s']:13.1f}  {row['fast_steps_per_s']:12.1f}"
-            f"  {row['vector_steps_per_s']:14.1f}  {row['ratio']:9.1f}x  {row['vector_ratio']:10.2f}x"
-            f"  {1000 / row['fast_steps_per_s']:12.1f}  {1000 / row['vector_steps_per_s']:14.1f}"
+            f"  {row['vector_steps_per_s']:14.1f}  {row['vector-numpy_steps_per_s']:17.1f}  {row['ratio']:9.1f}x"
+            f"  {row['vector_ratio']:10.2f}x  {row['kernel_ratio']:15.2f}x  {1000 / row['vector_steps_per_s']:14.1f}"
         )
     if worker:
         print(f"worker-shaped: town-grid, every sensor, ppo-gnn acting, {args.worker_steps} lockstep steps")
-        print("envs  fast+torch steps/s  fast+onnxruntime steps/s  vector+onnxruntime steps/s  astar steps/s")
+        print(
+            "envs  fast+torch steps/s  fast+onnxruntime steps/s  vector+onnxruntime steps/s  the same, loops off"
+            "  astar steps/s"
+        )
         for n, row in worker.items():
             print(
                 f"{n:4d}  {row['torch_steps_per_s']:18.1f}  {row['onnx_steps_per_s']:24.1f}"
-                f"  {row['vector_onnx_steps_per_s']:26.1f}  {row['astar_steps_per_s']:13.1f}"
+                f"  {row['vector_onnx_steps_per_s']:26.1f}  {row['vector_onnx_numpy_steps_per_s']:19.1f}"
+                f"  {row['astar_steps_per_s']:13.1f}"
             )
     if len(counts) < 2:
         return

@@ -26,7 +26,9 @@ def test_sim_speed_json_shape():
     for key in ("fast_steps_per_s", "stock_steps_per_s", "vector_steps_per_s", "worker_steps_per_s"):
         assert result[key] > 0, key
     assert result["vector_ratio"] == result["vector_steps_per_s"] / result["fast_steps_per_s"]
+    assert result["kernel_ratio"] == result["vector_steps_per_s"] / result["vector-numpy_steps_per_s"]
     row = result["worker"]["2"]
     assert row["torch_steps_per_s"] > 0 and row["astar_steps_per_s"] > 0
     assert row["onnx_steps_per_s"] == result["worker_steps_per_s"]
     assert row["vector_onnx_steps_per_s"] == result["vector_worker_steps_per_s"] > 0
+    assert row["vector_onnx_numpy_steps_per_s"] == result["vector_numpy_worker_steps_per_s"] > 0
