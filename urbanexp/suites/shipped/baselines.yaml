@@ -18,8 +18,10 @@
 # - adapt-ppo-gnn: the trained ppo-gnn (seed 0) taken to the held-out roundabout town and fine-tuned there
 #   from a prioritized replay buffer (Eq. 12), success before and after on 40 seeded episodes.
 # resnet-sl is shrunk (width 16, one block per stage) so that it trains in minutes on 2 cores; its default is
-# ResNet-18's size. ppo-gnn runs without the auxiliary heads and return normalization, as in quick and
-# town-ppo (docs/learning.md). bench/baselines.py runs this suite and prints its table.
+# ResNet-18's size. ppo-gnn runs without the auxiliary heads and return normalization and with the learning
+# rate annealed linearly, as in quick and town-ppo (docs/learning.md; until 2026-12-22 this suite kept the
+# constant rate): its seeds train exactly as quick's train-ppo-gnn at suite seeds 0, 1 and 2 (0.975, 0.07 and
+# 1.00 on quick's main). bench/baselines.py runs this suite and prints its table.
 name: baselines
 description: ppo-gnn and the five baselines (astar, bc, resnet-sl, hrl, sota-drl) plus random on the same 100 seeded town-grid episodes and four held-out towns, and ppo-gnn adapted to a held-out town every learning agent over three training seeds (about 2 h on 2 cores).
 seed: 0
@@ -46,7 +48,7 @@ jobs:
   - &online
     name: train-ppo-gnn-seed0
     kind: train
-    agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false}}
+    agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear}}
     total_steps: 61440
     rollout_steps: 256
     seed: 0
