@@ -8,8 +8,11 @@
 #   and resnet-sl learn from one set of 100 A* demonstrations (their own seeds, never the evaluation's),
 #   driven with execution noise 0.3 and labelled with A*'s clean action (DART), keeping the successful,
 #   collision-free ones; their seeds draw the initial weights, the minibatches and the training/validation
-#   split of those demonstrations. bc trains 30 epochs and keeps the last weights: the best setting of the
-#   sweep in docs/agents.md (0.65 [0.56, 0.72] over three seeds against astar's 0.71 on 2026-12-22);
+#   split of those demonstrations. sota-drl anneals its learning rate linearly, as ppo-gnn does (its sweep in
+#   docs/agents.md: 0.42 [0.33, 0.51] over three seeds against 0.31 [0.26, 0.37] at a constant rate); hrl
+#   keeps its constant rate (0.79 [0.73, 0.85], annealed 0.77 [0.71, 0.82]). bc trains 30 epochs and keeps
+#   the last weights: the best setting of the sweep in docs/agents.md (0.65 [0.56, 0.72] over three seeds
+#   against astar's 0.71 on 2026-12-22);
 #   resnet-sl trains 12 epochs and keeps the last weights (0.55 [0.39, 0.73] on them; 0.22 on clean ones).
 # - main: every agent and seed on the same 100 seeded town-grid episodes; the report pools an agent's seeds
 #   with an interval over seeds and episodes, and the claims table says on how many seeds a verdict holds.
@@ -57,9 +60,9 @@ jobs:
   - {<<: *online, name: train-hrl-seed0, agent: {name: hrl}}
   - {<<: *online, name: train-hrl-seed1, agent: {name: hrl}, seed: 1}
   - {<<: *online, name: train-hrl-seed2, agent: {name: hrl}, seed: 2}
-  - {<<: *online, name: train-sota-drl-seed0, agent: {name: sota-drl}}
-  - {<<: *online, name: train-sota-drl-seed1, agent: {name: sota-drl}, seed: 1}
-  - {<<: *online, name: train-sota-drl-seed2, agent: {name: sota-drl}, seed: 2}
+  - &sota {<<: *online, name: train-sota-drl-seed0, agent: {name: sota-drl, params: {learning_rate_schedule: linear}}}
+  - {<<: *sota, name: train-sota-drl-seed1, seed: 1}
+  - {<<: *sota, name: train-sota-drl-seed2, seed: 2}
   - name: main
     kind: evaluate
     policy_from: [train-ppo-gnn-seed0, train-ppo-gnn-seed1, train-ppo-gnn-seed2, train-hrl-seed0, train-hrl-seed1,
