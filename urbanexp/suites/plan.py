@@ -28,7 +28,11 @@ TRAIN_STEPS_PER_S = 175.0  # [env steps/s] with 2 workers
 TRAIN_REFERENCE_WORKERS = 2
 LEARNER_SHARE = 0.44
 LEARN_S_PER_STEP = LEARNER_SHARE / TRAIN_STEPS_PER_S  # [s] per env step, on 2 threads
-ROLLOUT_S_PER_STEP = (1 - LEARNER_SHARE) / TRAIN_STEPS_PER_S * TRAIN_REFERENCE_WORKERS  # [s] per env step, 1 worker
+# The rollouts since the compiled loops (envs/kernels.py): bench/train_speed.py with them on and off, 2026-12-22 on a
+# quiet AMD EPYC, rollout time per env step (1 - learn_share) / steps/s: 0.56 / 127.8 off, 0.487 / 134.3 on.
+ROLLOUT_SPEEDUP = (0.56 / 127.8) / (0.487 / 134.3)
+# [s] per env step, 1 worker
+ROLLOUT_S_PER_STEP = (1 - LEARNER_SHARE) / TRAIN_STEPS_PER_S * TRAIN_REFERENCE_WORKERS / ROLLOUT_SPEEDUP
 # The learner at one torch thread against two (bench/onednn_isa.py, 2026-12-21: 6.25 s against 3.68 s per update);
 # more threads than two are not measured and are taken as two.
 ONE_THREAD_LEARNER_SLOWDOWN = 6.25 / 3.68
@@ -37,8 +41,14 @@ GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU l
 # Anchored at ppo-gnn's torch figure of 96 and scaled by one run's ratios (bench/sim_speed.py worker table,
 # 2 envs, 300 steps x 2, 2026-12-22 04:06 on a quiet AMD EPYC): ppo-gnn acts through onnxruntime on the
 # vector core in evaluation tasks, 159.8 against torch on the fast core's 126.7 env steps/s (1.26x); astar
-# on the vector core 185.4 (1.46x). random's 170 is an older measurement that run does not repeat.
-EVAL_STEPS_PER_S = {"ppo-gnn": 96.0 * 159.8 / 126.7, "astar": 96.0 * 185.4 / 126.7, "random": 170.0}
+# on the vector core 185.4 (1.46x). random's 170 is an older measurement that run does not repeat. Then the compiled
+# loops (envs/kernels.py; bench/sim_speed.py and the same A* run with them on and off, 2 envs, 2026-12-22 11:07-11:24,
+# quiet AMD EPYC): ppo-gnn 259.0 against 172.3, astar 289.7 against 176.2.
+EVAL_STEPS_PER_S = {
+    "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3,
+    "astar": 96.0 * 185.4 / 126.7 * 289.7 / 176.2,
+    "random": 170.0,
+}
 EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn acting through torch was
 # The mean episode length as a share of the time limit (episodes end early at the goal or a failure).
 EPISODE_SHARE = {"random": 0.15}
