@@ -1,4 +1,4 @@
-"""A bird's-eye RGB camera: an ego-centred, heading-aligned raster of the road ahead, rasterized in numpy.
+"""A bird's-eye RGB camera: an ego-centred, heading-aligned raster of the road ahead.
 
 Static layers (road surface, lane markings) are rasterized once per town into a world grid; each
 step samples that grid under the camera's pixels, shows the route's cells (a mask per route) as one more layer, and
