@@ -5,7 +5,7 @@ vehicle count (10, 20, 40), the same seed, the same number of steps and the same
 all time the same window of the same episodes (the cores' traffic is bit-for-bit identical,
 bench/sim_equivalence.py). The fast and vector cores are alternated ``--repeats`` times and the best of each
 kept (stock, 15-25x slower, runs once), and so is "vector-numpy", the vector core with its compiled loops off
-(envs/kernels.py: the same episodes, the speed before them; the fast core's collision pre-check is compiled too).
+(envs/kernels/: the same episodes, the speed before them; the fast core's collision pre-check is compiled too).
 Prints env steps/s of each core, the ratios, and how each grows with the vehicle count.
 
 The worker-shaped mode times what a training worker (and an evaluation task) does: 2 and 16 envs of
@@ -60,17 +60,12 @@ WORKER_PATHS = {  # name: (simulation core, act through onnxruntime)
 @contextmanager
 def core_named(core: str):
     """The simulation core of ``core``; "vector-numpy" is the vector core with its compiled loops off (every caller
-    of envs/kernels.py on its numpy version: the same results, the speed before the loops)."""
+    of envs/kernels/ on its numpy version: the same results, the speed before the loops)."""
     if core != "vector-numpy":
         yield core
         return
-    saved, kernels.ENABLED = kernels.ENABLED, False
-    kernels.matmul_rounding.cache_clear()
-    try:
+    with kernels.numpy_versions():
         yield "vector"
-    finally:
-        kernels.ENABLED = saved
-        kernels.matmul_rounding.cache_clear()
 
 
 def steps_per_s(core: str, vehicles: int, steps: int, seed: int = 0) -> float:

@@ -1,6 +1,4 @@
-"""The compiled loops (envs/kernels.py) against the numpy versions they replace: the same bits, step after step."""
-
-from contextlib import contextmanager
+"""The compiled loops (envs/kernels/) against the numpy versions they replace: the same bits, step after step."""
 
 import numpy as np
 import pytest
@@ -10,18 +8,6 @@ from urbanexp.envs.sensors.lidar import VEHICLE
 from urbanexp.envs.sim.equivalence import _state
 
 pytestmark = pytest.mark.skipif(not kernels.ENABLED, reason="the compiled loops are off on this machine")
-
-
-@contextmanager
-def numpy_versions():
-    """Every caller on its numpy version while inside."""
-    kernels.ENABLED = False
-    kernels.matmul_rounding.cache_clear()
-    try:
-        yield
-    finally:
-        kernels.ENABLED = True
-        kernels.matmul_rounding.cache_clear()
 
 
 def leaves(observation, prefix=""):
@@ -50,14 +36,14 @@ def test_the_compiled_loops_give_the_numpy_versions_observations_and_traffic(sce
     compiled, plain = make_env(spec), make_env(spec)
     rng = np.random.default_rng(0)
     first, _ = compiled.reset(seed=3)
-    with numpy_versions():
+    with kernels.numpy_versions():
         again, _ = plain.reset(seed=3)
     assert_same(first, again, "reset")
     vehicles_seen = vehicle_pixels = 0
     for step in range(60):
         action = rng.uniform(-1, 1, 2).astype(np.float32)
         one = compiled.step(action)
-        with numpy_versions():
+        with kernels.numpy_versions():
             other = plain.step(action)
         assert_same(one[0], other[0], f"step {step}")
         assert one[1] == other[1] and one[2:4] == other[2:4], f"step {step}"
@@ -67,7 +53,7 @@ def test_the_compiled_loops_give_the_numpy_versions_observations_and_traffic(sce
         vehicle_pixels += int((one[0]["camera"] == (220, 50, 50)).all(axis=-1).sum())
         if one[2] or one[3]:
             compiled.reset(seed=step)
-            with numpy_versions():
+            with kernels.numpy_versions():
                 plain.reset(seed=step)
     assert vehicles_seen > 0 and vehicle_pixels > 0  # the rays and the raster did meet traffic
 

@@ -28,7 +28,7 @@ TRAIN_STEPS_PER_S = 175.0  # [env steps/s] with 2 workers
 TRAIN_REFERENCE_WORKERS = 2
 LEARNER_SHARE = 0.44
 LEARN_S_PER_STEP = LEARNER_SHARE / TRAIN_STEPS_PER_S  # [s] per env step, on 2 threads
-# The rollouts since the compiled loops (envs/kernels.py): bench/train_speed.py with them on and off, 2026-12-22 on a
+# The rollouts since the compiled loops (envs/kernels/): bench/train_speed.py with them on and off, 2026-12-22 on a
 # quiet AMD EPYC, rollout time per env step (1 - learn_share) / steps/s: 0.56 / 127.8 off, 0.487 / 134.3 on.
 ROLLOUT_SPEEDUP = (0.56 / 127.8) / (0.487 / 134.3)
 # [s] per env step, 1 worker
@@ -42,7 +42,7 @@ GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU l
 # 2 envs, 300 steps x 2, 2026-12-22 04:06 on a quiet AMD EPYC): ppo-gnn acts through onnxruntime on the
 # vector core in evaluation tasks, 159.8 against torch on the fast core's 126.7 env steps/s (1.26x); astar
 # on the vector core 185.4 (1.46x). random's 170 is an older measurement that run does not repeat. Then the compiled
-# loops (envs/kernels.py; bench/sim_speed.py and the same A* run with them on and off, 2 envs, 2026-12-22 11:07-11:24,
+# loops (envs/kernels/; bench/sim_speed.py and the same A* run with them on and off, 2 envs, 2026-12-22 11:07-11:24,
 # quiet AMD EPYC): ppo-gnn 259.0 against 172.3, astar 289.7 against 176.2.
 EVAL_STEPS_PER_S = {
     "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3,

@@ -16,6 +16,7 @@ from urbanexp.platform import observations as schema
 NOTHING, VEHICLE, OBSTACLE, ROAD_EDGE = (
     schema.lidar_hit_kind(k) for k in ("nothing", "vehicle", "obstacle", "road_edge")
 )  # codes of the schema's LIDAR_HIT_KINDS
+HIT_CODES = np.array([ROAD_EDGE, VEHICLE, OBSTACLE], dtype=float)  # of curbs, vehicles, obstacles (their order)
 
 
 def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
@@ -30,9 +31,9 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
     kind = np.zeros(config.rays)
     if kernels.ENABLED:  # the same segments and hits in one compiled loop
         ego = np.asarray(scene.ego_position, dtype=float)
-        codes = np.array([ROAD_EDGE, VEHICLE, OBSTACLE], dtype=float)
         vehicles, obstacles = _vehicle_boxes(scene).reshape(-1, 4, 2), _obstacle_boxes(scene).reshape(-1, 4, 2)
-        t, kind = kernels.lidar_cast(d, ego, scene.town.curbs, vehicles, obstacles, float(config.range), codes, 0.0)
+        reach = float(config.range)
+        t, kind = kernels.lidar_cast(d, ego, scene.town.curbs, vehicles, obstacles, reach, HIT_CODES, float(NOTHING))
         return _pack(t, kind, config)
     segments, kinds = _segments_near(scene, config.range)
     if len(segments):

@@ -163,7 +163,7 @@ class FastRoad(Road):
                 self.vehicles[i].handle_collisions(self.objects[j], dt)
 
     def _handle_collisions_compiled(self, dt: float) -> None:
-        """The collision step of ``step`` with the pre-check in one compiled loop (kernels.py ``close_pairs``, a
+        """The collision step of ``step`` with the pre-check in one compiled loop (kernels/traffic.py ``close_pairs``, a
         superset of the pairs that pass the stock pre-check, which handle_collisions makes again)."""
         vs, objs = self.vehicles, self.objects
         if not vs:

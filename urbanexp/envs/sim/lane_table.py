@@ -74,7 +74,7 @@ class LaneTable:
 
     @property
     def geometry(self) -> tuple:
-        """The arrays the kernels' lane coordinates read (kernels.py ``_local``), in their order."""
+        """The arrays the kernels' lane coordinates read (kernels/lanes.py ``_local``), in their order."""
         return self.kind, self.origin, self.direction, self.lateral, self.start_phase, self.sign, self.radius
 
     def local(self, rows: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

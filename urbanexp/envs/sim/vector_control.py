@@ -165,7 +165,7 @@ def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
 
 
 def _idm_compiled(vehicles, cols, entities, s, ego, front, which, target) -> np.ndarray:
-    """``idm`` with its arithmetic in one compiled loop (kernels.py): the gap and closing speed to each leader
+    """``idm`` with its arithmetic in one compiled loop (kernels/traffic.py): the gap and closing speed to each leader
     gathered here as idm does."""
     n = len(which)
     has = front >= 0
@@ -191,7 +191,7 @@ def steering_control(table, positions: np.ndarray, cols: dict, rows: np.ndarray)
     speed, heading = cols["speed"], cols["heading"]
     if kernels.ENABLED and not table.other[rows].any():
         return kernels.steering(
-            *table.geometry[:4], table.heading, *table.geometry[4:], rows, positions, speed, heading,
+            *table.geometry, table.heading, rows, positions, speed, heading,
             cols["TAU_PURSUIT"], cols["KP_LATERAL"], cols["KP_HEADING"], cols["LENGTH"] / 2,
             cols["MAX_STEERING_ANGLE"], kernels.DOT_ROUNDING,
         )  # fmt: skip

@@ -1,0 +1,98 @@
+"""Compiled loops (numba) for the simulation's and sensors' small-array arithmetic: one call where numpy makes a dozen.
+
+On arrays of the 8-40 vehicles of one town, numpy's cost is its fixed cost per call, not the arithmetic, so the
+vector core's per-sub-step work (lane coordinates, leaders, IDM, the steering controller, the bicycle update, the
+closest-lane search), the fast layer's collision pre-check, the camera's raster and the LiDAR's ray cast run here
+as loops, each doing the numpy version's operations in its order. The results are the numpy versions' bit for bit
+(lane_table.py and vector_control.py say why those are the stock ones): the loops call the C library's sin, cos,
+tan, atan, atan2, asin, pow, sqrt and hypot, as numpy's loops do on this build, and a 2-vector dot product is
+written the way this machine rounds it (plainly, or with a fused multiply-add in either order): ``np.dot``'s
+(``DOT_ROUNDING``, probed once per process) and the camera's matmul (``matmul_rounding``, probed per grid shape).
+The pre-selections (closest-lane candidates, collision pairs) keep a slack and are re-checked by stock code.
+
+``ENABLED`` is false, and every caller keeps its numpy version, when numba is missing, when the probe finds that
+these loops do not round as numpy does (another libm, BLAS or CPU), or with ``URBANEXP_KERNELS=0``. Compiled on
+first use and cached on disk beside these files (numba's ``cache=True``): about 3 s in a fresh install, then about
+0.5 s per process to load.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from contextlib import contextmanager
+
+import numpy as np
+
+STRAIGHT, CIRCULAR, OTHER = 0, 1, 2  # LaneTable.kind
+PI = np.pi
+TWO_PI = 2 * np.pi
+NOT_ZERO = 1e-2  # highway-env's utils.not_zero eps
+
+try:  # the loops, defined below these constants (their modules import them)
+    from urbanexp.envs.kernels.arith import _math_probe, dots, matmul_rows2
+    from urbanexp.envs.kernels.lanes import heading_at, lane_candidates, local, maybe_on, on_lane
+    from urbanexp.envs.kernels.sensors import camera_image, lidar_cast
+    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, idm, leaders, steering
+except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependency; without it the numpy versions
+    if missing.name not in ("numba", "llvmlite"):
+        raise
+    dots = None
+
+__all__ = [
+    "bicycle", "camera_image", "close_pairs", "dots", "heading_at", "idm", "lane_candidates", "leaders",
+    "lidar_cast", "local", "matmul_rows2", "maybe_on", "on_lane", "steering",
+]  # fmt: skip
+
+
+def _probe_rounding() -> int | None:
+    """Which of the kernels' dot products rounds as ``np.dot`` of two 2-vectors here, and whether their sin, cos,
+    tan, atan, atan2, asin, pow, sqrt and remainder give numpy's bits; None: some do not (kernels off)."""
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(-300, 300, (512, 2)), rng.uniform(-1, 1, (512, 2))
+    expected = np.array([np.dot(p, q) for p, q in zip(a, b, strict=True)])
+    found = next((m for m in (0, 1, 2) if np.array_equal(dots(a, b, m), expected)), None)
+    if found is None:
+        return None
+    x = rng.uniform(-1, 1, 512)
+    y = rng.uniform(-60, 60, 512)
+    speed = np.abs(y)
+    expected_math = np.stack(
+        [
+            np.sin(y), np.cos(y), np.tan(x), np.arctan(y), np.arctan2(x, y), np.arcsin(x),
+            np.power(speed, x + 4), np.sqrt(speed), np.hypot(x, y), ((y + np.pi) % TWO_PI) - np.pi,
+        ]
+    )  # fmt: skip
+    return found if np.array_equal(_math_probe(x, y, speed), expected_math) else None
+
+
+@functools.cache
+def matmul_rounding(shape: tuple[int, ...]) -> int | None:
+    """Which dot product rounds as numpy's ``(points of shape) @ (2, 2)`` does here (numpy picks its matmul loop
+    by the arrays' shapes, so the camera asks for its pixel grid's); None: none does (or the loops are off)."""
+    if not ENABLED:
+        return None
+    rng = np.random.default_rng(1)
+    points = rng.uniform(-60, 60, shape)
+    angle = rng.uniform(-np.pi, np.pi)
+    rotation = np.array([[np.cos(angle), np.sin(angle)], [-np.sin(angle), np.cos(angle)]])
+    expected = (points @ rotation).reshape(-1, 2)
+    flat = points.reshape(-1, 2)
+    return next((m for m in (0, 1, 2) if np.array_equal(matmul_rows2(flat, rotation, m), expected)), None)
+
+
+DOT_ROUNDING = _probe_rounding() if dots is not None and os.environ.get("URBANEXP_KERNELS", "1") != "0" else None
+ENABLED = DOT_ROUNDING is not None
+
+
+@contextmanager
+def numpy_versions():
+    """Every caller on its numpy version while inside (the speed and the results without the loops)."""
+    global ENABLED
+    saved, ENABLED = ENABLED, False
+    matmul_rounding.cache_clear()
+    try:
+        yield
+    finally:
+        ENABLED = saved
+        matmul_rounding.cache_clear()
