@@ -58,7 +58,7 @@ def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scen
     methods give them, and the leader the stock neighbour search finds."""
     from highway_env.road.road import Road
 
-    from urbanexp.envs.sim.vector_control import _leaders
+    from urbanexp.envs.sim.vector_control import _leaders, lanes_ended
 
     e = env(scenario, "vector", traffic_density=6.0, obstacle_density=1.0)().unwrapped
     e.reset(seed=2)
@@ -86,6 +86,22 @@ def test_lane_coordinates_headings_and_leaders_as_arrays_are_the_stock_ones(scen
     ]
     assert [entities[j] if j >= 0 else None for j in front] == stock
     assert sum(f is not None for f in stock) > len(road.vehicles)  # leaders were found, not only empty lanes
+    queries = [(road.vehicles[i], table.indexes[k]) for i, k in zip(who, lanes, strict=True)]
+    stock_pairs = [Road.neighbour_vehicles(road, v, index) for v, index in queries]
+    with road.positions_held():  # MOBIL's searches: the vehicle in front and the one behind, compiled
+        compiled = [road.neighbour_vehicles(v, index) for v, index in queries]
+    assert compiled == stock_pairs and sum(r is not None for _, r in stock_pairs) > len(road.vehicles)
+    ends = 0
+    for _ in range(30):  # follow_road's end-of-lane test, for all at once, at each policy step of a drive
+        e.step(e.action_space.sample())
+        with road.positions_held() as (_, held):
+            ended = lanes_ended(road, table, held)
+        assert len(ended) >= len(road.vehicles) - 2  # all but the ego and perhaps a hazard
+        for j, v in enumerate(road.vehicles):
+            if j in ended:
+                assert ended[j] == road.network.get_lane(v.target_lane_index).after_end(v.position)
+                ends += ended[j]
+    assert ends > 0
 
 
 @pytest.mark.parametrize("scenario", ["town-grid", "roundabout-town", "bridge"])

@@ -33,7 +33,7 @@ try:  # the loops, defined below these constants (their modules import them)
     from urbanexp.envs.kernels.arith import _math_probe, dots, matmul_rows2
     from urbanexp.envs.kernels.lanes import heading_at, lane_candidates, local, maybe_on, on_lane
     from urbanexp.envs.kernels.sensors import camera_image, lidar_cast
-    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, idm, leaders, steering
+    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, idm, leaders, neighbours, steering
 except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependency; without it the numpy versions
     if missing.name not in ("numba", "llvmlite"):
         raise
@@ -41,7 +41,7 @@ except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependen
 
 __all__ = [
     "bicycle", "camera_image", "close_pairs", "dots", "heading_at", "idm", "lane_candidates", "leaders",
-    "lidar_cast", "local", "matmul_rows2", "maybe_on", "on_lane", "steering",
+    "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "steering",
 ]  # fmt: skip
 
 

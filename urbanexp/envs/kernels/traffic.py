@@ -49,6 +49,34 @@ def leaders(
 
 
 @jit
+def neighbours(
+    kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, k, positions,
+    landmark, who, margin, rounding,
+):  # fmt: skip
+    """The stock ``Road.neighbour_vehicles`` of entity ``who`` on the lane of row ``k`` (the stock on_lane, no
+    connected lanes): the indices of the vehicle in front and the one behind (-1: none), kept as the stock loop over
+    the entities keeps them (the last at the smallest s ahead, the first at the largest s behind)."""
+    own, _ = _local(kind, origin, direction, lateral, start_phase, sign, radius, k, positions[who, 0],
+                    positions[who, 1], rounding)  # fmt: skip
+    front, rear = -1, -1
+    s_front, s_rear = 0.0, 0.0
+    for j in range(positions.shape[0]):
+        if j == who or landmark[j]:
+            continue
+        s, r = _local(
+            kind, origin, direction, lateral, start_phase, sign, radius, k, positions[j, 0], positions[j, 1],
+            rounding,
+        )  # fmt: skip
+        if not (abs(r) <= width[k] / 2 + margin and -vehicle_length[k] <= s and s < length[k] + vehicle_length[k]):
+            continue
+        if own <= s and (front < 0 or s <= s_front):
+            s_front, front = s, j
+        if s < own and (rear < 0 or s > s_rear):
+            s_rear, rear = s, j
+    return front, rear
+
+
+@jit
 def idm(speed, comfort_max, comfort_min, delta, distance_wanted, time_wanted, target, d, dv, has_front):
     """ScalarControl.acceleration of each vehicle (vector_control.idm's arithmetic): ``target`` its speed
     target (clipped to the lane's limit by the caller), ``d`` and ``dv`` the gap and closing speed to its

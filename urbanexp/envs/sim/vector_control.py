@@ -1,8 +1,9 @@
 """The vector core's decisions: lane-following steering and IDM acceleration of many traffic vehicles at once.
 
-``act_all(road)`` stands for ``Road.act``: in the stock vehicle order it runs each vehicle's decisions that read
-other vehicles' decisions or draw from the road's RNG (a hazard's cut-in, ``follow_road``'s next lane, MOBIL's lane
-change, which reads other vehicles' target lanes); then, for all of them at once, what reads only positions,
+``act_all(road)`` stands for ``Road.act``: first ``follow_road``'s end-of-lane test of every traffic vehicle at once
+(``lanes_ended``); in the stock vehicle order it runs each vehicle's decisions that read other vehicles' decisions
+or draw from the road's RNG (a hazard's cut-in, ``follow_road``'s next lane, MOBIL's lane change, which reads other
+vehicles' target lanes); then, for all of them at once, what reads only positions,
 speeds, headings and lanes: the leader on the current and target lanes (``Road.neighbour_vehicles``; IDM reads
 no follower), IDM's acceleration and the steering controller (vehicles.py ``ScalarControl``), with the stock
 arithmetic, in the stock order, on arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every
@@ -17,6 +18,7 @@ from __future__ import annotations
 from operator import attrgetter
 
 import numpy as np
+from highway_env.road.lane import AbstractLane
 from highway_env.vehicle.objects import Landmark
 
 from urbanexp.envs import kernels
@@ -53,8 +55,9 @@ def _columns(vehicles: list) -> dict[str, np.ndarray]:
 def act_all(road, entities: list, positions: np.ndarray) -> None:
     """``Road.act`` of ``road`` while its positions are held (FastRoad.positions_held: ``entities``, the vehicles
     then the objects, and their ``positions``): the same commands, the batch at once."""
-    table = road.network.table
+    table, network = road.network.table, road.network
     batch, ego = [], []
+    ended = lanes_ended(road, table, positions)
     for j, v in enumerate(road.vehicles):  # a vehicle's index in road.vehicles is its index among the entities
         known = type(v).act in BATCHED_ACTS and v.road is road
         if not known or id(v.lane) not in table.row:
@@ -64,7 +67,12 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
             v.before_act()
         if v.crashed:
             continue  # a crashed vehicle keeps its command (the stock act returns at once)
-        v.follow_road()
+        if ended is None or j not in ended:
+            v.follow_road()
+        elif ended[j]:  # follow_road past the end of its target lane: the next lane (the road's RNG may draw)
+            v.target_lane_index = network.next_lane(
+                v.target_lane_index, route=v.route, position=v.position, np_random=road.np_random
+            )
         if v.enable_lane_change:
             v.change_lane_policy()
         batch.append(v)
@@ -74,6 +82,29 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
     for v in batch:
         if isinstance(v, HazardVehicle):
             v.after_act()
+
+
+def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool] | None:
+    """``follow_road``'s test, ``after_end(position)`` of the target lane, of every traffic vehicle (by its index in
+    road.vehicles) whose target lane is a straight or circular lane with the stock after_end, at once; the others
+    (hazard vehicles, whose cut-in sets the target lane first) are left to follow_road. A vehicle's target lane and
+    position change only in its own turn, so the test before the loop is the one its turn makes."""
+    which = [j for j, v in enumerate(road.vehicles) if type(v).act is ScalarControl.act and v.road is road]
+    if not which:
+        return None
+    lanes = [road.network.get_lane(road.vehicles[j].target_lane_index) for j in which]
+    rows = [table.row.get(id(lane)) for lane in lanes]
+    kept = [
+        (j, r)
+        for j, r, lane in zip(which, rows, lanes, strict=True)
+        if r is not None and not table.other[r] and type(lane).after_end is AbstractLane.after_end
+    ]
+    if not kept:
+        return None
+    which, rows = (np.array(c) for c in zip(*kept, strict=True))
+    longitudinal, _ = table.local(rows, positions[which])
+    ended = longitudinal > table.length[rows] - table.vehicle_length[rows] / 2
+    return dict(zip(which.tolist(), ended.tolist(), strict=True))
 
 
 def commands(road, table, batch: list, ego: np.ndarray, entities: list, positions: np.ndarray) -> None:

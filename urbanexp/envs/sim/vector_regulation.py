@@ -7,12 +7,15 @@
   the paths are bit-identical to fast's. Other vehicles (the ego, kinds with their own prediction) are predicted one
   by one as on the fast layer.
 - ``pairs_apart``: the fast layer's box pre-filter (``TownRoad.paths_apart``) of every pair at once.
+- ``release_yielding`` and ``resolve_conflict``: the two halves of the stock ``RegulatedRoad.enforce_road_rules``
+  (highway_env/road/regulation.py), its pair loop's body taken out so that the caller runs it on the pairs the
+  pre-filter leaves.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from highway_env.vehicle.controller import ControlledVehicle
+from highway_env.vehicle.controller import ControlledVehicle, MDPVehicle
 
 from urbanexp.envs.sim.fast_road import TIMES, predict_trajectory
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
@@ -100,3 +103,26 @@ def pairs_apart(vehicles: list, boxes: dict) -> np.ndarray:
     squared = dot_rows(gap.reshape(-1, 2), gap.reshape(-1, 2)).reshape(n, n)
     length = np.array([v.LENGTH for v in vehicles], dtype=float)
     return squared > (length * length)[:, None]
+
+
+def release_yielding(road) -> None:
+    """The stock regulation's first loop: a yielding vehicle whose time is up drives on at its lane's limit."""
+    for v in road.vehicles:
+        if getattr(v, "is_yielding", False):
+            if v.yield_timer >= road.YIELD_DURATION * road.REGULATION_FREQUENCY:
+                v.target_speed = v.lane.speed_limit
+                delattr(v, "color")
+                v.is_yielding = False
+            else:
+                v.yield_timer += 1
+
+
+def resolve_conflict(road, v1, v2) -> None:
+    """The stock regulation's pair loop body: if the two may conflict, the one of lower priority yields."""
+    if road.is_conflict_possible(v1, v2):
+        yielding = road.respect_priorities(v1, v2)
+        if yielding is not None and isinstance(yielding, ControlledVehicle) and not isinstance(yielding, MDPVehicle):
+            yielding.color = road.YIELDING_COLOR
+            yielding.target_speed = 0
+            yielding.is_yielding = True
+            yielding.yield_timer = 0

@@ -22,12 +22,13 @@ from __future__ import annotations
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Landmark
 
 from urbanexp.envs import kernels
 from urbanexp.envs.sim.fast_road import FastRoad, TownRoad
 from urbanexp.envs.sim.lane_index import IndexedRoadNetwork
-from urbanexp.envs.sim.vector_control import act_all
-from urbanexp.envs.sim.vector_regulation import Paths, pairs_apart, predicted_paths
+from urbanexp.envs.sim.vector_control import NEIGHBOUR_MARGIN, act_all
+from urbanexp.envs.sim.vector_regulation import Paths, pairs_apart, predicted_paths, release_yielding, resolve_conflict
 from urbanexp.envs.sim.vehicles import HazardVehicle
 
 
@@ -96,12 +97,38 @@ class VectorSteps:
     Each vehicle's step reads only its own state and the network, so stepping the others first (kinds this module
     does not know, each with its own ``step``) changes nothing for the batched ones."""
 
+    _held_of: np.ndarray | None = None  # the held positions that _held_index and _held_landmark describe
+
     def act(self) -> None:
         if self.neighbour_vehicles_connected_lanes or not isinstance(self.network, IndexedRoadNetwork):
             super().act()  # searches over connected lanes stay on the fast layer's scalar path
             return
-        with self.positions_held() as (entities, positions):  # MOBIL's searches use the fast layer's pre-filter
+        with self.positions_held() as (entities, positions):
             act_all(self, entities, positions)
+
+    def neighbour_vehicles(self, vehicle, lane_index=None):  # noqa: D102
+        """While the positions are held (MOBIL's searches in ``act``): the stock search as one compiled loop over
+        the held positions (kernels/traffic.py ``neighbours``), for lanes of the stock on_lane; else the fast
+        layer's."""
+        positions, lane_index = self._positions, lane_index or vehicle.lane_index
+        table = getattr(self.network, "table", None)
+        row = None if table is None or not lane_index else table.row.get(id(self.network.get_lane(lane_index)))
+        searched = positions is not None and not self.neighbour_vehicles_connected_lanes and kernels.ENABLED
+        if not searched or row is None or not table.stock_on_lane[row]:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        if self._held_of is not positions:
+            self._held_of = positions
+            self._held_index = {id(e): k for k, e in enumerate(self._entities)}
+            self._held_landmark = np.array([isinstance(e, Landmark) for e in self._entities])
+        who = self._held_index.get(id(vehicle))
+        if who is None:
+            return super().neighbour_vehicles(vehicle, lane_index)
+        front, rear = kernels.neighbours(
+            *table.geometry, table.width, table.vehicle_length, table.length, row, positions, self._held_landmark,
+            who, NEIGHBOUR_MARGIN, kernels.DOT_ROUNDING,
+        )  # fmt: skip
+        entities = self._entities
+        return (entities[front] if front >= 0 else None), (entities[rear] if rear >= 0 else None)
 
     def step_vehicles(self, dt: float) -> None:
         batched, hooks = [], []
@@ -128,11 +155,26 @@ class VectorRoad(VectorSteps, FastRoad):
 
 class VectorTownRoad(VectorSteps, TownRoad):
     """TownRoad (RegulatedRoad's junction priorities) on the vector core: the predicted paths and the pairs' box
-    pre-filter as arrays (vector_regulation.py); the conflicts and who yields as on TownRoad."""
+    pre-filter as arrays (vector_regulation.py), and only the pairs that pass the pre-filter tested one by one (in
+    the stock order); the conflicts and who yields as on TownRoad."""
 
     def enforce_road_rules(self) -> None:
         self._apart = None  # the pairs' box test, on the first pair this regulation step tests
-        super().enforce_road_rules()
+        if not isinstance(self.network, IndexedRoadNetwork):
+            super().enforce_road_rules()
+            return
+        self._predictions = self.predicted_paths()
+        self._boxes = {key: (p.min(axis=0), p.max(axis=0)) for key, (p, _) in self._predictions.items()}
+        release_yielding(self)
+        vehicles = self.vehicles
+        if len(vehicles) < 2:
+            return
+        self._apart = pairs_apart(vehicles, self._boxes)
+        self._place = {id(v): i for i, v in enumerate(vehicles)}
+        # Nothing the loop writes (a yielding vehicle's target speed and colour) is read by a conflict test or a
+        # priority, so the pairs apart, which the stock loop would test and skip, are left out before it.
+        for i, j in zip(*np.nonzero(np.triu(~self._apart, 1)), strict=True):  # row-major: the stock (i, j) order
+            resolve_conflict(self, vehicles[i], vehicles[j])
 
     def predicted_paths(self) -> Paths:
         if not isinstance(self.network, IndexedRoadNetwork):
