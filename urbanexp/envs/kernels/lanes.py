@@ -87,34 +87,59 @@ def maybe_on(kind, origin, direction, lateral, radius, width, vehicle_length, le
 
 
 @jit
-def lane_candidates(kind, origin, direction, lateral, heading, start_phase, sign, radius, length, positions,
+def _distance_with_heading(kind, origin, direction, lateral, heading, start_phase, sign, radius, length, k, x, y, h):
+    """AbstractLane.distance_with_heading of lane k (straight or circular) in array arithmetic (within rounding)."""
+    dx, dy = x - origin[k, 0], y - origin[k, 1]
+    if kind[k] == STRAIGHT:
+        s = dx * direction[k, 0] + dy * direction[k, 1]
+        r = dx * lateral[k, 0] + dy * lateral[k, 1]
+        lane_heading = heading[k]
+    else:
+        start = start_phase[k]
+        phi = start + wrap_to_pi(np.arctan2(dy, dx) - start)
+        s = sign[k] * (phi - start) * radius[k]
+        r = sign[k] * (radius[k] - np.hypot(dx, dy))
+        lane_heading = sign[k] * s / radius[k] + start + PI / 2 * sign[k]
+    return abs(r) + max(s - length[k], 0) + max(-s, 0) + abs(wrap_to_pi(h - lane_heading))
+
+
+@jit
+def lane_candidates(kind, origin, direction, lateral, heading, start_phase, sign, radius, length, box, positions,
                     headings, slack):  # fmt: skip
     """LaneTable.closest's pre-selection: for each (position, heading), the lanes whose distance_with_heading
     (array arithmetic, within rounding of stock) is within ``slack`` of the smallest; lanes of other kinds
-    are always candidates (evaluated by stock)."""
+    are always candidates (evaluated by stock). A lane whose ``box`` (lane_index.py ``lane_box``: the Euclidean
+    distance to it is a lower bound of the distance) is farther than ``slack`` beyond the best distance found so far
+    cannot be a candidate and is not evaluated; the lane of the nearest box is evaluated first."""
     n, lanes = positions.shape[0], kind.shape[0]
-    d = np.empty(lanes)
+    d, bound = np.empty(lanes), np.empty(lanes)
     out = np.zeros((n, lanes), dtype=np.bool_)
     for i in range(n):
         x, y, h = positions[i, 0], positions[i, 1], headings[i]
-        best = np.inf
+        first, low = -1, np.inf
         for k in range(lanes):
-            dx, dy = x - origin[k, 0], y - origin[k, 1]
-            if kind[k] == STRAIGHT:
-                s = dx * direction[k, 0] + dy * direction[k, 1]
-                r = dx * lateral[k, 0] + dy * lateral[k, 1]
-                lane_heading = heading[k]
-            elif kind[k] == CIRCULAR:
-                start = start_phase[k]
-                phi = start + wrap_to_pi(np.arctan2(dy, dx) - start)
-                s = sign[k] * (phi - start) * radius[k]
-                r = sign[k] * (radius[k] - np.hypot(dx, dy))
-                lane_heading = sign[k] * s / radius[k] + start + PI / 2 * sign[k]
-            else:
+            bx = max(max(box[k, 0] - x, x - box[k, 2]), 0.0)
+            by = max(max(box[k, 1] - y, y - box[k, 3]), 0.0)
+            bound[k] = np.sqrt(bx * bx + by * by)
+            if kind[k] != OTHER and bound[k] < low:
+                first, low = k, bound[k]
+        best = np.inf
+        if first >= 0:
+            best = _distance_with_heading(
+                kind, origin, direction, lateral, heading, start_phase, sign, radius, length, first, x, y, h
+            )  # fmt: skip
+        for k in range(lanes):
+            if kind[k] == OTHER:
                 d[k] = np.nan
-                continue
-            d[k] = abs(r) + max(s - length[k], 0) + max(-s, 0) + abs(wrap_to_pi(h - lane_heading))
-            best = min(best, d[k])
+            elif k == first:
+                d[k] = best
+            elif bound[k] > best + slack:
+                d[k] = np.inf  # farther than any candidate
+            else:
+                d[k] = _distance_with_heading(
+                    kind, origin, direction, lateral, heading, start_phase, sign, radius, length, k, x, y, h
+                )  # fmt: skip
+                best = min(best, d[k])
         for k in range(lanes):
             out[i, k] = kind[k] == OTHER or d[k] <= best + slack
     return out

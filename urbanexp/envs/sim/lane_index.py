@@ -55,7 +55,7 @@ class IndexedRoadNetwork(RoadNetwork):
                     lanes.append(lane)
         self._lanes = lanes
         self._boxes = np.array([lane_box(lane) for lane in lanes]).reshape(-1, 4)
-        self._table = LaneTable(self._indexes, lanes)
+        self._table = LaneTable(self._indexes, lanes, self._boxes)
 
     @property
     def table(self) -> LaneTable:

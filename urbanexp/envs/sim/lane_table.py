@@ -43,8 +43,9 @@ def _l1_with_heading(s, r, length, lane_heading, heading) -> np.ndarray:
 class LaneTable:
     """The straight and circular lanes of a network as arrays, in the stock scan order (which breaks ties)."""
 
-    def __init__(self, indexes: list, lanes: list) -> None:
-        self.indexes, self.lanes = indexes, lanes
+    def __init__(self, indexes: list, lanes: list, boxes: np.ndarray) -> None:
+        """``boxes``: (L, 4) xmin, ymin, xmax, ymax around each lane's centre line (lane_index.py ``lane_box``)."""
+        self.indexes, self.lanes, self.boxes = indexes, lanes, boxes
         n = len(lanes)
         self.straight = np.array([type(lane) is StraightLane for lane in lanes], dtype=bool)
         self.circular = np.array([type(lane) is CircularLane for lane in lanes], dtype=bool)
@@ -60,10 +61,12 @@ class LaneTable:
         self.start_phase = np.zeros(n)
         self.sign = np.ones(n)  # circular: +1 clockwise, -1 counter-clockwise
         self.row = {id(lane): k for k, lane in enumerate(lanes)}
+        self.row_of_index = {index: k for k, index in enumerate(indexes)}  # (from, to, id) -> row
         self.width = np.array([lane.width if not self.other[k] else 0.0 for k, lane in enumerate(lanes)])
         self.vehicle_length = np.array([lane.VEHICLE_LENGTH for lane in lanes], dtype=float)
         # lanes whose on_lane is the stock one (a subclass may override it): the neighbour pre-filter's
         self.stock_on_lane = ~self.other & np.array([type(lane).on_lane is AbstractLane.on_lane for lane in lanes])
+        self.stock_after_end = ~self.other & np.array([type(ln).after_end is AbstractLane.after_end for ln in lanes])
         for k, lane in enumerate(lanes):
             if self.straight[k]:
                 self.origin[k], self.direction[k], self.lateral[k] = lane.start, lane.direction, lane.direction_lateral
@@ -201,7 +204,7 @@ class LaneTable:
         if kernels.ENABLED:
             candidates = kernels.lane_candidates(
                 self.kind, self.origin, self.direction, self.lateral, self.heading, self.start_phase, self.sign,
-                self.radius, self.length, positions, headings, LOOKUP_SLACK,
+                self.radius, self.length, self.boxes, positions, headings, LOOKUP_SLACK,
             )  # fmt: skip
         else:
             d = self.distances(positions, headings)

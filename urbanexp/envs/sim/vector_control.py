@@ -18,7 +18,6 @@ from __future__ import annotations
 from operator import attrgetter
 
 import numpy as np
-from highway_env.road.lane import AbstractLane
 from highway_env.vehicle.objects import Landmark
 
 from urbanexp.envs import kernels
@@ -89,19 +88,14 @@ def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool] | None:
     road.vehicles) whose target lane is a straight or circular lane with the stock after_end, at once; the others
     (hazard vehicles, whose cut-in sets the target lane first) are left to follow_road. A vehicle's target lane and
     position change only in its own turn, so the test before the loop is the one its turn makes."""
-    which = [j for j, v in enumerate(road.vehicles) if type(v).act is ScalarControl.act and v.road is road]
-    if not which:
+    vehicles = road.vehicles
+    which = [j for j, v in enumerate(vehicles) if type(v).act is ScalarControl.act and v.road is road]
+    rows = np.array([table.row_of_index.get(vehicles[j].target_lane_index, -1) for j in which], dtype=np.int64)
+    kept = rows >= 0
+    kept[kept] = table.stock_after_end[rows[kept]]
+    if not kept.any():
         return None
-    lanes = [road.network.get_lane(road.vehicles[j].target_lane_index) for j in which]
-    rows = [table.row.get(id(lane)) for lane in lanes]
-    kept = [
-        (j, r)
-        for j, r, lane in zip(which, rows, lanes, strict=True)
-        if r is not None and not table.other[r] and type(lane).after_end is AbstractLane.after_end
-    ]
-    if not kept:
-        return None
-    which, rows = (np.array(c) for c in zip(*kept, strict=True))
+    which, rows = np.array(which)[kept], rows[kept]
     longitudinal, _ = table.local(rows, positions[which])
     ended = longitudinal > table.length[rows] - table.vehicle_length[rows] / 2
     return dict(zip(which.tolist(), ended.tolist(), strict=True))
