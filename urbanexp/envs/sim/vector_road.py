@@ -6,14 +6,16 @@ What is batched (per simulation sub-step, all vehicles of the road at once):
   (tests/envs/sim/test_vector_core.py checks it), so positions, headings and speeds are bit-identical to fast's;
 - the closest-lane lookup after it, for all vehicles in one array expression (lane_index.py
   ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties);
-- the decisions that read only positions, speeds and lanes: leaders, IDM and the steering controller
-  (vector_control.py).
+- the decisions that read only positions, speeds and lanes: leaders, IDM, the steering controller and route
+  following's end-of-lane test (vector_control.py);
+- the junction regulation's predicted paths and pair pre-filter (vector_regulation.py): only the pairs whose
+  paths' boxes touch are tested one by one.
 
 What stays per vehicle: ``clip_actions`` (it converts the action dict's values as stock does), the timers of
-IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following,
-MOBIL's lane changes, a hazard's cut-in), and the junction regulation's conflict tests and priorities (its
-predicted paths and pair pre-filter are arrays: vector_regulation.py), which run through the fast layer's scalar
-code. Vehicles of kinds whose ``step`` this module does not know, and roads that record history, step one
+IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following's
+next lane, MOBIL's lane changes, whose neighbour searches are compiled loops while the positions are held, a
+hazard's cut-in), and the regulation's conflict tests and priorities of the pairs that may meet, which run through
+the fast layer's scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record history, step one
 by one as on the fast layer.
 """
 
