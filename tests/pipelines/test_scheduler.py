@@ -7,6 +7,7 @@ otherwise, so two fit at once. The actors are killed for real (SIGKILL), as the 
 
 import os
 import signal
+import time
 
 import mlflow
 import pandas as pd
@@ -212,3 +213,41 @@ def test_a_policy_lag_collects_each_next_rollout_with_the_weights_before_the_upd
     assert [s for s, _ in lagged["losses/loss_critic"]] == list(range(10, 70, 10))  # every update, as many steps
     assert lagged["losses/loss_critic"][0] == series["losses/loss_critic"][0]  # the first rollout: the same weights
     assert lagged["losses/loss_critic"][1] != series["losses/loss_critic"][1]  # the second: one version behind
+
+
+ORDER = f"""
+name: order
+workers: 1
+envs_per_worker: 1
+scenario: {{name: straight-road, params: {{duration: 10.0}}}}
+jobs:
+  - {{name: a, {TRAIN}, total_steps: 1500}}
+  - {{name: b, {TRAIN}, total_steps: 20, seed: 1}}
+  - {{name: c, {TRAIN}, total_steps: 20, seed: 2}}
+  - {{name: eval-b, kind: evaluate, policy_from: b, episodes: 6}}
+"""
+
+
+class Timeline(SilentProgress):
+    """When the driver starts each evaluation (its chunks submitted)."""
+
+    def __init__(self):
+        self.started = {}
+
+    def job_started(self, job, total, unit):
+        if job.startswith("eval"):
+            self.started[job] = time.time() * 1000
+
+
+@pytest.mark.slow
+def test_a_cpu_freed_goes_to_the_first_ready_job_in_suite_order(tmp_path, ray_up):
+    """Two CPUs: a and b train, c waits for a CPU. When b ends, both c and b's evaluation (six one-CPU chunks) are
+    ready: c, earlier in the suite, gets the CPU, as the plan models it, and the evaluation starts on the CPU c
+    frees while a still trains, instead of its chunks queueing in Ray ahead of c's group."""
+    suite, uri = load(tmp_path, ORDER)
+    timeline = Timeline()
+    run_suite(suite, uri, progress=timeline)
+    runs = {name: run.info for name, run in job_runs(uri).items()}
+    assert {r.status for r in runs.values()} == {"FINISHED"}
+    assert runs["b"].end_time <= runs["c"].start_time < timeline.started["eval-b"]
+    assert runs["c"].end_time <= timeline.started["eval-b"] < runs["a"].end_time

@@ -1,15 +1,16 @@
 """Evaluation jobs: seeded episodes as Ray tasks, written as EpisodeRecord rows (episodes.parquet).
 
-Every evaluation job of a suite is submitted as soon as its policy is trained, in chunks of
-``envs_per_worker`` episodes, so independent jobs (grid cells, agents, towns) run in parallel on every
-free Ray CPU. A job's MLflow run is written when its last episode is in: an interruption leaves no
-half-written evaluation run, and a rerun skips exactly the jobs (grid cells) that finished.
+Every evaluation job of a suite starts once its policy is trained and CPUs are free, in chunks of
+``envs_per_worker`` episodes, one CPU each, as many at once as the scheduler grants it (pipelines/scheduler.py),
+so independent jobs (grid cells, agents, towns) run in parallel on the free Ray CPUs. A job's MLflow run is
+written when its last episode is in: an interruption leaves no half-written evaluation run, and a rerun skips
+exactly the jobs (grid cells) that finished.
 """
 
 from __future__ import annotations
 
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from collections.abc import Callable
 from pathlib import Path
 
@@ -77,7 +78,8 @@ class Evaluations:
         self._task = ray.remote(num_cpus=1, max_retries=0)(run_chunk)
         self._weights: dict[str, object] = {}
         self.pending: dict = {}  # ref -> (job, first seed index, tries)
-        self._left: dict[str, int] = {}
+        self._left: dict[str, int] = {}  # chunks not collected yet, per job
+        self._queued: dict[str, deque[int]] = {}  # the first seed index of each chunk not submitted yet, per job
         self._episodes: dict[str, list[FinishedEpisode]] = defaultdict(list)
         self._retries: dict[str, int] = defaultdict(int)
         self._group_total: dict[str, int] = defaultdict(int)
@@ -94,7 +96,19 @@ class Evaluations:
     def refs(self) -> list:
         return list(self.pending)
 
-    def submit(self, job: JobSpec) -> None:
+    @property
+    def cpus_held(self) -> int:
+        """The CPUs the chunks submitted and not yet collected hold (one each)."""
+        return len(self.pending)
+
+    @staticmethod
+    def chunks(job: JobSpec) -> int:
+        """How many chunks of episodes ``job`` is run in (at least one)."""
+        return max(1, -(-len(episode_seeds(job)) // job.envs_per_worker))
+
+    def submit(self, job: JobSpec, width: int) -> None:
+        """Start ``job``'s episodes, ``width`` chunks at once (one CPU each): a chunk collected is followed by the
+        job's next, until none is left."""
         import ray
 
         if job.depends_on is not None and job.depends_on not in self._weights:
@@ -103,9 +117,10 @@ class Evaluations:
             self._started[job.group] = time.perf_counter()
             self.progress.job_started(job.group, self._group_total[job.group], "episodes")
         seeds = episode_seeds(job)
-        for i in range(0, len(seeds), job.envs_per_worker):
-            self._submit_chunk(job, i, 1)
-        self._left[job.name] = -(-len(seeds) // job.envs_per_worker)
+        self._queued[job.name] = deque(range(0, len(seeds), job.envs_per_worker))
+        self._left[job.name] = len(self._queued[job.name])
+        for _ in range(min(width, self._left[job.name])):
+            self._submit_chunk(job, self._queued[job.name].popleft(), 1)
 
     def _submit_chunk(self, job: JobSpec, first: int, tries: int) -> None:
         seeds = episode_seeds(job)[first : first + job.envs_per_worker]
@@ -134,6 +149,8 @@ class Evaluations:
             return None
         self._episodes[job.name].extend(got)
         self._left[job.name] -= 1
+        if self._queued[job.name]:  # the chunk's CPU to the job's next chunk
+            self._submit_chunk(job, self._queued[job.name].popleft(), 1)
         self._group_done[job.group] += len(got)
         rate = self._group_done[job.group] / max(time.perf_counter() - self._started[job.group], 1e-9)
         self.progress.job_advanced(job.group, self._group_done[job.group], rate)

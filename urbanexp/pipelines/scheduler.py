@@ -4,8 +4,9 @@ A job that learns or collects (train, adapt, demos) asks Ray for its placement g
 and, once Ray has placed it whole, runs in a ``JobActor`` there; an evaluation submits its episode chunks as
 one-CPU tasks (pipelines/evaluate.py). The driver waits on all of them at once with ``ray.wait``: placement
 groups becoming ready, jobs ending, episode chunks coming in, and the events each running job relays
-(pipelines/relay.py), which it writes to MLflow. Ray queues what does not fit; ``max_concurrent`` caps the
-jobs that learn at once (1: one at a time, as before).
+(pipelines/relay.py), which it writes to MLflow. The driver asks Ray only for what fits in the cluster's free
+CPUs and GPUs, ready jobs in suite order (``_start_ready``), so what runs is what the plan models;
+``max_concurrent`` caps the jobs that learn at once (1: one at a time, as before).
 
 A job actor that dies (its process killed, out of memory, its node lost) is started again in its group from
 the job's last checkpoint, counted in ``learner/restarts``; after MAX_LEARNER_DEATHS deaths without a new
@@ -16,6 +17,7 @@ go on. The suite then ends with a ``JobsFailedError`` naming them.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,11 +34,12 @@ from urbanexp.platform.errors import UrbanexpError, WorkerFailedError
 from urbanexp.platform.tracking import Tracker
 from urbanexp.suites.jobs import JobSpec
 from urbanexp.suites.kinds import runs_alone
-from urbanexp.suites.resources import bundles, learner_threads
+from urbanexp.suites.resources import bundles, learner_threads, total
 
 MAX_LEARNER_DEATHS = 3  # deaths of a job's actor without a new checkpoint in between before the job fails
 LEARNER_RESTARTS_METRIC = "learner/restarts"
 DRAIN_S = 0.25  # [s] between the driver's calls for a running job's events (a small actor call each)
+FIT_SLACK = 1e-9  # fractional CPUs summed in floats
 
 
 class JobsFailedError(UrbanexpError):
@@ -121,21 +124,53 @@ class Scheduler:
             self._request_events()
 
     def _start_ready(self) -> None:
+        """Start the ready jobs in suite order, each that fits in what the cluster has free (a later job may start
+        before an earlier one that does not fit yet), as suites/schedule_model.py plans them: a policy job's whole
+        group, an evaluation as many episode chunks at once as CPUs are free (it keeps that width, one chunk after
+        another, until its chunks run out). Ray is only asked for what fits, so it never queues a group or a chunk
+        and a CPU freed goes to the first job in suite order that it lets start."""
+        free_cpus, free_gpus = self._free()
+        ready = []
         for job in list(self.waiting):
             lost = [n for n in job.needs if n in self.failed or n in self.left_out]
             if lost:
                 self.waiting.remove(job)
                 self.left_out.append(job.name)
                 self.progress.message(f"{job.name}: left out: it needs {lost[0]}, which failed")
-                continue
-            if not all(n in self.done for n in job.needs):
-                continue
+            elif all(n in self.done for n in job.needs):
+                ready.append(job)
+        for job in ready:
             if not runs_alone(job):
-                self.waiting.remove(job)
-                self.evaluations.submit(job)
+                width = min(self.evaluations.chunks(job), math.floor(free_cpus + FIT_SLACK))
+                if width >= 1:
+                    self.waiting.remove(job)
+                    self.evaluations.submit(job, width)
+                    free_cpus -= width
             elif not self.max_concurrent or len(self.running) < self.max_concurrent:
-                self.waiting.remove(job)
-                self._place(job)
+                need = total(job)
+                cpus, gpus = need.get("CPU", 0.0), need.get("GPU", 0.0)
+                if cpus <= free_cpus + FIT_SLACK and gpus <= free_gpus + FIT_SLACK:
+                    self.waiting.remove(job)
+                    self._place(job)
+                    free_cpus, free_gpus = free_cpus - cpus, free_gpus - gpus
+        if ready and ready[0] in self.waiting and not self.running and not self.evaluations.pending:
+            # Nothing of the suite's holds anything and still the first ready job does not fit (the cluster has
+            # shrunk, or other work holds it): ask Ray for it as it is; it waits there for room (or for nodes an
+            # autoscaler adds for it).
+            self.waiting.remove(ready[0])
+            if runs_alone(ready[0]):
+                self._place(ready[0])
+            else:
+                self.evaluations.submit(ready[0], 1)
+
+    def _free(self) -> tuple[float, float]:
+        """The cluster's CPUs and GPUs that neither a policy job's group nor an episode chunk holds."""
+        import ray
+
+        capacity = ray.cluster_resources()
+        held = [total(p.job) for p in self.running.values()]
+        cpus = capacity.get("CPU", 0.0) - sum(h.get("CPU", 0.0) for h in held) - self.evaluations.cpus_held
+        return cpus, capacity.get("GPU", 0.0) - sum(h.get("GPU", 0.0) for h in held)
 
     def _refs(self) -> list:
         refs = list(self.evaluations.refs)
