@@ -39,6 +39,23 @@ def local(kind, origin, direction, lateral, start_phase, sign, radius, rows, pos
 
 
 @jit
+def ends_passed(kind, origin, direction, lateral, start_phase, sign, radius, length, vehicle_length, stock_after_end,
+                rows, positions, which, rounding):  # fmt: skip
+    """``AbstractLane.after_end`` of lane ``rows[i]`` at ``positions[which[i]]`` (longitudinal > length - VEHICLE_LENGTH
+    / 2): (tested, passed); a row < 0 or of a lane whose after_end is not the stock one is not tested."""
+    n = rows.shape[0]
+    tested, passed = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        k = rows[i]
+        if k < 0 or not stock_after_end[k]:
+            continue
+        s, _ = _local(kind, origin, direction, lateral, start_phase, sign, radius, k, positions[which[i], 0],
+                      positions[which[i], 1], rounding)  # fmt: skip
+        tested[i], passed[i] = True, s > length[k] - vehicle_length[k] / 2
+    return tested, passed
+
+
+@jit
 def _heading_at(kind, heading, start_phase, sign, radius, k, longitudinal):
     if kind[k] == CIRCULAR:
         phi = sign[k] * longitudinal / radius[k] + start_phase[k]

@@ -66,7 +66,7 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
             v.before_act()
         if v.crashed:
             continue  # a crashed vehicle keeps its command (the stock act returns at once)
-        if ended is None or j not in ended:
+        if j not in ended:
             v.follow_road()
         elif ended[j]:  # follow_road past the end of its target lane: the next lane (the road's RNG may draw)
             v.target_lane_index = network.next_lane(
@@ -83,22 +83,28 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
             v.after_act()
 
 
-def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool] | None:
+def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool]:
     """``follow_road``'s test, ``after_end(position)`` of the target lane, of every traffic vehicle (by its index in
     road.vehicles) whose target lane is a straight or circular lane with the stock after_end, at once; the others
     (hazard vehicles, whose cut-in sets the target lane first) are left to follow_road. A vehicle's target lane and
     position change only in its own turn, so the test before the loop is the one its turn makes."""
     vehicles = road.vehicles
     which = [j for j, v in enumerate(vehicles) if type(v).act is ScalarControl.act and v.road is road]
+    if not which:
+        return {}
     rows = np.array([table.row_of_index.get(vehicles[j].target_lane_index, -1) for j in which], dtype=np.int64)
-    kept = rows >= 0
-    kept[kept] = table.stock_after_end[rows[kept]]
-    if not kept.any():
-        return None
-    which, rows = np.array(which)[kept], rows[kept]
+    if kernels.ENABLED:
+        tested, passed = kernels.ends_passed(
+            *table.geometry, table.length, table.vehicle_length, table.stock_after_end, rows, positions,
+            np.array(which), kernels.DOT_ROUNDING,
+        )  # fmt: skip
+        return {j: p for j, t, p in zip(which, tested.tolist(), passed.tolist(), strict=True) if t}
+    tested = rows >= 0
+    tested[tested] = table.stock_after_end[rows[tested]]
+    which, rows = np.array(which)[tested], rows[tested]
     longitudinal, _ = table.local(rows, positions[which])
-    ended = longitudinal > table.length[rows] - table.vehicle_length[rows] / 2
-    return dict(zip(which.tolist(), ended.tolist(), strict=True))
+    passed = longitudinal > table.length[rows] - table.vehicle_length[rows] / 2
+    return dict(zip(which.tolist(), passed.tolist(), strict=True))
 
 
 def commands(road, table, batch: list, ego: np.ndarray, entities: list, positions: np.ndarray) -> None:
