@@ -136,7 +136,7 @@ class Layout:
 
     def pack(self, values: Mapping[str, object]) -> np.ndarray:
         """float32 array (..., size): ``values`` maps every field name to a scalar or an array of rows."""
-        if len(values) != len(self._names) or any(n not in values for n in self._names):
+        if values.keys() != self._index.keys():
             missing = [n for n in self._names if n not in values]
             extra = [n for n in values if n not in self._index]
             raise KeyError(f"{self.what} values do not match the schema: missing {missing}, unknown {extra}")
@@ -195,8 +195,10 @@ def pack_nodes(layout: Layout, node_type: str, columns: Mapping[str, object]) ->
     """(n, F) rows of one node type: ``columns`` gives every non-type feature; the type one-hot is set here."""
     if node_type not in NODE_TYPES:
         raise KeyError(f"no node type {node_type!r}; types: {', '.join(NODE_TYPES)}")
-    one_hot = {f"is_{t}": float(t == node_type) for t in NODE_TYPES}
-    return np.atleast_2d(layout.pack({**columns, **one_hot}))
+    return np.atleast_2d(layout.pack({**columns, **_ONE_HOT[node_type]}))
+
+
+_ONE_HOT = {kind: {f"is_{t}": float(t == kind) for t in NODE_TYPES} for kind in NODE_TYPES}  # pack_nodes' type columns
 
 
 def lidar_layout() -> Layout:

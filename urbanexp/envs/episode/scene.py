@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -37,9 +38,10 @@ class Scene:
     ego_priority: float  # priority of the lane under the ego
     vehicle_priorities: np.ndarray  # (V,) of the lane under each other vehicle
 
-    @property
+    @cached_property
     def rotation(self) -> np.ndarray:
-        """World→ego rotation matrix; ego frame: x ahead, y along the lateral axis (heading + 90°)."""
+        """World→ego rotation matrix; ego frame: x ahead, y along the lateral axis (heading + 90°). Computed once:
+        every sensor of the step reads the same one (and does not write it)."""
         c, s = np.cos(self.ego_heading), np.sin(self.ego_heading)
         return np.array([[c, s], [-s, c]])
 
@@ -47,9 +49,15 @@ class Scene:
         return (np.asarray(points) - self.ego_position) @ self.rotation.T
 
     def waypoints(self, count: int, spacing: float) -> np.ndarray:
-        """The next ``count`` route points, ``spacing`` m apart, in the world frame (W, 2)."""
-        s = self.progress + spacing * np.arange(1, count + 1)
-        return self.route.position_at(np.minimum(s, self.route.goal_s))
+        """The next ``count`` route points, ``spacing`` m apart, in the world frame (W, 2); read-only, computed once
+        per (count, spacing) for the step's sensors."""
+        computed = self.__dict__.setdefault("_waypoints", {})  # the dataclass is frozen; its __dict__ is not
+        if (count, spacing) not in computed:
+            s = self.progress + spacing * np.arange(1, count + 1)
+            points = self.route.position_at(np.minimum(s, self.route.goal_s))
+            points.flags.writeable = False
+            computed[count, spacing] = points
+        return computed[count, spacing]
 
     def waypoint_priorities(self, count: int, spacing: float) -> np.ndarray:
         """The lane priority at each of the next ``count`` route points (W,)."""

@@ -18,7 +18,8 @@ from urbanexp.platform import observations as schema
 
 def _nearest(rel: np.ndarray, radius: float, count: int) -> list[int]:
     dist = np.linalg.norm(rel, axis=1)
-    return [i for i in np.argsort(dist) if dist[i] < radius][:count]
+    order = np.argsort(dist)
+    return order[dist[order] < radius][:count].tolist()
 
 
 def scene_graph(
