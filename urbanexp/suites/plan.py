@@ -43,10 +43,12 @@ GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU l
 # vector core in evaluation tasks, 159.8 against torch on the fast core's 126.7 env steps/s (1.26x); astar
 # on the vector core 185.4 (1.46x). random's 170 is an older measurement that run does not repeat. Then the compiled
 # loops (envs/kernels/; bench/sim_speed.py and the same A* run with them on and off, 2 envs, 2026-12-22 11:07-11:24,
-# quiet AMD EPYC): ppo-gnn 259.0 against 172.3, astar 289.7 against 176.2.
+# quiet AMD EPYC): ppo-gnn 259.0 against 172.3, astar 289.7 against 176.2. Then the per-vehicle Python of the same
+# afternoon (docs/simulation.md; bench/sim_speed.py's worker table, 2 envs, 15:09 against 11:07): ppo-gnn 288.7
+# against 259.0, astar 315.3 against 297.3. Rollouts in training (ROLLOUT_SPEEDUP) were not measured again.
 EVAL_STEPS_PER_S = {
-    "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3,
-    "astar": 96.0 * 185.4 / 126.7 * 289.7 / 176.2,
+    "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3 * 288.7 / 259.0,
+    "astar": 96.0 * 185.4 / 126.7 * 289.7 / 176.2 * 315.3 / 297.3,
     "random": 170.0,
 }
 EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn acting through torch was
