@@ -227,11 +227,14 @@ class TownRoad(RegulatedRoad, FastRoad):
     """
 
     def enforce_road_rules(self) -> None:
-        # Predictions depend on position, speed, steering and route, which regulation never changes:
-        # compute each once, with the box around each predicted path for the pairwise pre-filter.
+        self.predict()
+        super().enforce_road_rules()
+
+    def predict(self) -> None:
+        """Each vehicle's predicted path and the box around it (the pairwise pre-filter's), once per regulation
+        step: they depend on position, speed, steering and route, which regulation never changes."""
         self._predictions = self.predicted_paths()
         self._boxes = {key: (p.min(axis=0), p.max(axis=0)) for key, (p, _) in self._predictions.items()}
-        super().enforce_road_rules()
 
     def predicted_paths(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """Each vehicle's ``predict_trajectory``, by ``id``."""

@@ -114,7 +114,7 @@ class VectorSteps:
         layer's."""
         positions, lane_index = self._positions, lane_index or vehicle.lane_index
         table = getattr(self.network, "table", None)
-        row = None if table is None or not lane_index else table.row.get(id(self.network.get_lane(lane_index)))
+        row = None if table is None else table.row_of_index.get(lane_index)  # no lane id: the fast layer
         searched = positions is not None and not self.neighbour_vehicles_connected_lanes and kernels.ENABLED
         if not searched or row is None or not table.stock_on_lane[row]:
             return super().neighbour_vehicles(vehicle, lane_index)
@@ -165,8 +165,7 @@ class VectorTownRoad(VectorSteps, TownRoad):
         if not isinstance(self.network, IndexedRoadNetwork):
             super().enforce_road_rules()
             return
-        self._predictions = self.predicted_paths()
-        self._boxes = {key: (p.min(axis=0), p.max(axis=0)) for key, (p, _) in self._predictions.items()}
+        self.predict()
         release_yielding(self)
         vehicles = self.vehicles
         if len(vehicles) < 2:
