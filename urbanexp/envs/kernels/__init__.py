@@ -33,14 +33,14 @@ try:  # the loops, defined below these constants (their modules import them)
     from urbanexp.envs.kernels.arith import _math_probe, dots, matmul_rows2
     from urbanexp.envs.kernels.lanes import ends_passed, heading_at, lane_candidates, local, maybe_on, on_lane
     from urbanexp.envs.kernels.sensors import camera_image, lidar_cast
-    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, idm, leaders, neighbours, steering
+    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, commands, neighbours, steering
 except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependency; without it the numpy versions
     if missing.name not in ("numba", "llvmlite"):
         raise
     dots = None
 
 __all__ = [
-    "bicycle", "camera_image", "close_pairs", "dots", "ends_passed", "heading_at", "idm", "lane_candidates", "leaders",
+    "bicycle", "camera_image", "close_pairs", "commands", "dots", "ends_passed", "heading_at", "lane_candidates",
     "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "steering",
 ]  # fmt: skip
 

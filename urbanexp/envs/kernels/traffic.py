@@ -1,51 +1,14 @@
-"""The vector core's traffic decisions and steps as compiled loops: leaders, IDM, the steering controller and the
-bicycle update (vector_control.py, vector_road.py), and the collision pre-check of the fast layer (fast_road.py)."""
+"""The vector core's traffic decisions and steps as compiled loops: the traffic's commands (leaders, IDM, the steering
+controller), MOBIL's neighbour search and the bicycle update (vector_control.py, vector_road.py), and the collision
+pre-check of the fast layer (fast_road.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from urbanexp.envs.kernels import PI
-from urbanexp.envs.kernels.arith import _clip, _not_zero, jit, wrap_to_pi
+from urbanexp.envs.kernels.arith import _clip, _dot, _not_zero, jit, wrap_to_pi
 from urbanexp.envs.kernels.lanes import _heading_at, _local
-
-
-@jit
-def leaders(
-    kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, lanes,
-    positions, landmark, inverse, who, margin, rounding,
-):  # fmt: skip
-    """vector_control._leaders for lanes of the stock on_lane (straight and circular): every entity's
-    longitudinal coordinate on each query's lane (rows of ``lanes``), and the index of the leader (-1: none)."""
-    m = positions.shape[0]
-    s_all = np.empty((lanes.shape[0], m))
-    on_all = np.empty((lanes.shape[0], m), dtype=np.bool_)
-    for a in range(lanes.shape[0]):
-        k = lanes[a]
-        for j in range(m):
-            s, r = _local(
-                kind, origin, direction, lateral, start_phase, sign, radius, k, positions[j, 0],
-                positions[j, 1], rounding,
-            )  # fmt: skip
-            s_all[a, j] = s
-            on_all[a, j] = (
-                abs(r) <= width[k] / 2 + margin and -vehicle_length[k] <= s and s < length[k] + vehicle_length[k]
-            )
-    q_count = who.shape[0]
-    s_out = np.empty((q_count, m))
-    front = np.full(q_count, -1, dtype=np.int64)
-    for q in range(q_count):
-        a = inverse[q]
-        s_out[q] = s_all[a]
-        own = s_all[a, who[q]]
-        nearest = np.inf
-        for j in range(m):  # the last entity at the smallest s ahead, as the stock loop keeps it
-            if j == who[q] or landmark[j] or not on_all[a, j]:
-                continue
-            s = s_all[a, j]
-            if own <= s and s <= nearest:
-                nearest, front[q] = s, j
-    return s_out, front
 
 
 @jit
@@ -77,20 +40,68 @@ def neighbours(
 
 
 @jit
-def idm(speed, comfort_max, comfort_min, delta, distance_wanted, time_wanted, target, d, dv, has_front):
-    """ScalarControl.acceleration of each vehicle (vector_control.idm's arithmetic): ``target`` its speed
-    target (clipped to the lane's limit by the caller), ``d`` and ``dv`` the gap and closing speed to its
-    leader where ``has_front``."""
-    out = np.empty(speed.shape[0])
-    for i in range(speed.shape[0]):
-        v = speed[i]
-        a = comfort_max[i] * (1 - np.power(max(v, 0) / abs(_not_zero(target[i])), delta[i]))
-        if has_front[i]:
-            ab = -comfort_max[i] * comfort_min[i]
-            gap = distance_wanted[i] + v * time_wanted[i] + v * dv[i] / (2 * np.sqrt(ab))
-            a -= comfort_max[i] * np.power(gap / _not_zero(d[i]), 2)
-        out[i] = a
-    return out
+def commands(
+    kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, heading_table,
+    positions, headings, speeds, landmark, ego, current, target, changing, target_speed, comfort_max, comfort_min,
+    delta, distance_wanted, time_wanted, acc_max, tau_pursuit, kp_lateral, kp_heading, half_length, max_steering,
+    margin, rounding,
+):  # fmt: skip
+    """vector_control.commands for lanes of the stock on_lane: ScalarControl.act's (acceleration, steering) of each
+    vehicle i, entity ``ego[i]`` on lane row ``current[i]`` heading for ``target[i]``. The entities' ``positions``,
+    ``headings`` and ``speeds`` are all the stock act reads of the others (a velocity is speed times (cos, sin) of
+    the heading); ``target_speed`` is already clipped to the lane's limit."""
+    n = ego.shape[0]
+    acceleration = np.empty(n)
+    for i in range(n):
+        a = _idm(
+            kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, positions,
+            headings, speeds, landmark, ego[i], current[i], current[i], target_speed[i], comfort_max[i],
+            comfort_min[i], delta[i], distance_wanted[i], time_wanted[i], margin, rounding,
+        )  # fmt: skip
+        if changing[i]:  # the slower of the current and target lanes (Python's min: the first of equals)
+            b = _idm(
+                kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length,
+                positions, headings, speeds, landmark, ego[i], target[i], current[i], target_speed[i],
+                comfort_max[i], comfort_min[i], delta[i], distance_wanted[i], time_wanted[i], margin, rounding,
+            )  # fmt: skip
+            if b < a:
+                a = b
+        acceleration[i] = _clip(a, -acc_max[i], acc_max[i])
+    steer = steering(
+        kind, origin, direction, lateral, start_phase, sign, radius, heading_table, target, positions[ego],
+        speeds[ego], headings[ego], tau_pursuit, kp_lateral, kp_heading, half_length, max_steering, rounding,
+    )  # fmt: skip
+    return acceleration, steer
+
+
+@jit
+def _idm(
+    kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, positions, headings,
+    speeds, landmark, e, k, own_lane, target_speed, comfort_max, comfort_min, delta, distance_wanted, time_wanted,
+    margin, rounding,
+):  # fmt: skip
+    """ScalarControl.acceleration of entity ``e`` behind the leader the stock search finds on lane row ``k``, the
+    gap measured on the vehicle's own lane ``own_lane`` (lane_distance_to), with the stock arithmetic."""
+    v = speeds[e]
+    a = comfort_max * (1 - np.power(max(v, 0) / abs(_not_zero(target_speed)), delta))
+    front, _ = neighbours(
+        kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, k, positions,
+        landmark, e, margin, rounding,
+    )  # fmt: skip
+    if front < 0:
+        return a
+    s_front, _ = _local(kind, origin, direction, lateral, start_phase, sign, radius, own_lane, positions[front, 0],
+                        positions[front, 1], rounding)  # fmt: skip
+    s_own, _ = _local(kind, origin, direction, lateral, start_phase, sign, radius, own_lane, positions[e, 0],
+                      positions[e, 1], rounding)  # fmt: skip
+    d = s_front - s_own
+    cos_e, sin_e = np.cos(headings[e]), np.sin(headings[e])
+    dx = speeds[e] * cos_e - speeds[front] * np.cos(headings[front])
+    dy = speeds[e] * sin_e - speeds[front] * np.sin(headings[front])
+    dv = _dot(dx, dy, cos_e, sin_e, rounding)  # np.dot(ego.velocity - front.velocity, ego.direction)
+    ab = -comfort_max * comfort_min
+    gap = distance_wanted + v * time_wanted + v * dv / (2 * np.sqrt(ab))
+    return a - comfort_max * np.power(gap / _not_zero(d), 2)
 
 
 @jit

@@ -110,25 +110,53 @@ def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool]:
 def commands(road, table, batch: list, ego: np.ndarray, entities: list, positions: np.ndarray) -> None:
     """ScalarControl.act's steering and acceleration for every vehicle of ``batch`` (entities ``ego``), written to
     its ``action``."""
+    row = table.row_of_index
     current = np.array([table.row[id(v.lane)] for v in batch])
-    target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
+    target = np.array([row.get(v.target_lane_index, -1) for v in batch])
+    if (target < 0).any():  # an index the table does not name as written (get_lane resolves it)
+        target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
     changing = np.array([v.lane_index != v.target_lane_index for v in batch])
-    # leaders on the current lane of every vehicle and on the target lane of those changing lanes
-    rows = np.concatenate([current, target[changing]])
-    who = np.concatenate([ego, ego[changing]])
-    s, front = _leaders(table, entities, positions, rows, who)
-    n = len(batch)
     cols = _columns(batch)
-    # lane_distance_to measures on the vehicle's current lane, whichever lane its leader was found on
-    acceleration = idm(batch, cols, entities, s[:n], ego, front[:n], np.arange(n))
-    if changing.any():
-        on_target = idm(batch, cols, entities, s[:n], ego, front[n:], np.flatnonzero(changing))
-        acceleration[changing] = np.minimum(acceleration[changing], on_target)
-    acceleration = _clip(acceleration, -cols["ACC_MAX"], cols["ACC_MAX"])
-    max_steering = cols["MAX_STEERING_ANGLE"]
-    steering = _clip(steering_control(table, positions[ego], cols, target), -max_steering, max_steering)
+    target_speed = _target_speeds(batch)
+    if kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all():
+        landmark = np.array([isinstance(e, Landmark) for e in entities])
+        headings = np.array([e.heading for e in entities], dtype=float)
+        speeds = np.array([e.speed for e in entities], dtype=float)
+        acceleration, steering = kernels.commands(
+            *table.geometry, table.width, table.vehicle_length, table.length, table.heading, positions, headings,
+            speeds, landmark, ego, current, target, changing, target_speed, cols["COMFORT_ACC_MAX"],
+            cols["COMFORT_ACC_MIN"], cols["DELTA"], cols["DISTANCE_WANTED"], cols["TIME_WANTED"], cols["ACC_MAX"],
+            cols["TAU_PURSUIT"], cols["KP_LATERAL"], cols["KP_HEADING"], cols["LENGTH"] / 2,
+            cols["MAX_STEERING_ANGLE"], NEIGHBOUR_MARGIN, kernels.DOT_ROUNDING,
+        )  # fmt: skip
+    else:
+        # leaders on the current lane of every vehicle and on the target lane of those changing lanes
+        rows = np.concatenate([current, target[changing]])
+        who = np.concatenate([ego, ego[changing]])
+        s, front = _leaders(table, entities, positions, rows, who)
+        n = len(batch)
+        # lane_distance_to measures on the vehicle's current lane, whichever lane its leader was found on
+        acceleration = idm(batch, cols, entities, s[:n], ego, front[:n], np.arange(n), target_speed)
+        if changing.any():
+            which = np.flatnonzero(changing)
+            on_target = idm(batch, cols, entities, s[:n], ego, front[n:], which, target_speed[which])
+            acceleration[changing] = np.minimum(acceleration[changing], on_target)
+        acceleration = _clip(acceleration, -cols["ACC_MAX"], cols["ACC_MAX"])
+        max_steering = cols["MAX_STEERING_ANGLE"]
+        steering = _clip(steering_control(table, positions[ego], cols, target), -max_steering, max_steering)
     for v, a, d in zip(batch, acceleration.tolist(), steering.tolist(), strict=True):
         v.action = {"steering": d, "acceleration": a}
+
+
+def _target_speeds(vehicles: list) -> np.ndarray:
+    """Each vehicle's IDM speed target, clipped to its lane's speed limit where the lane has one."""
+    target = np.array([getattr(v, "target_speed", 0) for v in vehicles], dtype=float)
+    limits = [v.lane.speed_limit if v.lane else None for v in vehicles]
+    limited = np.array([limit is not None for limit in limits])
+    if limited.any():
+        limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
+        target = np.where(limited, _clip(target, 0, limit), target)
+    return target
 
 
 def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, np.ndarray]:
@@ -139,11 +167,6 @@ def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, n
     """
     lanes, inverse = np.unique(rows, return_inverse=True)
     landmark = np.array([isinstance(e, Landmark) for e in entities])
-    if kernels.ENABLED and table.stock_on_lane[lanes].all():
-        return kernels.leaders(
-            *table.geometry, table.width, table.vehicle_length, table.length, lanes, positions, landmark, inverse,
-            who, NEIGHBOUR_MARGIN, kernels.DOT_ROUNDING,
-        )  # fmt: skip
     m = len(entities)
     lane_rows = np.repeat(lanes, m)
     tiled = np.tile(positions, (len(lanes), 1))
@@ -161,20 +184,12 @@ def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, n
     return s, front
 
 
-def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
+def idm(vehicles, cols, entities, s, ego, front, which, target) -> np.ndarray:
     """ScalarControl.acceleration(ego_vehicle=v, front_vehicle=entities[front[q]]) of each vehicle v =
     vehicles[which[q]], bit for bit. ``cols``: _columns(vehicles); ``s[i]``: every entity's longitudinal
-    coordinate on vehicle i's current lane (lane_distance_to's lane); ``ego[i]``: vehicle i's entity index."""
+    coordinate on vehicle i's current lane (lane_distance_to's lane); ``ego[i]``: vehicle i's entity index;
+    ``target[q]``: the speed target of vehicles[which[q]] (``_target_speeds``)."""
     speed, comfort = cols["speed"][which], cols["COMFORT_ACC_MAX"][which]
-    chosen = [vehicles[i] for i in which]
-    target = np.array([getattr(v, "target_speed", 0) for v in chosen], dtype=float)
-    limits = [v.lane.speed_limit if v.lane else None for v in chosen]
-    limited = np.array([limit is not None for limit in limits])
-    if limited.any():
-        limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
-        target = np.where(limited, _clip(target, 0, limit), target)
-    if kernels.ENABLED:
-        return _idm_compiled(vehicles, cols, entities, s, ego, front, which, target)
     free = np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), cols["DELTA"][which])
     acceleration = comfort * (1 - free)
     has = front >= 0
@@ -193,27 +208,6 @@ def idm(vehicles, cols, entities, s, ego, front, which) -> np.ndarray:
         gap = cols["DISTANCE_WANTED"][i] + v * cols["TIME_WANTED"][i] + v * dv / (2 * np.sqrt(ab))
         acceleration[q] -= comfort[q] * np.power(gap / _not_zero(d), 2)
     return acceleration
-
-
-def _idm_compiled(vehicles, cols, entities, s, ego, front, which, target) -> np.ndarray:
-    """``idm`` with its arithmetic in one compiled loop (kernels/traffic.py): the gap and closing speed to each leader
-    gathered here as idm does."""
-    n = len(which)
-    has = front >= 0
-    d, dv = np.zeros(n), np.zeros(n)
-    if has.any():
-        q = np.flatnonzero(has)
-        i = which[q]
-        d[q] = s[i, front[q]] - s[i, ego[i]]
-        near = [vehicles[k] for k in i]
-        direction = np.array([v.direction for v in near], dtype=float).reshape(-1, 2)
-        relative = np.array([v.velocity for v in near], dtype=float).reshape(-1, 2)
-        relative = relative - np.array([entities[j].velocity for j in front[q]], dtype=float).reshape(-1, 2)
-        dv[q] = kernels.dots(relative, direction, kernels.DOT_ROUNDING)
-    return kernels.idm(
-        cols["speed"][which], cols["COMFORT_ACC_MAX"][which], cols["COMFORT_ACC_MIN"][which], cols["DELTA"][which],
-        cols["DISTANCE_WANTED"][which], cols["TIME_WANTED"][which], target, d, dv, has,
-    )  # fmt: skip
 
 
 def steering_control(table, positions: np.ndarray, cols: dict, rows: np.ndarray) -> np.ndarray:
