@@ -18,6 +18,7 @@ from __future__ import annotations
 from operator import attrgetter
 
 import numpy as np
+from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.objects import Landmark
 
 from urbanexp.envs import kernels
@@ -25,6 +26,7 @@ from urbanexp.envs.sim.lane_table import wrap_to_pi
 from urbanexp.envs.sim.vehicles import HazardVehicle, ScalarControl
 
 BATCHED_ACTS = (ScalarControl.act, HazardVehicle.act)  # the act methods whose work act_all does
+STOCK_LANE_POLICY = IDMVehicle.change_lane_policy
 NOT_ZERO = 1e-2  # highway-env's utils.not_zero eps
 NEIGHBOUR_MARGIN = 1  # the stock neighbour_vehicles' on_lane margin
 
@@ -55,14 +57,15 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
     """``Road.act`` of ``road`` while its positions are held (FastRoad.positions_held: ``entities``, the vehicles
     then the objects, and their ``positions``): the same commands, the batch at once."""
     table, network = road.network.table, road.network
-    batch, ego = [], []
+    batch, ego, hazards = [], [], []
     ended = lanes_ended(road, table, positions)
     for j, v in enumerate(road.vehicles):  # a vehicle's index in road.vehicles is its index among the entities
         known = type(v).act in BATCHED_ACTS and v.road is road
         if not known or id(v.lane) not in table.row:
             v.act()
             continue
-        if isinstance(v, HazardVehicle):
+        hazard = isinstance(v, HazardVehicle)
+        if hazard:
             v.before_act()
         if v.crashed:
             continue  # a crashed vehicle keeps its command (the stock act returns at once)
@@ -72,15 +75,23 @@ def act_all(road, entities: list, positions: np.ndarray) -> None:
             v.target_lane_index = network.next_lane(
                 v.target_lane_index, route=v.route, position=v.position, np_random=road.np_random
             )
-        if v.enable_lane_change:
+        # the stock change_lane_policy returns at once, with no effect, while no lane change is under way and its
+        # timer has not passed LANE_CHANGE_DELAY (utils.do_every): most calls
+        idle = (
+            type(v).change_lane_policy is STOCK_LANE_POLICY
+            and v.lane_index == v.target_lane_index
+            and not v.LANE_CHANGE_DELAY < v.timer
+        )
+        if v.enable_lane_change and not idle:
             v.change_lane_policy()
         batch.append(v)
         ego.append(j)
+        if hazard:
+            hazards.append(v)
     if batch:
         commands(road, table, batch, np.array(ego), entities, positions)
-    for v in batch:
-        if isinstance(v, HazardVehicle):
-            v.after_act()
+    for v in hazards:
+        v.after_act()
 
 
 def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool]:
