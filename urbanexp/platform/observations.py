@@ -141,7 +141,7 @@ class Layout:
             extra = [n for n in values if n not in self._index]
             raise KeyError(f"{self.what} values do not match the schema: missing {missing}, unknown {extra}")
         columns = [values[n] for n in self._names]
-        shape = np.broadcast_shapes(*(np.shape(c) for c in columns))
+        shape = _broadcast_shape(columns)
         if shape == ():
             return np.array(columns, dtype=np.float32)
         out = np.empty((*shape, len(columns)), dtype=np.float32)
@@ -157,6 +157,16 @@ class Layout:
                 "build the env and the agent with the same urbanexp version (retrain an older checkpoint)"
             )
         return self
+
+
+def _broadcast_shape(columns: list) -> tuple[int, ...]:
+    """``np.broadcast_shapes`` of the columns' shapes; Python numbers and a single array shape without its
+    machinery (about 50 us a call: the sensors pack about five layouts a step)."""
+    shapes = {np.shape(c) for c in columns if not isinstance(c, (float, int))}
+    shapes.discard(())
+    if len(shapes) <= 1:
+        return shapes.pop() if shapes else ()
+    return np.broadcast_shapes(*shapes)
 
 
 def waypoint_names(i: int) -> tuple[str, str]:

@@ -45,6 +45,11 @@ class Scene:
         c, s = np.cos(self.ego_heading), np.sin(self.ego_heading)
         return np.array([[c, s], [-s, c]])
 
+    @cached_property
+    def goal_ego(self) -> np.ndarray:
+        """The route's goal in the ego frame (2,)."""
+        return self.to_ego(self.route.goal[None, :])[0]
+
     def to_ego(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points) - self.ego_position) @ self.rotation.T
 
@@ -74,7 +79,12 @@ def build_scene(env) -> Scene:
     ego = env.vehicle
     others = [v for v in env.road.vehicles if v is not ego]
     if others:
-        vehicles = np.array([[v.position[0], v.position[1], v.heading, v.speed, *v.velocity, v.LENGTH] for v in others])
+        position = np.array([v.position for v in others], dtype=float).reshape(-1, 2)
+        heading = np.array([v.heading for v in others], dtype=float)
+        speed = np.array([v.speed for v in others], dtype=float)
+        length = np.array([v.LENGTH for v in others], dtype=float)
+        # velocity: highway-env's speed * (cos, sin) of the heading, for all at once
+        vehicles = np.column_stack([position, heading, speed, speed * np.cos(heading), speed * np.sin(heading), length])
         widths = np.array([v.WIDTH for v in others])
         lanes = [followed_lane(v)[1] for v in others]  # the lookup mistakes connectors near their ends
         priorities = np.array([float(lane.priority) if lane is not None else 0.0 for lane in lanes])

@@ -16,11 +16,6 @@ from urbanexp.envs.episode.scene import Scene
 from urbanexp.envs.sensors.base import AddObservationKey
 from urbanexp.platform import observations as schema
 
-
-def _goal_ego(scene: Scene) -> np.ndarray:
-    return scene.to_ego(scene.route.goal[None, :])[0]
-
-
 # How each fixed telemetry field of the schema is measured, by name (units as in the schema).
 TELEMETRY_MEASURES: dict[str, Callable[[Scene], float]] = {
     "speed": lambda s: s.ego_speed,
@@ -31,8 +26,8 @@ TELEMETRY_MEASURES: dict[str, Callable[[Scene], float]] = {
     "steering": lambda s: s.steering,
     "x": lambda s: s.ego_position[0],
     "y": lambda s: s.ego_position[1],
-    "goal_x": lambda s: _goal_ego(s)[0],
-    "goal_y": lambda s: _goal_ego(s)[1],
+    "goal_x": lambda s: s.goal_ego[0],
+    "goal_y": lambda s: s.goal_ego[1],
     "distance_to_goal": lambda s: s.distance_to_goal,
     "speed_limit": lambda s: s.speed_limit,
     "junction_distance": lambda s: s.junction.distance,
