@@ -66,7 +66,8 @@ class IndexedRoadNetwork(RoadNetwork):
 
     def closest_lane_indices(self, positions: np.ndarray, headings: np.ndarray) -> list[LaneIndex]:
         """``get_closest_lane_index`` of many (position, heading) pairs at once: the same lanes (``LaneTable``)."""
-        return self.table.closest(positions, headings)
+        indexes = self.table.indexes
+        return [indexes[k] for k in self.table.closest(positions, headings)]
 
     def get_closest_lane_index(self, position: np.ndarray, heading: float | None = None) -> LaneIndex:
         if self._indexes is None:

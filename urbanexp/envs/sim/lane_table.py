@@ -199,8 +199,8 @@ class LaneTable:
         near[~self.stock_on_lane] = True
         return near
 
-    def closest(self, positions: np.ndarray, headings: np.ndarray) -> list:
-        """The stock ``get_closest_lane_index`` of each (position, heading)."""
+    def closest(self, positions: np.ndarray, headings: np.ndarray) -> list[int]:
+        """The row of the stock ``get_closest_lane_index`` of each (position, heading)."""
         if kernels.ENABLED:
             candidates = kernels.lane_candidates(
                 self.kind, self.origin, self.direction, self.lateral, self.heading, self.start_phase, self.sign,
@@ -210,17 +210,12 @@ class LaneTable:
             d = self.distances(positions, headings)
             nearest = np.nanmin(d, axis=1) if (~self.other).any() else np.full(len(d), np.inf)
             candidates = (d <= nearest[:, None] + LOOKUP_SLACK) | self.other
-        single = candidates.sum(axis=1) == 1  # the stock lane is among the candidates: a single one is it
-        first = candidates.argmax(axis=1)
-        found = []
-        for i, row in enumerate(candidates):
-            if single[i]:
-                found.append(self.indexes[first[i]])
-                continue
+        found = candidates.argmax(axis=1).tolist()  # the stock lane is among the candidates: a single one is it
+        for i in np.flatnonzero(candidates.sum(axis=1) != 1):
             best_d, best_k = np.inf, -1
-            for k in np.flatnonzero(row):  # ascending: network order, so strict < keeps the first of equals
+            for k in np.flatnonzero(candidates[i]):  # ascending: network order, so strict < keeps the first of equals
                 dk = self.lanes[k].distance_with_heading(positions[i], headings[i])
                 if dk < best_d:
                     best_d, best_k = dk, k
-            found.append(self.indexes[best_k])
+            found[i] = int(best_k)
         return found

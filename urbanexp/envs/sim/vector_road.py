@@ -59,12 +59,15 @@ BATCHED_STEPS = {
 
 def step_kinematics(vehicles: list, dt: float) -> None:
     """``Vehicle.step`` (clip, bicycle update, impact, lane lookup) of every vehicle, the arithmetic on arrays."""
-    for v in vehicles:
+    speed = np.array([v.speed for v in vehicles], dtype=float)
+    clip = [
+        v for v, s in zip(vehicles, speed.tolist(), strict=True) if not (v.MIN_SPEED <= s <= v.MAX_SPEED) or v.crashed
+    ]
+    for v in clip:  # the stock clip_actions changes only these commands (the others' are floats, kept as they are)
         v.clip_actions()
     steering = np.array([v.action["steering"] for v in vehicles], dtype=float)
     acceleration = np.array([v.action["acceleration"] for v in vehicles], dtype=float)
     heading = np.array([v.heading for v in vehicles], dtype=float)
-    speed = np.array([v.speed for v in vehicles], dtype=float)
     half_length = np.array([v.LENGTH / 2 for v in vehicles], dtype=float)
     if kernels.ENABLED:
         velocity, heading, speed = kernels.bicycle(steering, acceleration, heading, speed, half_length, dt)
@@ -74,22 +77,24 @@ def step_kinematics(vehicles: list, dt: float) -> None:
         velocity = speed[:, None] * np.stack([np.cos(course), np.sin(course)], axis=1)
         heading = heading + speed * np.sin(beta) / half_length * dt
         speed = speed + acceleration * dt
-    for i, v in enumerate(vehicles):
-        v.position += velocity[i] * dt  # in place, as stock: whoever holds the array sees the move
+    moved = velocity * dt
+    for v, d, h, s in zip(vehicles, moved, heading, speed.tolist(), strict=True):
+        v.position += d  # in place, as stock: whoever holds the array sees the move
         if v.impact is not None:
             v.position += v.impact
             v.crashed = True
             v.impact = None
-        v.heading, v.speed = heading[i], speed[i]
+        v.heading, v.speed = h, s  # as stock's types: the heading a numpy float, the speed a float
     position = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
     network = vehicles[0].road.network
     if isinstance(network, IndexedRoadNetwork):
-        indexes = network.closest_lane_indices(position, heading)
-    else:
-        indexes = [network.get_closest_lane_index(v.position, v.heading) for v in vehicles]
-    for v, index in zip(vehicles, indexes, strict=True):
-        v.lane_index = index
-        v.lane = network.get_lane(index)
+        table = network.table
+        for v, k in zip(vehicles, table.closest(position, heading), strict=True):
+            v.lane_index, v.lane = table.indexes[k], table.lanes[k]
+        return
+    for v in vehicles:
+        v.lane_index = network.get_closest_lane_index(v.position, v.heading)
+        v.lane = network.get_lane(v.lane_index)
 
 
 class VectorSteps:
