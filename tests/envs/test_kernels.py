@@ -87,3 +87,37 @@ def test_the_collision_pre_check_keeps_every_pair_the_stock_check_keeps():
     }
     assert stock <= kept and len(kept - stock) <= 2 and len(stock) > 20
     assert [p for p in zip(ii, jj, strict=True)] == sorted(kept)  # row-major, the stock order
+
+
+def test_the_compiled_conflict_test_decides_as_the_stock_rectangle_test():
+    """TownRoad.is_conflict_possible's loop (kernels.paths_conflict) against highway-env's own rectangle test on
+    paths that come close, cross and touch: the same answer for every pair."""
+    from highway_env import utils
+
+    rounding = kernels.rectangle_rounding()
+    if rounding is None:
+        pytest.skip("no rounding of the kernels matches the BLAS's rectangle products here")
+    rng = np.random.default_rng(4)
+    answers = []
+    for _ in range(3000):
+        p1 = rng.uniform(0, 20, (11, 2))
+        p2 = p1 + rng.normal(0, rng.choice([2.0, 8.0, 20.0]), (11, 2))
+        h1, h2 = rng.uniform(-np.pi, np.pi, (2, 11))
+        (l1, w1), (l2, w2) = rng.uniform((3, 1.5), (6, 2.5), (2, 2))
+        stock = any(
+            utils.rotated_rectangles_intersect((p1[k], 1.5 * l1, 0.9 * w1, h1[k]), (p2[k], 1.5 * l2, 0.9 * w2, h2[k]))
+            for k in np.flatnonzero(np.linalg.norm(p2 - p1, axis=1) <= l1)
+        )
+        compiled = kernels.paths_conflict(p1, h1, 1.5 * l1, 0.9 * w1, p2, h2, 1.5 * l2, 0.9 * w2, l1, *rounding)
+        assert compiled == stock
+        answers.append(stock)
+    assert 300 < sum(answers) < 2700  # both answers were met often
+    corner_rounding, point_rounding = rounding  # the premise: the numbers the test compares are the stock ones
+    for _ in range(200):
+        (x, y, px, py), (length, width, angle) = rng.uniform(-300, 300, 4), rng.uniform((2, 1, -4), (8, 3, 4))
+        stock = utils.rect_corners(np.array([x, y]), length, width, angle, include_midpoints=True, include_center=True)
+        assert np.array_equal(kernels.traffic._corners(x, y, length, width, angle, corner_rounding), stock)
+        c, s = np.cos(angle), np.sin(angle)
+        offset = np.array([[c, -s], [s, c]]).dot(np.array([px, py]) - np.array([x, y]))
+        compiled = kernels.traffic._in_rotated(px, py, x, y, length, width, angle, point_rounding)
+        assert np.array_equal(np.array(compiled[1:]), offset)

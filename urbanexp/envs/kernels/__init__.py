@@ -7,7 +7,8 @@ as loops, each doing the numpy version's operations in its order. The results ar
 (lane_table.py and vector_control.py say why those are the stock ones): the loops call the C library's sin, cos,
 tan, atan, atan2, asin, pow, sqrt and hypot, as numpy's loops do on this build, and a 2-vector dot product is
 written the way this machine rounds it (plainly, or with a fused multiply-add in either order): ``np.dot``'s
-(``DOT_ROUNDING``, probed once per process) and the camera's matmul (``matmul_rounding``, probed per grid shape).
+(``DOT_ROUNDING``, probed once per process), the camera's matmul (``matmul_rounding``, probed per grid shape)
+and the products of highway-env's rectangle test that the regulation's conflict test makes (``rectangle_rounding``).
 The pre-selections (closest-lane candidates, collision pairs) keep a slack and are re-checked by stock code.
 
 ``ENABLED`` is false, and every caller keeps its numpy version, when numba is missing, when the probe finds that
@@ -33,7 +34,16 @@ try:  # the loops, defined below these constants (their modules import them)
     from urbanexp.envs.kernels.arith import _math_probe, dots, matmul_rows2
     from urbanexp.envs.kernels.lanes import ends_passed, heading_at, lane_candidates, local, maybe_on, on_lane
     from urbanexp.envs.kernels.sensors import camera_image, lidar_cast
-    from urbanexp.envs.kernels.traffic import bicycle, close_pairs, commands, neighbours, steering
+    from urbanexp.envs.kernels.traffic import (
+        _corners,
+        _in_rotated,
+        bicycle,
+        close_pairs,
+        commands,
+        neighbours,
+        paths_conflict,
+        steering,
+    )
 except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependency; without it the numpy versions
     if missing.name not in ("numba", "llvmlite"):
         raise
@@ -41,7 +51,7 @@ except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependen
 
 __all__ = [
     "bicycle", "camera_image", "close_pairs", "commands", "dots", "ends_passed", "heading_at", "lane_candidates",
-    "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "steering",
+    "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "paths_conflict", "steering",
 ]  # fmt: skip
 
 
@@ -81,6 +91,40 @@ def matmul_rounding(shape: tuple[int, ...]) -> int | None:
     return next((m for m in (0, 1, 2) if np.array_equal(matmul_rows2(flat, rotation, m), expected)), None)
 
 
+@functools.cache
+def rectangle_rounding() -> tuple[int, int] | None:
+    """Which dot products round as highway-env's rectangle test (utils.py ``rotated_rectangles_intersect``) does here:
+    its corners' (2, 2) @ (2, 9) rotation and its points' (2, 2) dot (2,) offset; None: none does (or the loops are
+    off)."""
+    if not ENABLED:
+        return None
+    from highway_env import utils
+
+    rng = np.random.default_rng(2)
+    rects = [(rng.uniform(-300, 300, 2), *rng.uniform((2, 1, -np.pi), (8, 3, np.pi))) for _ in range(64)]
+    expected = [np.array(utils.rect_corners(*r, include_midpoints=True, include_center=True)) for r in rects]
+
+    def corners_match(m: int) -> bool:
+        return all(
+            np.array_equal(_corners(c[0], c[1], ln, w, a, m), e)
+            for (c, ln, w, a), e in zip(rects, expected, strict=True)
+        )
+
+    points = rng.uniform(-300, 300, (64, 2))
+    offsets = [np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]).dot(p - c) for p, (c, *_, a) in
+               zip(points, rects, strict=True)]  # fmt: skip
+
+    def offsets_match(m: int) -> bool:
+        return all(
+            np.array_equal(np.array(_in_rotated(p[0], p[1], c[0], c[1], ln, w, a, m)[1:]), e)
+            for p, (c, ln, w, a), e in zip(points, rects, offsets, strict=True)
+        )
+
+    corner = next((m for m in (0, 1, 2) if corners_match(m)), None)
+    point = next((m for m in (0, 1, 2) if offsets_match(m)), None)
+    return None if corner is None or point is None else (corner, point)
+
+
 DOT_ROUNDING = _probe_rounding() if dots is not None and os.environ.get("URBANEXP_KERNELS", "1") != "0" else None
 ENABLED = DOT_ROUNDING is not None
 
@@ -91,8 +135,10 @@ def numpy_versions():
     global ENABLED
     saved, ENABLED = ENABLED, False
     matmul_rounding.cache_clear()
+    rectangle_rounding.cache_clear()
     try:
         yield
     finally:
         ENABLED = saved
         matmul_rounding.cache_clear()
+        rectangle_rounding.cache_clear()

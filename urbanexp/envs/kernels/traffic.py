@@ -157,3 +157,57 @@ def close_pairs(pos_a, diag_a, speed_a, pos_b, diag_b, dt, slack, upper):
                 ii.append(i)
                 jj.append(j)
     return ii, jj
+
+
+@jit
+def _corners(cx, cy, length, width, angle, rounding):
+    """highway-env's ``rect_corners(center, length, width, angle, include_midpoints=True, include_center=True)``:
+    the 9 points (the corners, the centre, the edge midpoints), its rotation matmul rounded as ``rounding`` says."""
+    hl, hw = length / 2, width / 2
+    x = np.array([-hl - 0.0, -hl + 0.0, hl + 0.0, hl - 0.0, 0.0, -hl, hl, -0.0, 0.0])
+    y = np.array([-0.0 - hw, -0.0 + hw, 0.0 + hw, 0.0 - hw, 0.0, -0.0, 0.0, -hw, hw])
+    c, s = np.cos(angle), np.sin(angle)
+    out = np.empty((9, 2))
+    for k in range(9):
+        out[k, 0] = _dot(c, -s, x[k], y[k], rounding) + cx
+        out[k, 1] = _dot(s, c, x[k], y[k], rounding) + cy
+    return out
+
+
+@jit
+def _in_rotated(px, py, cx, cy, length, width, angle, rounding):
+    """highway-env's ``point_in_rotated_rectangle`` (its rotation as it writes it), the 2x2 dot rounded as
+    ``rounding`` says: (inside, the rotated offset's x and y)."""
+    c, s = np.cos(angle), np.sin(angle)
+    dx, dy = px - cx, py - cy
+    ux = _dot(c, -s, dx, dy, rounding)
+    uy = _dot(s, c, dx, dy, rounding)
+    return -length / 2 <= ux <= length / 2 and -width / 2 <= uy <= width / 2, ux, uy
+
+
+@jit
+def _corner_inside(x1, y1, l1, w1, a1, x2, y2, l2, w2, a2, corner_rounding, point_rounding):
+    corners = _corners(x1, y1, l1, w1, a1, corner_rounding)
+    for k in range(9):
+        if _in_rotated(corners[k, 0], corners[k, 1], x2, y2, l2, w2, a2, point_rounding)[0]:
+            return True
+    return False
+
+
+@jit
+def paths_conflict(p1, h1, length1, width1, p2, h2, length2, width2, reach, corner_rounding, point_rounding):
+    """TownRoad.is_conflict_possible's loop over the predicted paths: at some time the two come within ``reach``
+    (np.linalg.norm's sum of squares) and highway-env's ``rotated_rectangles_intersect`` of the (length, width)
+    boxes there holds (a corner, the centre or an edge midpoint of either inside the other)."""
+    for k in range(p1.shape[0]):
+        dx, dy = p2[k, 0] - p1[k, 0], p2[k, 1] - p1[k, 1]
+        if not np.sqrt(dx * dx + dy * dy) <= reach:
+            continue
+        x1, y1, x2, y2 = p1[k, 0], p1[k, 1], p2[k, 0], p2[k, 1]
+        if _corner_inside(x1, y1, length1, width1, h1[k], x2, y2, length2, width2, h2[k], corner_rounding,
+                          point_rounding):  # fmt: skip
+            return True
+        if _corner_inside(x2, y2, length2, width2, h2[k], x1, y1, length1, width1, h1[k], corner_rounding,
+                          point_rounding):  # fmt: skip
+            return True
+    return False

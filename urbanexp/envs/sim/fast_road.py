@@ -6,6 +6,8 @@
   pair; for the ego (a plain kinematic vehicle) by integrating the bicycle model directly instead of
   stepping a deepcopy of it, which copied the whole road each time. Pairs whose predicted paths
   stay farther apart than the stock threshold (boxes around each path) are skipped at once.
+  The rest go through the stock test's loop as one compiled call (kernels.paths_conflict, with the BLAS's
+  rounding of highway-env's rectangle products probed: ``kernels.rectangle_rounding``).
 - Neighbour search: while the vehicles act, every vehicle's and object's position is held in one array,
   tested once against every lane of the network (lane_table.py ``LaneTable.maybe_on``), and
   ``neighbour_vehicles`` first drops those that are farther from its searched lanes than their stock
@@ -252,6 +254,11 @@ class TownRoad(RegulatedRoad, FastRoad):
             return False
         p1, h1 = self._predictions[id(v1)]
         p2, h2 = self._predictions[id(v2)]
+        rounding = kernels.rectangle_rounding()
+        if rounding is not None:  # the loop below as one compiled call, bit for bit
+            return kernels.paths_conflict(
+                p1, h1, 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, p2, h2, 1.5 * v2.LENGTH, 0.9 * v2.WIDTH, v1.LENGTH, *rounding
+            )
         close = np.linalg.norm(p2 - p1, axis=1) <= v1.LENGTH
         for k in np.flatnonzero(close):
             if utils.rotated_rectangles_intersect(
