@@ -126,8 +126,8 @@ def test_predicted_paths_and_the_pair_test_as_arrays_are_the_fast_ones(scenario)
                 for p, h in ((positions[0], headings[0]), (positions[-1], headings[-1]))
             ]
             crossings += lane_of[0] != lane_of[1]
-        road._boxes = {k: (p.min(axis=0), p.max(axis=0)) for k, (p, _) in paths.items()}
-        matrix = pairs_apart(road.vehicles, road._boxes)
+        road._boxes = {k: (p.min(axis=0), p.max(axis=0)) for k, (p, _) in paths.items()}  # TownRoad.predict's
+        matrix = pairs_apart(road.vehicles, paths)
         expected = [[TownRoad.paths_apart(road, a, b) for b in road.vehicles] for a in road.vehicles]
         assert matrix.tolist() == expected
         apart += int(matrix.sum())

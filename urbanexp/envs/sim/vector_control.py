@@ -40,7 +40,7 @@ def _clip(x: np.ndarray, low, high) -> np.ndarray:
     return np.minimum(np.maximum(x, low), high)
 
 
-# What the commands read of each vehicle, gathered once per act (one array, a column each)
+# The vehicle attributes the commands read, gathered once per act (a column each)
 COLUMNS = (
     "speed", "heading", "ACC_MAX", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN", "DELTA", "DISTANCE_WANTED", "TIME_WANTED",
     "TAU_PURSUIT", "KP_LATERAL", "KP_HEADING", "LENGTH", "MAX_STEERING_ANGLE",
@@ -48,9 +48,28 @@ COLUMNS = (
 _read = attrgetter(*COLUMNS)
 
 
-def _columns(vehicles: list) -> dict[str, np.ndarray]:
-    values = np.array([_read(v) for v in vehicles], dtype=float).reshape(-1, len(COLUMNS))
-    return {name: values[:, k] for k, name in enumerate(COLUMNS)}
+def _columns(vehicles: list, table) -> dict[str, np.ndarray]:
+    """What the commands read of each vehicle, in one pass: COLUMNS, the table rows of its lane (``current``) and
+    of its target lane index (``target``; -1 where the table does not hold that index as written), whether it is
+    changing lane, and its IDM speed target (``target_speed``), clipped to its lane's limit where the lane has one."""
+    row, by_index, nan = table.row, table.row_of_index, float("nan")
+    values = np.array(
+        [
+            (
+                row[id(v.lane)], by_index.get(v.target_lane_index, -1), v.lane_index != v.target_lane_index,
+                getattr(v, "target_speed", 0), nan if (limit := v.lane.speed_limit) is None else limit, *_read(v),
+            )
+            for v in vehicles
+        ],
+        dtype=float,
+    ).reshape(-1, 5 + len(COLUMNS))  # fmt: skip
+    cols = {name: values[:, 5 + k] for k, name in enumerate(COLUMNS)}
+    cols["current"], cols["target"] = values[:, 0].astype(np.int64), values[:, 1].astype(np.int64)
+    cols["changing"] = values[:, 2] != 0
+    target, limit = values[:, 3], values[:, 4]
+    limited = ~np.isnan(limit)
+    cols["target_speed"] = np.where(limited, _clip(target, 0, np.where(limited, limit, 0.0)), target)
+    return cols
 
 
 def act_all(road, entities: list, positions: np.ndarray) -> None:
@@ -121,14 +140,10 @@ def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool]:
 def commands(road, table, batch: list, ego: np.ndarray, entities: list, positions: np.ndarray) -> None:
     """ScalarControl.act's steering and acceleration for every vehicle of ``batch`` (entities ``ego``), written to
     its ``action``."""
-    row = table.row_of_index
-    current = np.array([table.row[id(v.lane)] for v in batch])
-    target = np.array([row.get(v.target_lane_index, -1) for v in batch])
-    if (target < 0).any():  # an index the table does not name as written (get_lane resolves it)
+    cols = _columns(batch, table)
+    current, target, changing, target_speed = cols["current"], cols["target"], cols["changing"], cols["target_speed"]
+    if (target < 0).any():  # an index the table does not hold as written (get_lane resolves it)
         target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
-    changing = np.array([v.lane_index != v.target_lane_index for v in batch])
-    cols = _columns(batch)
-    target_speed = _target_speeds(batch)
     if kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all():
         landmark = np.array([isinstance(e, Landmark) for e in entities])
         headings = np.array([e.heading for e in entities], dtype=float)
@@ -159,17 +174,6 @@ def commands(road, table, batch: list, ego: np.ndarray, entities: list, position
         v.action = {"steering": d, "acceleration": a}
 
 
-def _target_speeds(vehicles: list) -> np.ndarray:
-    """Each vehicle's IDM speed target, clipped to its lane's speed limit where the lane has one."""
-    target = np.array([getattr(v, "target_speed", 0) for v in vehicles], dtype=float)
-    limits = [v.lane.speed_limit if v.lane else None for v in vehicles]
-    limited = np.array([limit is not None for limit in limits])
-    if limited.any():
-        limit = np.array([limit if limit is not None else 0.0 for limit in limits], dtype=float)
-        target = np.where(limited, _clip(target, 0, limit), target)
-    return target
-
-
 def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, np.ndarray]:
     """For each query (lane ``rows[q]``, the vehicle that is entity ``who[q]``): every entity's longitudinal
     coordinate on the query's lane, and the index of the leader the stock ``neighbour_vehicles`` finds there (-1:
@@ -197,9 +201,9 @@ def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, n
 
 def idm(vehicles, cols, entities, s, ego, front, which, target) -> np.ndarray:
     """ScalarControl.acceleration(ego_vehicle=v, front_vehicle=entities[front[q]]) of each vehicle v =
-    vehicles[which[q]], bit for bit. ``cols``: _columns(vehicles); ``s[i]``: every entity's longitudinal
+    vehicles[which[q]], bit for bit. ``cols``: _columns(vehicles, table); ``s[i]``: every entity's longitudinal
     coordinate on vehicle i's current lane (lane_distance_to's lane); ``ego[i]``: vehicle i's entity index;
-    ``target[q]``: the speed target of vehicles[which[q]] (``_target_speeds``)."""
+    ``target[q]``: the speed target of vehicles[which[q]] (``cols["target_speed"]``)."""
     speed, comfort = cols["speed"][which], cols["COMFORT_ACC_MAX"][which]
     free = np.power(np.maximum(speed, 0) / np.abs(_not_zero(target)), cols["DELTA"][which])
     acceleration = comfort * (1 - free)

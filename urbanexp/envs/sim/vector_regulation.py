@@ -94,10 +94,15 @@ def _walk(table, routes: list[list[int]], along: np.ndarray) -> tuple[np.ndarray
     return points, headings
 
 
-def pairs_apart(vehicles: list, boxes: dict) -> np.ndarray:
-    """(N, N) ``TownRoad.paths_apart(vehicles[i], vehicles[j])`` for every pair, bit for bit (np.dot's rounding)."""
-    lo = np.array([boxes[id(v)][0] for v in vehicles]).reshape(-1, 2)
-    hi = np.array([boxes[id(v)][1] for v in vehicles]).reshape(-1, 2)
+def pairs_apart(vehicles: list, paths: Paths) -> np.ndarray:
+    """(N, N) ``TownRoad.paths_apart(vehicles[i], vehicles[j])`` for every pair, bit for bit (np.dot's rounding): the
+    boxes around the predicted ``paths`` taken at once where all have the same length (TIMES')."""
+    points = [paths[id(v)][0] for v in vehicles]
+    if len({p.shape for p in points}) == 1:
+        stacked = np.stack(points)  # (N, T, 2)
+        lo, hi = stacked.min(axis=1), stacked.max(axis=1)
+    else:
+        lo, hi = np.array([p.min(axis=0) for p in points]), np.array([p.max(axis=0) for p in points])
     gap = np.maximum(np.maximum(lo[None, :, :] - hi[:, None, :], lo[:, None, :] - hi[None, :, :]), 0.0)
     n = len(vehicles)
     squared = dot_rows(gap.reshape(-1, 2), gap.reshape(-1, 2)).reshape(n, n)

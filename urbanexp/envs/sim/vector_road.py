@@ -175,12 +175,18 @@ class VectorTownRoad(VectorSteps, TownRoad):
         vehicles = self.vehicles
         if len(vehicles) < 2:
             return
-        self._apart = pairs_apart(vehicles, self._boxes)
+        self._apart = pairs_apart(vehicles, self._predictions)
         self._place = {id(v): i for i, v in enumerate(vehicles)}
         # Nothing the loop writes (a yielding vehicle's target speed and colour) is read by a conflict test or a
         # priority, so the pairs apart, which the stock loop would test and skip, are left out before it.
         for i, j in zip(*np.nonzero(np.triu(~self._apart, 1)), strict=True):  # row-major: the stock (i, j) order
             resolve_conflict(self, vehicles[i], vehicles[j])
+
+    def predict(self) -> None:
+        if not isinstance(self.network, IndexedRoadNetwork):
+            super().predict()
+            return
+        self._predictions = self.predicted_paths()  # the boxes around them: pairs_apart's, for all pairs at once
 
     def predicted_paths(self) -> Paths:
         if not isinstance(self.network, IndexedRoadNetwork):
@@ -189,6 +195,6 @@ class VectorTownRoad(VectorSteps, TownRoad):
 
     def paths_apart(self, v1, v2) -> bool:
         if self._apart is None:
-            self._apart = pairs_apart(self.vehicles, self._boxes)
+            self._apart = pairs_apart(self.vehicles, self._predictions)
             self._place = {id(v): i for i, v in enumerate(self.vehicles)}
         return bool(self._apart[self._place[id(v1)], self._place[id(v2)]])
