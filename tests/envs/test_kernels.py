@@ -121,3 +121,25 @@ def test_the_compiled_conflict_test_decides_as_the_stock_rectangle_test():
         offset = np.array([[c, -s], [s, c]]).dot(np.array([px, py]) - np.array([x, y]))
         compiled = kernels.traffic._in_rotated(px, py, x, y, length, width, angle, point_rounding)
         assert np.array_equal(np.array(compiled[1:]), offset)
+
+
+def test_the_egos_predicted_path_is_the_numpy_loops():
+    """fast_road.predict_trajectory of a plain kinematic vehicle, compiled and as the numpy loop: the same bits, for
+    steering and straight paths, a crashed vehicle, a pending impact and speeds outside the vehicle's range."""
+    from highway_env.road.road import Road, RoadNetwork
+
+    from urbanexp.envs.sim.fast_road import predict_trajectory
+    from urbanexp.envs.sim.vehicles import EgoVehicle
+
+    rng = np.random.default_rng(6)
+    road = Road(RoadNetwork.straight_road_network())
+    for case in range(40):
+        v = EgoVehicle(road, rng.uniform(-50, 50, 2), rng.uniform(-np.pi, np.pi), rng.choice([-2.0, 0.0, 9.0, 25.0]))
+        v.action = {"steering": float(rng.uniform(-0.3, 0.3)), "acceleration": 0.0}
+        v.crashed = case % 4 == 1
+        v.impact = rng.uniform(-0.5, 0.5, 2) if case % 4 == 2 else None
+        v.prediction_type = "zero_steering" if case % 5 == 0 else "constant_steering"
+        compiled = predict_trajectory(v)
+        with kernels.numpy_versions():
+            plain = predict_trajectory(v)
+        assert np.array_equal(compiled[0], plain[0]) and np.array_equal(compiled[1], plain[1]), case

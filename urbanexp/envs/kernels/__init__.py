@@ -40,6 +40,7 @@ try:  # the loops, defined below these constants (their modules import them)
         bicycle,
         close_pairs,
         commands,
+        kinematic_path,
         neighbours,
         paths_conflict,
         steering,
@@ -50,8 +51,9 @@ except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependen
     dots = None
 
 __all__ = [
-    "bicycle", "camera_image", "close_pairs", "commands", "dots", "ends_passed", "heading_at", "lane_candidates",
-    "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "paths_conflict", "steering",
+    "bicycle", "camera_image", "close_pairs", "commands", "dots", "ends_passed", "heading_at", "kinematic_path",
+    "lane_candidates", "lidar_cast", "local", "matmul_rows2", "maybe_on", "neighbours", "on_lane", "paths_conflict",
+    "steering",
 ]  # fmt: skip
 
 

@@ -211,3 +211,32 @@ def paths_conflict(p1, h1, length1, width1, p2, h2, length2, width2, reach, corn
                           point_rounding):  # fmt: skip
             return True
     return False
+
+
+@jit
+def kinematic_path(x, y, heading, speed, steering, crashed, impact_x, impact_y, has_impact, max_speed, min_speed,
+                   half_length, dts):  # fmt: skip
+    """fast_road.predict_trajectory's loop for a plain kinematic vehicle: positions (T, 2) and headings (T,) after
+    each of ``dts``, at zero acceleration and constant steering, with the stock step's crash and speed clamping."""
+    positions, headings = np.empty((dts.shape[0], 2)), np.empty(dts.shape[0])
+    acceleration = 0.0
+    for k in range(dts.shape[0]):
+        dt = dts[k]
+        if crashed:
+            steering, acceleration = 0.0, -1.0 * speed
+        if speed > max_speed:
+            limit = 1.0 * (max_speed - speed)
+            acceleration = limit if limit < acceleration else acceleration  # Python's min: the first of equals
+        elif speed < min_speed:
+            limit = 1.0 * (min_speed - speed)
+            acceleration = limit if limit > acceleration else acceleration
+        beta = np.arctan(1 / 2 * np.tan(steering))
+        x = x + speed * np.cos(heading + beta) * dt
+        y = y + speed * np.sin(heading + beta) * dt
+        if has_impact:
+            x, y = x + impact_x, y + impact_y
+            crashed, has_impact = True, False
+        heading = heading + speed * np.sin(beta) / half_length * dt
+        speed = speed + acceleration * dt
+        positions[k, 0], positions[k, 1], headings[k] = x, y, heading
+    return positions, headings

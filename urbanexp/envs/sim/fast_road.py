@@ -199,6 +199,13 @@ def predict_trajectory(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:
         positions, headings = v.predict_trajectory_constant_speed(TIMES)
         return np.asarray(positions, dtype=float), np.asarray(headings, dtype=float)
     steering = 0.0 if v.prediction_type == "zero_steering" else float(v.action["steering"])
+    if kernels.ENABLED:
+        impact = (0.0, 0.0) if v.impact is None else v.impact
+        return kernels.kinematic_path(
+            float(v.position[0]), float(v.position[1]), float(v.heading), float(v.speed), steering, bool(v.crashed),
+            float(impact[0]), float(impact[1]), v.impact is not None, float(v.MAX_SPEED), float(v.MIN_SPEED),
+            v.LENGTH / 2, DTS,
+        )  # fmt: skip
     acceleration = 0.0
     position, heading, speed = v.position.copy(), v.heading, v.speed
     impact, crashed = v.impact, v.crashed
