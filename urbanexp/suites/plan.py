@@ -29,8 +29,10 @@ TRAIN_REFERENCE_WORKERS = 2
 LEARNER_SHARE = 0.44
 LEARN_S_PER_STEP = LEARNER_SHARE / TRAIN_STEPS_PER_S  # [s] per env step, on 2 threads
 # The rollouts since the compiled loops (envs/kernels/): bench/train_speed.py with them on and off, 2026-12-22 on a
-# quiet AMD EPYC, rollout time per env step (1 - learn_share) / steps/s: 0.56 / 127.8 off, 0.487 / 134.3 on.
-ROLLOUT_SPEEDUP = (0.56 / 127.8) / (0.487 / 134.3)
+# quiet AMD EPYC, rollout time per env step (1 - learn_share) / steps/s: 0.56 / 127.8 off, 0.487 / 134.3 on; after
+# the commands as one compiled call (session 13, two runs of the same command the same evening): 0.468 / 130.3 and
+# 0.468 / 147.9, taken as their mean.
+ROLLOUT_SPEEDUP = (0.56 / 127.8) / ((0.468 / 130.3 + 0.468 / 147.9) / 2)
 # [s] per env step, 1 worker
 ROLLOUT_S_PER_STEP = (1 - LEARNER_SHARE) / TRAIN_STEPS_PER_S * TRAIN_REFERENCE_WORKERS / ROLLOUT_SPEEDUP
 # The learner at one torch thread against two (bench/onednn_isa.py, 2026-12-21: 6.25 s against 3.68 s per update);
@@ -45,10 +47,12 @@ GPU_LEARN_S_PER_STEP: float | None = None  # not measured (no GPU here): a GPU l
 # loops (envs/kernels/; bench/sim_speed.py and the same A* run with them on and off, 2 envs, 2026-12-22 11:07-11:24,
 # quiet AMD EPYC): ppo-gnn 259.0 against 172.3, astar 289.7 against 176.2. Then the per-vehicle Python of the same
 # afternoon (docs/simulation.md; bench/sim_speed.py's worker table, 2 envs, 15:09 against 11:07): ppo-gnn 288.7
-# against 259.0, astar 315.3 against 297.3. Rollouts in training (ROLLOUT_SPEEDUP) were not measured again.
+# against 259.0, astar 315.3 against 297.3. Then the commands as one compiled call and the regulation's conflict
+# test compiled (the same table, 2026-12-22 16:59 against 15:09): ppo-gnn 354.6 against 288.7, astar 406.2 against
+# 315.3.
 EVAL_STEPS_PER_S = {
-    "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3 * 288.7 / 259.0,
-    "astar": 96.0 * 185.4 / 126.7 * 289.7 / 176.2 * 315.3 / 297.3,
+    "ppo-gnn": 96.0 * 159.8 / 126.7 * 259.0 / 172.3 * 288.7 / 259.0 * 354.6 / 288.7,
+    "astar": 96.0 * 185.4 / 126.7 * 289.7 / 176.2 * 315.3 / 297.3 * 406.2 / 315.3,
     "random": 170.0,
 }
 EVAL_STEPS_PER_S_DEFAULT = 96.0  # for agents not measured: as fast as ppo-gnn acting through torch was
