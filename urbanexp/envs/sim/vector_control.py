@@ -15,11 +15,13 @@ Vehicles of other kinds act whole at their place in the order (their act reads n
 
 from __future__ import annotations
 
+import functools
 from operator import attrgetter
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
-from highway_env.vehicle.objects import Landmark
+from highway_env.vehicle.kinematics import Vehicle
+from highway_env.vehicle.objects import Landmark, RoadObject
 
 from urbanexp.envs import kernels
 from urbanexp.envs.sim.lane_table import wrap_to_pi
@@ -144,7 +146,8 @@ def commands(road, table, batch: list, ego: np.ndarray, entities: list, position
     current, target, changing, target_speed = cols["current"], cols["target"], cols["changing"], cols["target_speed"]
     if (target < 0).any():  # an index the table does not hold as written (get_lane resolves it)
         target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
-    if kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all():
+    compiled = kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all()
+    if compiled and all(_stock_motion(type(e)) for e in entities):
         landmark = np.array([isinstance(e, Landmark) for e in entities])
         headings = np.array([e.heading for e in entities], dtype=float)
         speeds = np.array([e.speed for e in entities], dtype=float)
@@ -172,6 +175,13 @@ def commands(road, table, batch: list, ego: np.ndarray, entities: list, position
         steering = _clip(steering_control(table, positions[ego], cols, target), -max_steering, max_steering)
     for v, a, d in zip(batch, acceleration.tolist(), steering.tolist(), strict=True):
         v.action = {"steering": d, "acceleration": a}
+
+
+@functools.cache
+def _stock_motion(kind: type) -> bool:
+    """Whether ``kind``'s velocity and direction are highway-env's: speed times (cos, sin) of the heading, what the
+    compiled commands compute from the held headings and speeds."""
+    return kind.velocity in (Vehicle.velocity, RoadObject.velocity) and kind.direction is RoadObject.direction
 
 
 def _leaders(table, entities: list, positions, rows, who) -> tuple[np.ndarray, np.ndarray]:

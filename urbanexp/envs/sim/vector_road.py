@@ -4,18 +4,19 @@ What is batched (per simulation sub-step, all vehicles of the road at once):
 - the kinematic bicycle update of ``Vehicle.step`` (highway_env/vehicle/kinematics.py): the same operations in
   the same order on arrays; numpy's array and scalar sin, cos, tan and arctan give the same bits on this build
   (tests/envs/sim/test_vector_core.py checks it), so positions, headings and speeds are bit-identical to fast's;
-- the closest-lane lookup after it, for all vehicles in one array expression (lane_index.py
-  ``closest_lane_indices``: the stock lane, re-checked by stock code among the near-ties);
+- the closest-lane lookup after it, for all vehicles at once (lane_table.py ``LaneTable.closest``: the stock
+  lane, re-checked by stock code among the near-ties);
 - the decisions that read only positions, speeds and lanes: leaders, IDM, the steering controller and route
   following's end-of-lane test (vector_control.py);
 - the junction regulation's predicted paths and pair pre-filter (vector_regulation.py): only the pairs whose
   paths' boxes touch are tested one by one.
 
-What stays per vehicle: ``clip_actions`` (it converts the action dict's values as stock does), the timers of
+What stays per vehicle: ``clip_actions`` where it changes a command (a crashed vehicle's, one outside its speed
+range; elsewhere it only converts the values to float, which the arrays read as they are), the timers of
 IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following's
 next lane, MOBIL's lane changes, whose neighbour searches are compiled loops while the positions are held, a
 hazard's cut-in), and the regulation's conflict tests and priorities of the pairs that may meet, which run through
-the fast layer's scalar code. Vehicles of kinds whose ``step`` this module does not know, and roads that record
+the fast layer's code (its conflict test a compiled loop per pair). Vehicles of kinds whose ``step`` this module does not know, and roads that record
 history, step one by one as on the fast layer.
 """
 
@@ -63,7 +64,7 @@ def step_kinematics(vehicles: list, dt: float) -> None:
     clip = [
         v for v, s in zip(vehicles, speed.tolist(), strict=True) if not (v.MIN_SPEED <= s <= v.MAX_SPEED) or v.crashed
     ]
-    for v in clip:  # the stock clip_actions changes only these commands (the others' are floats, kept as they are)
+    for v in clip:  # the stock clip_actions changes only these commands (elsewhere it converts them to float)
         v.clip_actions()
     steering = np.array([v.action["steering"] for v in vehicles], dtype=float)
     acceleration = np.array([v.action["acceleration"] for v in vehicles], dtype=float)
