@@ -1,7 +1,9 @@
 """The equivalence harness at full length: ≥300 policy steps on each road network, stock against fast and
 fast against vector.
 
-Usage: python bench/sim_equivalence.py [--steps 300] [--seed 0]
+Usage: python bench/sim_equivalence.py [--steps 300] [--seed 0] [--json]
+``--json`` prints, after the table, one JSON object on its last line: ``identical`` (all cases), ``steps``, ``seed``
+and each case's report with its own ``identical``.
 Exits non-zero if any pair of cores differs in any bit of a vehicle's position, heading or speed, in its vehicle
 count, in a yield or collision event or in a vehicle's lane or target lane (lane-change decision).
 """
@@ -9,6 +11,8 @@ count, in a yield or collision event or in a vehicle's lane or target lane (lane
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 import sys
 
 from highway_env.envs.intersection_env import ContinuousIntersectionEnv
@@ -33,6 +37,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true", help="one JSON object on the last line")
     args = parser.parse_args()
     cases = {
         "stock/fast town-grid (4/km)": (town("stock", 4.0), town("fast", 4.0)),
@@ -43,10 +48,11 @@ def main() -> None:
         "fast/vector intersection-v1": (FastIntersectionEnv, VectorIntersectionEnv),
         "fast/vector roundabout-v0": (FastRoundaboutEnv, VectorRoundaboutEnv),
     }
-    ok = True
+    ok, reports = True, {}
     for name, (stock, fast) in cases.items():
         r = compare(stock, fast, args.seed, args.steps)
         ok &= r.identical
+        reports[name] = {**dataclasses.asdict(r), "identical": r.identical}
         print(
             f"{name:29s} steps {r.steps:4d}  vehicle-steps {r.vehicles_compared:6d}  "
             f"max |dx| {r.max_position_error:.1e} m  |dh| {r.max_heading_error:.1e} rad  "
@@ -56,6 +62,8 @@ def main() -> None:
             f"mismatches: count {r.count_mismatches} state {r.state_mismatches} "
             f"yield {r.yield_mismatches} crash {r.collision_mismatches} lane {r.lane_mismatches}"
         )
+    if args.json:
+        print(json.dumps({"identical": ok, "steps": args.steps, "seed": args.seed, "cases": reports}))
     sys.exit(0 if ok else 1)
 
 

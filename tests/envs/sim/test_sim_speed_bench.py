@@ -1,4 +1,5 @@
-"""bench/sim_speed.py at its smallest: the JSON object on its last line has every figure the docs quote."""
+"""bench/sim_speed.py and bench/sim_equivalence.py at their smallest: the JSON object on the last line has every
+figure the docs quote."""
 
 from __future__ import annotations
 
@@ -32,3 +33,16 @@ def test_sim_speed_json_shape():
     assert row["onnx_steps_per_s"] == result["worker_steps_per_s"]
     assert row["vector_onnx_steps_per_s"] == result["vector_worker_steps_per_s"] > 0
     assert row["vector_onnx_numpy_steps_per_s"] == result["vector_numpy_worker_steps_per_s"] > 0
+
+
+def test_sim_equivalence_json_shape():
+    """bench/sim_equivalence.py --json at a few steps: every case reported, identical, the object on the last line."""
+    command = [sys.executable, str(REPO_ROOT / "bench" / "sim_equivalence.py"), "--steps", "3", "--json"]
+    done = subprocess.run(
+        command, capture_output=True, text=True, timeout=300, env={**os.environ, "SDL_VIDEODRIVER": "offscreen"}
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["identical"] is True and result["steps"] == 3 and len(result["cases"]) == 7
+    for name, case in result["cases"].items():
+        assert case["identical"] and case["steps"] == 3 and case["vehicles_compared"] > 0, name

@@ -16,8 +16,8 @@ range; elsewhere it only converts the values to float, which the arrays read as 
 IDM and hazard vehicles, the decisions that read other vehicles' decisions or the road's RNG (route following's
 next lane, MOBIL's lane changes, whose neighbour searches are compiled loops while the positions are held, a
 hazard's cut-in), and the regulation's conflict tests and priorities of the pairs that may meet, which run through
-the fast layer's code (its conflict test a compiled loop per pair). Vehicles of kinds whose ``step`` this module does not know, and roads that record
-history, step one by one as on the fast layer.
+the fast layer's code (its conflict test a compiled loop per pair). Vehicles of kinds whose ``step`` this module
+does not know, and roads that record history, step one by one as on the fast layer.
 """
 
 from __future__ import annotations
