@@ -106,9 +106,12 @@ def test_the_compiled_conflict_test_decides_as_the_stock_rectangle_test():
         (l1, w1), (l2, w2) = rng.uniform((3, 1.5), (6, 2.5), (2, 2))
         stock = any(
             utils.rotated_rectangles_intersect((p1[k], 1.5 * l1, 0.9 * w1, h1[k]), (p2[k], 1.5 * l2, 0.9 * w2, h2[k]))
-            for k in np.flatnonzero(np.linalg.norm(p2 - p1, axis=1) <= l1)
+            for k in range(11)
+            if not np.linalg.norm(p2[k] - p1[k]) > l1  # the stock regulation's test, per time
         )
-        compiled = kernels.paths_conflict(p1, h1, 1.5 * l1, 0.9 * w1, p2, h2, 1.5 * l2, 0.9 * w2, l1, *rounding)
+        compiled = kernels.paths_conflict(
+            p1, h1, 1.5 * l1, 0.9 * w1, p2, h2, 1.5 * l2, 0.9 * w2, l1, kernels.DOT_ROUNDING, *rounding
+        )
         assert compiled == stock
         answers.append(stock)
     assert 300 < sum(answers) < 2700  # both answers were met often

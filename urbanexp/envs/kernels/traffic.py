@@ -1,6 +1,7 @@
 """The vector core's traffic decisions and steps as compiled loops: the traffic's commands (leaders, IDM, the steering
-controller), MOBIL's neighbour search and the bicycle update (vector_control.py, vector_road.py), and the collision
-pre-check of the fast layer (fast_road.py)."""
+controller), MOBIL's neighbour search and the bicycle update (vector_control.py, vector_road.py); and the fast
+layer's (fast_road.py), which both cores use: the collision pre-check, the regulation's conflict test over two
+predicted paths (highway-env's rectangle test) and the ego's predicted path."""
 
 from __future__ import annotations
 
@@ -195,13 +196,15 @@ def _corner_inside(x1, y1, l1, w1, a1, x2, y2, l2, w2, a2, corner_rounding, poin
 
 
 @jit
-def paths_conflict(p1, h1, length1, width1, p2, h2, length2, width2, reach, corner_rounding, point_rounding):
-    """TownRoad.is_conflict_possible's loop over the predicted paths: at some time the two come within ``reach``
-    (np.linalg.norm's sum of squares) and highway-env's ``rotated_rectangles_intersect`` of the (length, width)
-    boxes there holds (a corner, the centre or an edge midpoint of either inside the other)."""
+def paths_conflict(p1, h1, length1, width1, p2, h2, length2, width2, reach, dot_rounding, corner_rounding,
+                   point_rounding):  # fmt: skip
+    """The stock RegulatedRoad.is_conflict_possible's loop over the predicted paths: at some time the two come
+    within ``reach`` (the stock 1-D ``np.linalg.norm``, the square root of ``np.dot``: ``dot_rounding``) and
+    highway-env's ``rotated_rectangles_intersect`` of the (length, width) boxes there holds (a corner, the centre or
+    an edge midpoint of either inside the other)."""
     for k in range(p1.shape[0]):
         dx, dy = p2[k, 0] - p1[k, 0], p2[k, 1] - p1[k, 1]
-        if not np.sqrt(dx * dx + dy * dy) <= reach:
+        if not np.sqrt(_dot(dx, dy, dx, dy, dot_rounding)) <= reach:
             continue
         x1, y1, x2, y2 = p1[k, 0], p1[k, 1], p2[k, 0], p2[k, 1]
         if _corner_inside(x1, y1, length1, width1, h1[k], x2, y2, length2, width2, h2[k], corner_rounding,

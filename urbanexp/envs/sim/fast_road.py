@@ -264,8 +264,9 @@ class TownRoad(RegulatedRoad, FastRoad):
         rounding = kernels.rectangle_rounding()
         if rounding is not None:  # the loop below as one compiled call, bit for bit
             return kernels.paths_conflict(
-                p1, h1, 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, p2, h2, 1.5 * v2.LENGTH, 0.9 * v2.WIDTH, v1.LENGTH, *rounding
-            )
+                p1, h1, 1.5 * v1.LENGTH, 0.9 * v1.WIDTH, p2, h2, 1.5 * v2.LENGTH, 0.9 * v2.WIDTH, v1.LENGTH,
+                kernels.DOT_ROUNDING, *rounding,
+            )  # fmt: skip
         close = np.linalg.norm(p2 - p1, axis=1) <= v1.LENGTH
         for k in np.flatnonzero(close):
             if utils.rotated_rectangles_intersect(

@@ -8,7 +8,8 @@ centre line, and the heading term is non-negative). Lanes are evaluated in order
 the bound exceeds the best distance found; every lane skipped is strictly farther than the best one,
 so the stock answer, ties broken by network order, is unchanged.
 
-Many lookups at once (``closest_lane_indices``, the vector core's): lane_table.py ``LaneTable.closest``.
+Many lookups at once: lane_table.py ``LaneTable.closest`` (the vector core's kinematic step reads its rows;
+``closest_lane_indices`` gives the indexes).
 """
 
 from __future__ import annotations

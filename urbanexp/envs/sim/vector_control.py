@@ -6,9 +6,9 @@ or draw from the road's RNG (a hazard's cut-in, ``follow_road``'s next lane, MOB
 vehicles' target lanes); then, for all of them at once, what reads only positions,
 speeds, headings and lanes: the leader on the current and target lanes (``Road.neighbour_vehicles``; IDM reads
 no follower), IDM's acceleration and the steering controller (vehicles.py ``ScalarControl``), with the stock
-arithmetic, in the stock order, on arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every
-command is bit-identical to the fast core's. Nothing moves while the vehicles decide, so deciding them together
-sees what each saw alone.
+arithmetic, in the stock order: one compiled call (kernels/traffic.py ``commands``) where the loops are on, else on
+arrays (lane_table.py ``local``, ``heading_at``, ``on_lane``), so every command is bit-identical to the fast core's.
+Nothing moves while the vehicles decide, so deciding them together sees what each saw alone.
 
 Vehicles of other kinds act whole at their place in the order (their act reads no other vehicle's command).
 """
@@ -54,23 +54,22 @@ def _columns(vehicles: list, table) -> dict[str, np.ndarray]:
     """What the commands read of each vehicle, in one pass: COLUMNS, the table rows of its lane (``current``) and
     of its target lane index (``target``; -1 where the table does not hold that index as written), whether it is
     changing lane, and its IDM speed target (``target_speed``), clipped to its lane's limit where the lane has one."""
-    row, by_index, nan = table.row, table.row_of_index, float("nan")
+    row, by_index = table.row, table.row_of_index
     values = np.array(
         [
             (
                 row[id(v.lane)], by_index.get(v.target_lane_index, -1), v.lane_index != v.target_lane_index,
-                getattr(v, "target_speed", 0), nan if (limit := v.lane.speed_limit) is None else limit, *_read(v),
+                getattr(v, "target_speed", 0), (limit := v.lane.speed_limit) is not None, limit or 0.0, *_read(v),
             )
             for v in vehicles
         ],
         dtype=float,
-    ).reshape(-1, 5 + len(COLUMNS))  # fmt: skip
-    cols = {name: values[:, 5 + k] for k, name in enumerate(COLUMNS)}
+    ).reshape(-1, 6 + len(COLUMNS))  # fmt: skip
+    cols = {name: values[:, 6 + k] for k, name in enumerate(COLUMNS)}
     cols["current"], cols["target"] = values[:, 0].astype(np.int64), values[:, 1].astype(np.int64)
     cols["changing"] = values[:, 2] != 0
-    target, limit = values[:, 3], values[:, 4]
-    limited = ~np.isnan(limit)
-    cols["target_speed"] = np.where(limited, _clip(target, 0, np.where(limited, limit, 0.0)), target)
+    target, limited, limit = values[:, 3], values[:, 4] != 0, values[:, 5]
+    cols["target_speed"] = np.where(limited, _clip(target, 0, limit), target)
     return cols
 
 

@@ -62,7 +62,9 @@ def step_kinematics(vehicles: list, dt: float) -> None:
     """``Vehicle.step`` (clip, bicycle update, impact, lane lookup) of every vehicle, the arithmetic on arrays."""
     speed = np.array([v.speed for v in vehicles], dtype=float)
     clip = [
-        v for v, s in zip(vehicles, speed.tolist(), strict=True) if not (v.MIN_SPEED <= s <= v.MAX_SPEED) or v.crashed
+        v
+        for v, s in zip(vehicles, speed.tolist(), strict=True)
+        if not (v.MIN_SPEED <= s <= v.MAX_SPEED) or v.crashed or type(v).clip_actions is not Vehicle.clip_actions
     ]
     for v in clip:  # the stock clip_actions changes only these commands (elsewhere it converts them to float)
         v.clip_actions()
@@ -85,7 +87,7 @@ def step_kinematics(vehicles: list, dt: float) -> None:
             v.position += v.impact
             v.crashed = True
             v.impact = None
-        v.heading, v.speed = h, s  # as stock's types: the heading a numpy float, the speed a float
+        v.heading, v.speed = h, s  # the speed a Python float: the scalar code that reads it runs faster on one
     position = np.array([v.position for v in vehicles], dtype=float).reshape(-1, 2)
     network = vehicles[0].road.network
     if isinstance(network, IndexedRoadNetwork):
