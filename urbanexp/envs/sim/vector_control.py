@@ -147,7 +147,7 @@ def commands(road, table, batch: list, ego: np.ndarray, entities: list, position
         target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
     compiled = kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all()
     if compiled and all(_stock_motion(type(e)) for e in entities):
-        landmark = np.array([isinstance(e, Landmark) for e in entities])
+        landmark = road.held_landmarks()  # the mask MOBIL's searches of this act built, if they ran
         headings = np.array([e.heading for e in entities], dtype=float)
         speeds = np.array([e.speed for e in entities], dtype=float)
         acceleration, steering = kernels.commands(

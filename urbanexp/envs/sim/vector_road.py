@@ -107,7 +107,16 @@ class VectorSteps:
     Each vehicle's step reads only its own state and the network, so stepping the others first (kinds this module
     does not know, each with its own ``step``) changes nothing for the batched ones."""
 
-    _held_of: np.ndarray | None = None  # the held positions that _held_index and _held_landmark describe
+    _held_of: np.ndarray | None = None  # the held positions that _held_index describes
+    _landmarks_of: np.ndarray | None = None  # the held positions that _held_landmark describes
+
+    def held_landmarks(self) -> np.ndarray:
+        """Which of the held entities are landmarks (every search skips them), once per held positions: MOBIL's
+        searches and the commands (vector_control.py) read the same mask."""
+        if self._landmarks_of is not self._positions:
+            self._landmarks_of = self._positions
+            self._held_landmark = np.array([isinstance(e, Landmark) for e in self._entities], dtype=bool)
+        return self._held_landmark
 
     def act(self) -> None:
         if self.neighbour_vehicles_connected_lanes or not isinstance(self.network, IndexedRoadNetwork):
@@ -129,12 +138,11 @@ class VectorSteps:
         if self._held_of is not positions:
             self._held_of = positions
             self._held_index = {id(e): k for k, e in enumerate(self._entities)}
-            self._held_landmark = np.array([isinstance(e, Landmark) for e in self._entities])
         who = self._held_index.get(id(vehicle))
         if who is None:
             return super().neighbour_vehicles(vehicle, lane_index)
         front, rear = kernels.neighbours(
-            *table.geometry, table.width, table.vehicle_length, table.length, row, positions, self._held_landmark,
+            *table.geometry, table.width, table.vehicle_length, table.length, row, positions, self.held_landmarks(),
             who, NEIGHBOUR_MARGIN, kernels.DOT_ROUNDING,
         )  # fmt: skip
         entities = self._entities
