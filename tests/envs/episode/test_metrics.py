@@ -96,3 +96,17 @@ def test_same_seed_same_episode_and_other_seeds_differ():
     first, again, other = episode(11), episode(11), episode(12)
     assert first == again
     assert first != other
+
+
+def test_a_re_plan_from_the_oncoming_lanes_credits_no_more_of_the_route_than_was_driven():
+    # Route 32 of town-grid ends on the start road's other carriageway, 700 m round the block; steering across the
+    # centre line re-plans from there, a few metres from the goal (the plan's remaining length credited 0.98).
+    env = make_env(ScenarioSpec("town-grid", {"traffic_density": 0.0, "initial_heading_noise": 0.0}))
+    env.reset(seed=32)
+    for t in range(60):
+        _, _, terminated, truncated, info = env.step(np.array([0.5, -0.6 if t < 5 else 0.0]))
+        if terminated or truncated:
+            break
+    m = info["episode_metrics"]
+    assert info["termination"] == "off_road" and m["reroutes"] == 1
+    assert m["route_completion"] == pytest.approx(m["path_length"] / m["route_length"]) and m["route_completion"] < 0.05

@@ -294,6 +294,8 @@ class TownEnv(AbstractEnv):
                 else "time_limit"
             )
             done = self.route_length - self.route.remaining(self.progress)
+            if self.reroutes:  # a re-plan (after crossing onto the oncoming lanes, say) may start near the goal
+                done = min(done, self.metrics.path_length)
             info["episode_metrics"] = {
                 **self.metrics.summary(bool(arrived), done, self.route_length),
                 "reroutes": float(self.reroutes),
