@@ -55,6 +55,13 @@ class PPOConfig:
     torch's default initialisation, as SB3 PPO with ``ortho_init=False`` does. Measured on the grid rung (as
     ``value_coef``, with value_coef 1.0): gain 0.01 reached 9/40, torch's default 19/40, as SB3 PPO with this
     network (21/40; 0/40 with training seed 1, so read single seeds with care)."""
+    orthogonal_init: bool = False
+    """CleanRL's ``layer_init`` for every weight layer of the actor-critic (encoders, heads): orthogonal with gain
+    √2 and zero biases, the actor's output at ``actor_output_gain`` (0.01 where that is 0), the critic's at 1.
+    False keeps torch's defaults, under which the last hidden layer varies across town-grid's observations by
+    about 0.001 at initialisation (√2 orthogonal: 0.07): the first policy is one constant action, and what it
+    learns first is that action, not what the observation says. On the ladder's one-turn rung (three seeds, 20k
+    steps) with ``init_log_std`` 0: 0.85 pooled against 0.18 with neither (docs/learning.md "Seed 1's plateau")."""
     head_sizes: tuple[int, ...] = (256, 128, 64)
     use_graph: bool = True  # ablation: False drops the GNN pathway g_t ("no GNN")
     use_camera: bool = True  # ablation: False drops the camera CNN

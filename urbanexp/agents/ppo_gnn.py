@@ -49,9 +49,14 @@ class ActorCritic(nn.Module):
         self.actor = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], action_dim))
         self.critic = nn.Sequential(mlp(sizes), nn.Linear(sizes[-1], 1))
         self.log_std = nn.Parameter(torch.full((action_dim,), config.init_log_std))
-        if config.actor_output_gain > 0:
-            nn.init.orthogonal_(self.actor[-1].weight, config.actor_output_gain)
-            nn.init.zeros_(self.actor[-1].bias)
+        if config.orthogonal_init:
+            for layer in self.modules():
+                if isinstance(layer, nn.Linear | nn.Conv1d | nn.Conv2d):
+                    _orthogonal(layer, math.sqrt(2.0))
+            _orthogonal(self.critic[-1], 1.0)
+            _orthogonal(self.actor[-1], config.actor_output_gain or ORTHOGONAL_ACTOR_GAIN)
+        elif config.actor_output_gain > 0:
+            _orthogonal(self.actor[-1], config.actor_output_gain)
 
     def forward(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
         return self.heads(self.encoder(obs), obs)
@@ -60,6 +65,15 @@ class ActorCritic(nn.Module):
         """Mean action and value from the actor's encoder features (the critic may encode ``obs`` itself)."""
         critic_features = features if self.critic_encoder is None else self.critic_encoder(obs)
         return self.actor(features), self.critic(critic_features).squeeze(-1)
+
+
+ORTHOGONAL_ACTOR_GAIN = 0.01  # the actor output's gain under ``orthogonal_init`` (CleanRL's): initial means near 0
+
+
+def _orthogonal(layer: nn.Module, gain: float) -> None:
+    nn.init.orthogonal_(layer.weight, gain)
+    if layer.bias is not None:
+        nn.init.zeros_(layer.bias)
 
 
 def policy_log_prob(mean: torch.Tensor, log_std: torch.Tensor, raw: torch.Tensor, squash: bool) -> torch.Tensor:
