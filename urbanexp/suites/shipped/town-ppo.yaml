@@ -6,8 +6,10 @@
 # never saw). A benchmark, not a test. With a constant learning rate the three seeds reached 0.26, 0.27 and
 # 0.89 (two failing by leaving the route); annealed, 0.86, 0.57 and 0.81; with the right of way observed and
 # judged (2026-12-22, 4,472 s on a shared AMD EPYC), 0.73, 0.00 and 0.77, seed 1 stuck where the policy
-# leaves the route (docs/learning.md).
-# ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md).
+# leaves the route (docs/learning.md); with every layer initialised orthogonally and the first action std 1.0
+# (2026-12-24, docs/learning.md "Seed 1's plateau"), 0.71, 0.74 and 0.73, no seed on that plateau.
+# ppo-gnn without the auxiliary heads and return normalization, as in quick (docs/learning.md), with
+# `orthogonal_init` and `init_log_std: 0.0` (quick keeps torch's initialisation and std 0.61: not measured there).
 # town-ppo-warm runs the same seeds warm-started from A* demonstrations (0.83, 0.85, 0.80).
 name: town-ppo
 description: ppo-gnn trained on town-grid's distribution with three training seeds (102,400 steps each, the learning rate annealed linearly), then each seed, astar and random on the same 100 seeded town-grid episodes (about 50 minutes on 2 cores).
@@ -20,9 +22,9 @@ scenario:
     duration: 60.0
     traffic_density: 1.5
 jobs:
-  - {name: train-ppo-gnn-seed0, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear}}, total_steps: 102400, rollout_steps: 256, seed: 0}
-  - {name: train-ppo-gnn-seed1, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear}}, total_steps: 102400, rollout_steps: 256, seed: 1}
-  - {name: train-ppo-gnn-seed2, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear}}, total_steps: 102400, rollout_steps: 256, seed: 2}
+  - {name: train-ppo-gnn-seed0, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear, orthogonal_init: true, init_log_std: 0.0}}, total_steps: 102400, rollout_steps: 256, seed: 0}
+  - {name: train-ppo-gnn-seed1, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear, orthogonal_init: true, init_log_std: 0.0}}, total_steps: 102400, rollout_steps: 256, seed: 1}
+  - {name: train-ppo-gnn-seed2, kind: train, agent: {name: ppo-gnn, params: {use_aux: false, normalize_returns: false, learning_rate_schedule: linear, orthogonal_init: true, init_log_std: 0.0}}, total_steps: 102400, rollout_steps: 256, seed: 2}
   - {name: eval-ppo-gnn-seed0, kind: evaluate, policy_from: train-ppo-gnn-seed0, episodes: 100}
   - {name: eval-ppo-gnn-seed1, kind: evaluate, policy_from: train-ppo-gnn-seed1, episodes: 100}
   - {name: eval-ppo-gnn-seed2, kind: evaluate, policy_from: train-ppo-gnn-seed2, episodes: 100}
