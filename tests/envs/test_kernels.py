@@ -73,6 +73,8 @@ def test_the_probed_dot_product_rounds_as_np_dot():
 
 
 def test_the_collision_pre_check_keeps_every_pair_the_stock_check_keeps():
+    if not kernels.runs("close_pairs"):
+        pytest.skip("the compiled collision pre-check is off on this machine")
     rng = np.random.default_rng(2)
     pos = rng.uniform(0, 30, (40, 2))
     diag = rng.uniform(2, 6, 40)
@@ -132,6 +134,10 @@ def test_the_egos_predicted_path_is_the_numpy_loops():
     from highway_env.road.road import Road, RoadNetwork
 
     from urbanexp.envs.sim.fast_road import predict_trajectory
+
+    if not kernels.runs("kinematic_path"):
+        pytest.skip(f"the compiled path calls {sorted(kernels.LOOP_FUNCTIONS['kinematic_path'] - kernels.MATCHING)}, "
+                    "whose bits differ from numpy's here")  # fmt: skip
     from urbanexp.envs.sim.vehicles import EgoVehicle
 
     rng = np.random.default_rng(6)
@@ -146,3 +152,60 @@ def test_the_egos_predicted_path_is_the_numpy_loops():
         with kernels.numpy_versions():
             plain = predict_trajectory(v)
         assert np.array_equal(compiled[0], plain[0]) and np.array_equal(compiled[1], plain[1]), case
+
+
+def test_each_loop_is_known_to_call_what_its_source_calls():
+    """LOOP_FUNCTIONS, read from the sources, through the helpers: the bicycle update's cos and sin (its tan and
+    arctan are numpy's own loops, numpy_loops.py); the closest-lane search's hypot (through its distance helper) and
+    sqrt; wrap_to_pi's remainder; nothing that rounds for the camera's raster and straight geometry's tests."""
+    functions = kernels.LOOP_FUNCTIONS
+    assert set(functions) == set(kernels.__all__)
+    assert functions["bicycle"] == functions["kinematic_path"] == {"cos", "sin"}
+    assert functions["lane_candidates"] == {"hypot", "sqrt", "remainder"}
+    assert functions["commands"] >= functions["steering"] | {"cos", "sin"}  # the controller it calls, velocities
+    assert functions["camera_image"] == functions["on_lane"] == functions["dots"] == set()
+    assert all(used <= set(kernels.PROBED) for used in functions.values())  # every function that rounds is probed
+
+
+def test_numpys_own_loops_give_numpys_bits_where_the_c_librarys_do_not():
+    """On a CPU where numpy runs SVML (AVX-512) the C library's tan differs from numpy's on a few draws in a hundred;
+    numpy_loops' never does."""
+    from urbanexp.envs.kernels import numpy_loops
+
+    @kernels.arith.jit
+    def both(x, y):
+        out = np.empty((10, x.shape[0]))
+        for i in range(x.shape[0]):
+            out[0, i], out[1, i] = numpy_loops.tan(x[i]), np.tan(x[i])
+            out[2, i], out[3, i] = numpy_loops.arctan(y[i]), np.arctan(y[i])
+            out[4, i], out[5, i] = numpy_loops.arctan2(x[i], y[i]), np.arctan2(x[i], y[i])
+            out[6, i], out[7, i] = numpy_loops.arcsin(x[i]), np.arcsin(x[i])
+            out[8, i], out[9, i] = numpy_loops.power(abs(y[i]), x[i] + 4), np.power(abs(y[i]), x[i] + 4)
+        return out
+
+    rng = np.random.default_rng(7)
+    x, y = rng.uniform(-1, 1, 20000), rng.uniform(-60, 60, 20000)
+    found = both(x, y)
+    expected = [np.tan(x), np.arctan(y), np.arctan2(x, y), np.arcsin(x), np.power(np.abs(y), x + 4)]
+    for k, want in enumerate(expected):
+        assert np.array_equal(found[2 * k], want), k
+    c_library_differs = sum(int((found[2 * k + 1] != want).sum()) for k, want in enumerate(expected))
+    print(f"the C library's differ from numpy's on {c_library_differs} of 100,000")  # 0 on an AVX2 CPU
+
+
+def test_a_loop_runs_only_where_every_function_it_calls_gives_numpys_bits():
+    without_sin = kernels.loops_running(kernels.MATCHING - {"sin"})
+    assert not without_sin & {"bicycle", "kinematic_path", "commands", "paths_conflict"}
+    assert without_sin >= {"steering", "local", "lidar_cast"}
+    assert kernels.loops_running(frozenset({"sqrt", "remainder"})) >= {"lidar_cast", "camera_image", "close_pairs"}
+    assert kernels.loops_running(frozenset(kernels.PROBED)) == set(kernels.__all__)
+    assert kernels.RUNNING == kernels.loops_running(kernels.MATCHING)
+    with kernels.numpy_versions():
+        assert not any(kernels.runs(loop) for loop in kernels.__all__)
+    assert all(kernels.runs(loop) for loop in kernels.RUNNING)
+
+
+def test_some_loops_compiled_and_the_others_numpy_give_the_numpy_versions_bits(monkeypatch):
+    """Each loop stands alone: every other loop of those that run here compiled, the rest on numpy."""
+    monkeypatch.setattr(kernels, "RUNNING", frozenset(sorted(kernels.RUNNING)[::2]))
+    test_the_compiled_loops_give_the_numpy_versions_observations_and_traffic("town-grid", {"traffic_density": 8.0})

@@ -5,16 +5,21 @@ vector core's per-sub-step work (lane coordinates, leaders, IDM, the steering co
 closest-lane search), the fast layer's collision pre-check, the camera's raster and the LiDAR's ray cast run here
 as loops, each doing the numpy version's operations in its order. The results are the numpy versions' bit for bit
 (lane_table.py and vector_control.py say why those are the stock ones): the loops call the C library's sin, cos,
-tan, atan, atan2, asin, pow, sqrt and hypot, as numpy's loops do on this build, and a 2-vector dot product is
-written the way this machine rounds it (plainly, or with a fused multiply-add in either order): ``np.dot``'s
-(``DOT_ROUNDING``, probed once per process), the camera's matmul (``matmul_rounding``, probed per grid shape)
-and the products of highway-env's rectangle test that the regulation's conflict test makes (``rectangle_rounding``).
+sqrt and hypot as numpy's loops do, numpy's own loops for tan, arctan, arctan2, arcsin and power (numpy_loops.py:
+they are SVML's on an AVX-512 CPU), and a 2-vector dot product is written the way this machine rounds it (plainly,
+or with a fused multiply-add in either order): ``np.dot``'s (``DOT_ROUNDING``, probed once per process), the camera's
+matmul (``matmul_rounding``, probed per grid shape) and the products of highway-env's rectangle test that the
+regulation's conflict test makes (``rectangle_rounding``).
 The pre-selections (closest-lane candidates, collision pairs) keep a slack and are re-checked by stock code.
 
-``ENABLED`` is false, and every caller keeps its numpy version, when numba is missing, when the probe finds that
-these loops do not round as numpy does (another libm, BLAS or CPU), or with ``URBANEXP_KERNELS=0``. Compiled on
+Each caller asks ``runs(loop)`` and keeps its numpy version where it is false: for every loop when numba is missing,
+when no dot product rounds as ``np.dot`` does, inside ``numpy_versions()`` or with ``URBANEXP_KERNELS=0``; and for a
+loop that calls a C library function whose bits differ from numpy's here (``MATCHING``: each probed once per
+process), while the others run. Which functions each loop calls (``LOOP_FUNCTIONS``) is read from the loops' sources.
+Compiled on
 first use and cached on disk beside these files (numba's ``cache=True``): about 3 s in a fresh install, then about
-0.5 s per process to load.
+0.5 s per process to load. numba compiles a loop again when its own file changes, not when a helper in another file
+does: after editing arith.py or numpy_loops.py, delete this package's ``__pycache__``.
 """
 
 from __future__ import annotations
@@ -29,6 +34,11 @@ STRAIGHT, CIRCULAR, OTHER = 0, 1, 2  # LaneTable.kind
 PI = np.pi
 TWO_PI = 2 * np.pi
 NOT_ZERO = 1e-2  # highway-env's utils.not_zero eps
+
+
+class LayoutError(RuntimeError):
+    """numpy's ufunc objects without the layout of its ufuncobject.h (numpy_loops.py cannot reach their loops)."""
+
 
 try:  # the loops, defined below these constants (their modules import them)
     from urbanexp.envs.kernels.arith import _math_probe, dots, matmul_rows2
@@ -49,6 +59,11 @@ except ModuleNotFoundError as missing:  # pragma: no cover - numba is a dependen
     if missing.name not in ("numba", "llvmlite"):
         raise
     dots = None
+except LayoutError as error:  # pragma: no cover - another numpy than the pinned one
+    import warnings
+
+    warnings.warn(f"urbanexp's compiled loops are off: {error}", stacklevel=1)
+    dots = None
 
 __all__ = [
     "bicycle", "camera_image", "close_pairs", "commands", "dots", "ends_passed", "heading_at", "kinematic_path",
@@ -57,32 +72,76 @@ __all__ = [
 ]  # fmt: skip
 
 
-def _probe_rounding() -> int | None:
-    """Which of the kernels' dot products rounds as ``np.dot`` of two 2-vectors here, and whether their sin, cos,
-    tan, atan, atan2, asin, pow, sqrt and remainder give numpy's bits; None: some do not (kernels off)."""
+def _dot_rounding() -> int | None:
+    """Which of the kernels' dot products rounds as ``np.dot`` of two 2-vectors here; None: none does (loops off)."""
     rng = np.random.default_rng(0)
     a, b = rng.uniform(-300, 300, (512, 2)), rng.uniform(-1, 1, (512, 2))
     expected = np.array([np.dot(p, q) for p, q in zip(a, b, strict=True)])
-    found = next((m for m in (0, 1, 2) if np.array_equal(dots(a, b, m), expected)), None)
-    if found is None:
-        return None
+    return next((m for m in (0, 1, 2) if np.array_equal(dots(a, b, m), expected)), None)
+
+
+PROBED = ("sin", "cos", "tan", "arctan", "arctan2", "arcsin", "power", "sqrt", "hypot", "remainder")  # probe's rows
+EXACT = frozenset({"array", "empty", "zeros", "ones", "full", "abs", "floor", "int64"})  # calls that round nothing
+
+
+def _matching_functions() -> frozenset[str]:
+    """The functions of ``PROBED`` whose compiled bits (the C library's) are numpy's here on 512 draws each. numpy
+    has loops of its own for some of them on some CPUs (on an AVX-512 one: tan, arctan2, arcsin and power)."""
+    rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, 512)
     y = rng.uniform(-60, 60, 512)
     speed = np.abs(y)
-    expected_math = np.stack(
-        [
-            np.sin(y), np.cos(y), np.tan(x), np.arctan(y), np.arctan2(x, y), np.arcsin(x),
-            np.power(speed, x + 4), np.sqrt(speed), np.hypot(x, y), ((y + np.pi) % TWO_PI) - np.pi,
-        ]
-    )  # fmt: skip
-    return found if np.array_equal(_math_probe(x, y, speed), expected_math) else None
+    expected = [
+        np.sin(y), np.cos(y), np.tan(x), np.arctan(y), np.arctan2(x, y), np.arcsin(x),
+        np.power(speed, x + 4), np.sqrt(speed), np.hypot(x, y), ((y + np.pi) % TWO_PI) - np.pi,
+    ]  # fmt: skip
+    found = _math_probe(x, y, speed)
+    return frozenset(name for name, got, want in zip(PROBED, found, expected, strict=True) if np.array_equal(got, want))
+
+
+def _functions_called(loop) -> frozenset[str]:
+    """The numpy functions a compiled loop calls (``%`` as remainder, ``**`` as power), read from its source and the
+    sources of the compiled helpers it calls, less those that round nothing."""
+    import ast
+    import inspect
+    import textwrap
+
+    from numba.core.registry import CPUDispatcher
+
+    found: set[str] = set()
+    todo, seen = [loop.py_func], set()
+    while todo:
+        function = todo.pop()
+        if function in seen:
+            continue
+        seen.add(function)
+        for node in ast.walk(ast.parse(textwrap.dedent(inspect.getsource(function)))):
+            if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mod | ast.Pow):
+                found.add("remainder" if isinstance(node.op, ast.Mod) else "power")
+            elif not isinstance(node, ast.Call):
+                continue
+            elif isinstance(node.func, ast.Attribute) and getattr(node.func.value, "id", None) == "np":
+                found.add(node.func.attr)
+            elif isinstance(node.func, ast.Name) and isinstance(function.__globals__.get(node.func.id), CPUDispatcher):
+                todo.append(function.__globals__[node.func.id].py_func)
+    return frozenset(found - EXACT)
+
+
+def loops_running(matching: frozenset[str]) -> frozenset[str]:
+    """The loops (``__all__``'s names) that call no function outside ``matching``."""
+    return frozenset(loop for loop, used in LOOP_FUNCTIONS.items() if used <= matching)
+
+
+def runs(loop: str) -> bool:
+    """Whether the compiled loop named ``loop`` (one of ``__all__``) runs here, or its caller's numpy version."""
+    return ENABLED and loop in RUNNING
 
 
 @functools.cache
 def matmul_rounding(shape: tuple[int, ...]) -> int | None:
     """Which dot product rounds as numpy's ``(points of shape) @ (2, 2)`` does here (numpy picks its matmul loop
     by the arrays' shapes, so the camera asks for its pixel grid's); None: none does (or the loops are off)."""
-    if not ENABLED:
+    if not runs("camera_image"):
         return None
     rng = np.random.default_rng(1)
     points = rng.uniform(-60, 60, shape)
@@ -98,7 +157,7 @@ def rectangle_rounding() -> tuple[int, int] | None:
     """Which dot products round as highway-env's rectangle test (utils.py ``rotated_rectangles_intersect``) does here:
     its corners' (2, 2) @ (2, 9) rotation and its points' (2, 2) dot (2,) offset; None: none does (or the loops are
     off)."""
-    if not ENABLED:
+    if not runs("paths_conflict"):
         return None
     from highway_env import utils
 
@@ -127,8 +186,11 @@ def rectangle_rounding() -> tuple[int, int] | None:
     return None if corner is None or point is None else (corner, point)
 
 
-DOT_ROUNDING = _probe_rounding() if dots is not None and os.environ.get("URBANEXP_KERNELS", "1") != "0" else None
-ENABLED = DOT_ROUNDING is not None
+DOT_ROUNDING = _dot_rounding() if dots is not None and os.environ.get("URBANEXP_KERNELS", "1") != "0" else None
+LOOP_FUNCTIONS = {} if dots is None else {loop: _functions_called(globals()[loop]) for loop in __all__}
+MATCHING = _matching_functions() if DOT_ROUNDING is not None else frozenset()
+RUNNING = loops_running(MATCHING) if DOT_ROUNDING is not None else frozenset()
+ENABLED = bool(RUNNING)
 
 
 @contextmanager

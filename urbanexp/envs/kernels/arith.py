@@ -10,6 +10,7 @@ from numba import types
 from numba.core.extending import intrinsic
 
 from urbanexp.envs.kernels import NOT_ZERO, PI, TWO_PI
+from urbanexp.envs.kernels.numpy_loops import arcsin, arctan, arctan2, power, tan
 
 jit = numba.njit(cache=True, nogil=True)
 
@@ -74,8 +75,8 @@ def matmul_rows2(points, matrix, rounding):
 def _math_probe(x, y, speed):
     out = np.empty((10, x.shape[0]))
     for i in range(x.shape[0]):
-        out[0, i], out[1, i], out[2, i] = np.sin(y[i]), np.cos(y[i]), np.tan(x[i])
-        out[3, i], out[4, i], out[5, i] = np.arctan(y[i]), np.arctan2(x[i], y[i]), np.arcsin(x[i])
-        out[6, i], out[7, i] = np.power(speed[i], x[i] + 4), np.sqrt(speed[i])
+        out[0, i], out[1, i], out[2, i] = np.sin(y[i]), np.cos(y[i]), tan(x[i])
+        out[3, i], out[4, i], out[5, i] = arctan(y[i]), arctan2(x[i], y[i]), arcsin(x[i])
+        out[6, i], out[7, i] = power(speed[i], x[i] + 4), np.sqrt(speed[i])
         out[8, i], out[9, i] = np.hypot(x[i], y[i]), wrap_to_pi(y[i])
     return out

@@ -7,6 +7,7 @@ import numpy as np
 
 from urbanexp.envs.kernels import CIRCULAR, OTHER, PI, STRAIGHT
 from urbanexp.envs.kernels.arith import _dot, jit, wrap_to_pi
+from urbanexp.envs.kernels.numpy_loops import arctan2
 
 
 @jit
@@ -19,7 +20,7 @@ def _local(kind, origin, direction, lateral, start_phase, sign, radius, k, x, y,
         return s, r
     if kind[k] == CIRCULAR:
         start = start_phase[k]
-        phi = start + wrap_to_pi(np.arctan2(dy, dx) - start)
+        phi = start + wrap_to_pi(arctan2(dy, dx) - start)
         s = sign[k] * (phi - start) * radius[k]
         r = sign[k] * (radius[k] - np.sqrt(_dot(dx, dy, dx, dy, rounding)))
         return s, r
@@ -113,7 +114,7 @@ def _distance_with_heading(kind, origin, direction, lateral, heading, start_phas
         lane_heading = heading[k]
     else:
         start = start_phase[k]
-        phi = start + wrap_to_pi(np.arctan2(dy, dx) - start)
+        phi = start + wrap_to_pi(arctan2(dy, dx) - start)
         s = sign[k] * (phi - start) * radius[k]
         r = sign[k] * (radius[k] - np.hypot(dx, dy))
         lane_heading = sign[k] * s / radius[k] + start + PI / 2 * sign[k]

@@ -10,6 +10,7 @@ import numpy as np
 from urbanexp.envs.kernels import PI
 from urbanexp.envs.kernels.arith import _clip, _dot, _not_zero, jit, wrap_to_pi
 from urbanexp.envs.kernels.lanes import _heading_at, _local
+from urbanexp.envs.kernels.numpy_loops import arcsin, arctan, power, tan
 
 
 @jit
@@ -84,7 +85,7 @@ def _idm(
     """ScalarControl.acceleration of entity ``e`` behind the leader the stock search finds on lane row ``k``, the
     gap measured on the vehicle's own lane ``own_lane`` (lane_distance_to), with the stock arithmetic."""
     v = speeds[e]
-    a = comfort_max * (1 - np.power(max(v, 0) / abs(_not_zero(target_speed)), delta))
+    a = comfort_max * (1 - power(max(v, 0) / abs(_not_zero(target_speed)), delta))
     front, _ = neighbours(
         kind, origin, direction, lateral, start_phase, sign, radius, width, vehicle_length, length, k, positions,
         landmark, e, margin, rounding,
@@ -102,7 +103,7 @@ def _idm(
     dv = _dot(dx, dy, cos_e, sin_e, rounding)  # np.dot(ego.velocity - front.velocity, ego.direction)
     ab = -comfort_max * comfort_min
     gap = distance_wanted + v * time_wanted + v * dv / (2 * np.sqrt(ab))
-    return a - comfort_max * np.power(gap / _not_zero(d), 2)
+    return a - comfort_max * power(gap / _not_zero(d), 2.0)
 
 
 @jit
@@ -120,11 +121,11 @@ def steering(
         )  # fmt: skip
         future_heading = _heading_at(kind, heading_table, start_phase, sign, radius, k, s + speed[i] * tau_pursuit[i])
         lateral_speed_command = -kp_lateral[i] * r
-        heading_command = np.arcsin(_clip(lateral_speed_command / _not_zero(speed[i]), -1, 1))
+        heading_command = arcsin(_clip(lateral_speed_command / _not_zero(speed[i]), -1, 1))
         heading_ref = future_heading + _clip(heading_command, -PI / 4, PI / 4)
         heading_rate_command = kp_heading[i] * wrap_to_pi(heading_ref - heading[i])
-        slip = np.arcsin(_clip(half_length[i] / _not_zero(speed[i]) * heading_rate_command, -1, 1))
-        out[i] = _clip(np.arctan(2 * np.tan(slip)), -max_steering[i], max_steering[i])
+        slip = arcsin(_clip(half_length[i] / _not_zero(speed[i]) * heading_rate_command, -1, 1))
+        out[i] = _clip(arctan(2 * tan(slip)), -max_steering[i], max_steering[i])
     return out
 
 
@@ -135,7 +136,7 @@ def bicycle(steering, acceleration, heading, speed, half_length, dt):
     velocity = np.empty((n, 2))
     new_heading, new_speed = np.empty(n), np.empty(n)
     for i in range(n):
-        beta = np.arctan(1 / 2 * np.tan(steering[i]))
+        beta = arctan(1 / 2 * tan(steering[i]))
         course = heading[i] + beta
         velocity[i, 0] = speed[i] * np.cos(course)
         velocity[i, 1] = speed[i] * np.sin(course)
@@ -233,7 +234,7 @@ def kinematic_path(x, y, heading, speed, steering, crashed, impact_x, impact_y, 
         elif speed < min_speed:
             limit = 1.0 * (min_speed - speed)
             acceleration = limit if limit > acceleration else acceleration
-        beta = np.arctan(1 / 2 * np.tan(steering))
+        beta = arctan(1 / 2 * tan(steering))
         x = x + speed * np.cos(heading + beta) * dt
         y = y + speed * np.sin(heading + beta) * dt
         if has_impact:

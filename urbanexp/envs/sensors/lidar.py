@@ -29,7 +29,7 @@ def lidar_scan(scene: Scene, config: LidarConfig) -> np.ndarray:
     d = np.stack([np.cos(angles), np.sin(angles)], axis=1)  # (R, 2)
     t = np.full(config.rays, config.range)
     kind = np.zeros(config.rays)
-    if kernels.ENABLED:  # the same segments and hits in one compiled loop
+    if kernels.runs("lidar_cast"):  # the same segments and hits in one compiled loop
         ego = np.asarray(scene.ego_position, dtype=float)
         vehicles, obstacles = _vehicle_boxes(scene).reshape(-1, 4, 2), _obstacle_boxes(scene).reshape(-1, 4, 2)
         reach = float(config.range)

@@ -152,7 +152,7 @@ class FastRoad(Road):
 
     def step(self, dt: float) -> None:
         self.step_vehicles(dt)
-        if kernels.ENABLED:
+        if kernels.runs("close_pairs"):
             self._handle_collisions_compiled(dt)
             return
         if len(self.vehicles) > 1:
@@ -199,7 +199,7 @@ def predict_trajectory(v: Vehicle) -> tuple[np.ndarray, np.ndarray]:
         positions, headings = v.predict_trajectory_constant_speed(TIMES)
         return np.asarray(positions, dtype=float), np.asarray(headings, dtype=float)
     steering = 0.0 if v.prediction_type == "zero_steering" else float(v.action["steering"])
-    if kernels.ENABLED:
+    if kernels.runs("kinematic_path"):
         impact = (0.0, 0.0) if v.impact is None else v.impact
         return kernels.kinematic_path(
             float(v.position[0]), float(v.position[1]), float(v.heading), float(v.speed), steering, bool(v.crashed),

@@ -82,7 +82,7 @@ class LaneTable:
 
     def local(self, rows: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``lanes[rows[i]].local_coordinates(positions[i])`` for every i, bit for bit: (longitudinal, lateral)."""
-        if kernels.ENABLED:
+        if kernels.runs("local"):
             s, r = kernels.local(*self.geometry, rows, positions, kernels.DOT_ROUNDING)
             for i in np.flatnonzero(self.other[rows]):
                 s[i], r[i] = self.lanes[rows[i]].local_coordinates(positions[i])
@@ -107,7 +107,7 @@ class LaneTable:
 
     def heading_at(self, rows: np.ndarray, longitudinal: np.ndarray) -> np.ndarray:
         """``lanes[rows[i]].heading_at(longitudinal[i])`` for every i, bit for bit."""
-        if kernels.ENABLED:
+        if kernels.runs("heading_at"):
             heading = kernels.heading_at(
                 self.kind, self.heading, self.start_phase, self.sign, self.radius, rows, longitudinal
             )
@@ -144,7 +144,7 @@ class LaneTable:
         """``lanes[rows[i]].on_lane(positions[i], longitudinal[i], lateral[i], margin)`` for every i (lanes whose
         on_lane is not the stock one by their own method)."""
         k = rows
-        if kernels.ENABLED:
+        if kernels.runs("on_lane"):
             on = kernels.on_lane(self.width, self.vehicle_length, self.length, k, longitudinal, lateral, margin)
         else:
             on = (np.abs(lateral) <= self.width[k] / 2 + margin) & (-self.vehicle_length[k] <= longitudinal)
@@ -182,7 +182,7 @@ class LaneTable:
         (array and stock arithmetic differ by rounding only); lanes whose ``on_lane`` is not the stock straight or
         circular one keep every position. Circular lanes are tested across only (the along test is left to stock).
         """
-        if kernels.ENABLED:
+        if kernels.runs("maybe_on"):
             return kernels.maybe_on(
                 self.kind, self.origin, self.direction, self.lateral, self.radius, self.width, self.vehicle_length,
                 self.length, self.stock_on_lane, positions, margin, slack,
@@ -201,7 +201,7 @@ class LaneTable:
 
     def closest(self, positions: np.ndarray, headings: np.ndarray) -> list[int]:
         """The row of the stock ``get_closest_lane_index`` of each (position, heading)."""
-        if kernels.ENABLED:
+        if kernels.runs("lane_candidates"):
             candidates = kernels.lane_candidates(
                 self.kind, self.origin, self.direction, self.lateral, self.heading, self.start_phase, self.sign,
                 self.radius, self.length, self.boxes, positions, headings, LOOKUP_SLACK,

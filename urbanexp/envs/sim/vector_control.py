@@ -124,7 +124,7 @@ def lanes_ended(road, table, positions: np.ndarray) -> dict[int, bool]:
     if not which:
         return {}
     rows = np.array([table.row_of_index.get(vehicles[j].target_lane_index, -1) for j in which], dtype=np.int64)
-    if kernels.ENABLED:
+    if kernels.runs("ends_passed"):
         tested, passed = kernels.ends_passed(
             *table.geometry, table.length, table.vehicle_length, table.stock_after_end, rows, positions,
             np.array(which), kernels.DOT_ROUNDING,
@@ -145,7 +145,7 @@ def commands(road, table, batch: list, ego: np.ndarray, entities: list, position
     current, target, changing, target_speed = cols["current"], cols["target"], cols["changing"], cols["target_speed"]
     if (target < 0).any():  # an index the table does not hold as written (get_lane resolves it)
         target = np.array([table.row[id(road.network.get_lane(v.target_lane_index))] for v in batch])
-    compiled = kernels.ENABLED and table.stock_on_lane[current].all() and table.stock_on_lane[target].all()
+    compiled = kernels.runs("commands") and table.stock_on_lane[current].all() and table.stock_on_lane[target].all()
     if compiled and all(_stock_motion(type(e)) for e in entities):
         landmark = road.held_landmarks()  # the mask MOBIL's searches of this act built, if they ran
         headings = np.array([e.heading for e in entities], dtype=float)
@@ -238,7 +238,7 @@ def steering_control(table, positions: np.ndarray, cols: dict, rows: np.ndarray)
     """ScalarControl.steering_control(v.target_lane_index) of each vehicle at ``positions`` (its target lane:
     ``rows``), bit for bit."""
     speed, heading = cols["speed"], cols["heading"]
-    if kernels.ENABLED and not table.other[rows].any():
+    if kernels.runs("steering") and not table.other[rows].any():
         return kernels.steering(
             *table.geometry, table.heading, rows, positions, speed, heading,
             cols["TAU_PURSUIT"], cols["KP_LATERAL"], cols["KP_HEADING"], cols["LENGTH"] / 2,

@@ -72,7 +72,7 @@ def step_kinematics(vehicles: list, dt: float) -> None:
     acceleration = np.array([v.action["acceleration"] for v in vehicles], dtype=float)
     heading = np.array([v.heading for v in vehicles], dtype=float)
     half_length = np.array([v.LENGTH / 2 for v in vehicles], dtype=float)
-    if kernels.ENABLED:
+    if kernels.runs("bicycle"):
         velocity, heading, speed = kernels.bicycle(steering, acceleration, heading, speed, half_length, dt)
     else:
         beta = np.arctan(1 / 2 * np.tan(steering))
@@ -132,7 +132,7 @@ class VectorSteps:
         positions, lane_index = self._positions, lane_index or vehicle.lane_index
         table = getattr(self.network, "table", None)
         row = None if table is None else table.row_of_index.get(lane_index)  # no lane id: the fast layer
-        searched = positions is not None and not self.neighbour_vehicles_connected_lanes and kernels.ENABLED
+        searched = positions is not None and not self.neighbour_vehicles_connected_lanes and kernels.runs("neighbours")
         if not searched or row is None or not table.stock_on_lane[row]:
             return super().neighbour_vehicles(vehicle, lane_index)
         if self._held_of is not positions:
