@@ -24,8 +24,11 @@ does: after editing arith.py or numpy_loops.py, delete this package's ``__pycach
 
 from __future__ import annotations
 
+import ast
 import functools
+import inspect
 import os
+import textwrap
 from contextlib import contextmanager
 
 import numpy as np
@@ -85,8 +88,9 @@ EXACT = frozenset({"array", "empty", "zeros", "ones", "full", "abs", "floor", "i
 
 
 def _matching_functions() -> frozenset[str]:
-    """The functions of ``PROBED`` whose compiled bits (the C library's) are numpy's here on 512 draws each. numpy
-    has loops of its own for some of them on some CPUs (on an AVX-512 one: tan, arctan2, arcsin and power)."""
+    """The functions of ``PROBED`` whose compiled bits are numpy's here on 512 draws each: the C library's sin, cos,
+    sqrt and hypot and the compiled remainder where numpy calls the same; tan, arctan, arctan2, arcsin and power call
+    numpy's own loops (numpy_loops.py), which this checks too."""
     rng = np.random.default_rng(0)
     x = rng.uniform(-1, 1, 512)
     y = rng.uniform(-60, 60, 512)
@@ -102,11 +106,7 @@ def _matching_functions() -> frozenset[str]:
 def _functions_called(loop) -> frozenset[str]:
     """The numpy functions a compiled loop calls (``%`` as remainder, ``**`` as power), read from its source and the
     sources of the compiled helpers it calls, less those that round nothing."""
-    import ast
-    import inspect
-    import textwrap
-
-    from numba.core.registry import CPUDispatcher
+    from numba.core.registry import CPUDispatcher  # here: numba may be missing (then no loop is read)
 
     found: set[str] = set()
     todo, seen = [loop.py_func], set()
