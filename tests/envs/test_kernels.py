@@ -209,3 +209,18 @@ def test_some_loops_compiled_and_the_others_numpy_give_the_numpy_versions_bits(m
     """Each loop stands alone: every other loop of those that run here compiled, the rest on numpy."""
     monkeypatch.setattr(kernels, "RUNNING", frozenset(sorted(kernels.RUNNING)[::2]))
     test_the_compiled_loops_give_the_numpy_versions_observations_and_traffic("town-grid", {"traffic_density": 8.0})
+
+
+def test_every_caller_asks_for_a_loop_that_exists():
+    """``kernels.runs`` of a misspelt name is false, and its caller would run the numpy version unnoticed."""
+    import pathlib
+    import re
+
+    import urbanexp
+
+    asked = {
+        name
+        for path in pathlib.Path(urbanexp.__file__).parent.rglob("*.py")
+        for name in re.findall(r'runs\("([a-z_0-9]+)"\)', path.read_text())
+    }
+    assert len(asked) >= 15 and asked <= set(kernels.__all__), asked - set(kernels.__all__)
